@@ -572,13 +572,16 @@ def _obstacle_lines(
 
 
 @nb.njit(**_KERNEL)
-def _solve_scenes(
-    pos, vel, pref, radii, max_speeds, mask, time_step, neighbor_dist, max_neighbors,
+def solve_scene(
+    pos, vel, pref, radii, max_speeds, mask, out, time_step, neighbor_dist, max_neighbors,
     time_horizon, time_horizon_obst, opoint, odir, onext, oprev, oconvex, node_edge, node_left,
-    node_right, out, fbuf, ibuf,
+    node_right, fbuf, ibuf,
 ):
-    """Solve every present agent of every scene; buffers from `workspace`."""
-    n_scenes, n_agents = mask.shape
+    """New velocities `out` (N, 2) of one scene's present agents; buffers from `workspace`.
+
+    Callable from other compiled code: the world dynamics solve their crowds with it.
+    """
+    n_agents = mask.shape[0]
     n_edges = opoint.shape[0]
     max_lines = n_edges + max_neighbors
     lines = fbuf[: 4 * max_lines].reshape((max_lines, 4))
@@ -606,115 +609,128 @@ def _solve_scenes(
     inv_step = ONE / f_step
     nd = np.float32(neighbor_dist)
     neighbor_range_sq = nd * nd
-    for b in range(n_scenes):
-        for i in range(n_agents):
-            px_[i] = np.float32(pos[b, i, 0])
-            py_[i] = np.float32(pos[b, i, 1])
-            vx_[i] = np.float32(vel[b, i, 0])
-            vy_[i] = np.float32(vel[b, i, 1])
-            r_[i] = np.float32(radii[b, i])
-        for i in range(n_agents):
-            if not mask[b, i]:
-                out[b, i, 0] = ZERO
-                out[b, i, 1] = ZERO
-                continue
-            px = px_[i]
-            py = py_[i]
-            vx = vx_[i]
-            vy = vy_[i]
-            radius = r_[i]
-            max_speed = np.float32(max_speeds[b, i])
-            # Obstacle neighbours.
-            rng = th_obst * max_speed + radius
-            n_obst_nb = _obstacle_neighbors(
-                px, py, rng * rng, opoint, onext, node_edge, node_left, node_right, obst_dist,
-                obst_edge, stack,
-            )
-            # Agent neighbours: RVO2's insertAgentNeighbor over agents in index order.
-            n_nb = 0
-            if max_neighbors > 0:
-                range_sq = neighbor_range_sq
-                for j in range(n_agents):
-                    if j == i or not mask[b, j]:
-                        continue
-                    qx = px - px_[j]
-                    qy = py - py_[j]
-                    dist_sq = qx * qx + qy * qy
-                    if dist_sq < range_sq:
-                        if n_nb < max_neighbors:
-                            n_nb += 1
-                        k = n_nb - 1
-                        while k != 0 and dist_sq < agent_dist[k - 1]:
-                            agent_dist[k] = agent_dist[k - 1]
-                            agent_idx[k] = agent_idx[k - 1]
-                            k -= 1
-                        agent_dist[k] = dist_sq
-                        agent_idx[k] = j
-                        if n_nb == max_neighbors:
-                            range_sq = agent_dist[n_nb - 1]
-            n = _obstacle_lines(
-                px, py, vx, vy, radius, inv_th_obst, n_obst_nb, obst_edge, opoint, odir, onext,
-                oprev, oconvex, lines,
-            )
-            n_obst = n
-            for k in range(n_nb):
-                j = agent_idx[k]
-                rpx = px_[j] - px
-                rpy = py_[j] - py
-                rvx = vx - vx_[j]
-                rvy = vy - vy_[j]
-                dist_sq = rpx * rpx + rpy * rpy
-                comb = radius + r_[j]
-                comb_sq = comb * comb
-                if dist_sq > comb_sq:
-                    wx = rvx - inv_th * rpx
-                    wy = rvy - inv_th * rpy
-                    w_len_sq = wx * wx + wy * wy
-                    dot = wx * rpx + wy * rpy
-                    if dot < ZERO and dot * dot > comb_sq * w_len_sq:
-                        w_len = np.sqrt(w_len_sq)
-                        inv = ONE / w_len
-                        ux = wx * inv
-                        uy = wy * inv
-                        dx = uy
-                        dy = -ux
-                        s = comb * inv_th - w_len
-                        ux = s * ux
-                        uy = s * uy
-                    else:
-                        leg = np.sqrt(dist_sq - comb_sq)
-                        inv = ONE / dist_sq
-                        if _det(rpx, rpy, wx, wy) > ZERO:
-                            dx = (rpx * leg - rpy * comb) * inv
-                            dy = (rpx * comb + rpy * leg) * inv
-                        else:
-                            dx = -((rpx * leg + rpy * comb) * inv)
-                            dy = -((-rpx * comb + rpy * leg) * inv)
-                        d = rvx * dx + rvy * dy
-                        ux = d * dx - rvx
-                        uy = d * dy - rvy
-                else:
-                    wx = rvx - inv_step * rpx
-                    wy = rvy - inv_step * rpy
-                    w_len = np.sqrt(wx * wx + wy * wy)
+    for i in range(n_agents):
+        px_[i] = np.float32(pos[i, 0])
+        py_[i] = np.float32(pos[i, 1])
+        vx_[i] = np.float32(vel[i, 0])
+        vy_[i] = np.float32(vel[i, 1])
+        r_[i] = np.float32(radii[i])
+    for i in range(n_agents):
+        if not mask[i]:
+            out[i, 0] = ZERO
+            out[i, 1] = ZERO
+            continue
+        px = px_[i]
+        py = py_[i]
+        vx = vx_[i]
+        vy = vy_[i]
+        radius = r_[i]
+        max_speed = np.float32(max_speeds[i])
+        # Obstacle neighbours.
+        rng = th_obst * max_speed + radius
+        n_obst_nb = _obstacle_neighbors(
+            px, py, rng * rng, opoint, onext, node_edge, node_left, node_right, obst_dist,
+            obst_edge, stack,
+        )
+        # Agent neighbours: RVO2's insertAgentNeighbor over agents in index order.
+        n_nb = 0
+        if max_neighbors > 0:
+            range_sq = neighbor_range_sq
+            for j in range(n_agents):
+                if j == i or not mask[j]:
+                    continue
+                qx = px - px_[j]
+                qy = py - py_[j]
+                dist_sq = qx * qx + qy * qy
+                if dist_sq < range_sq:
+                    if n_nb < max_neighbors:
+                        n_nb += 1
+                    k = n_nb - 1
+                    while k != 0 and dist_sq < agent_dist[k - 1]:
+                        agent_dist[k] = agent_dist[k - 1]
+                        agent_idx[k] = agent_idx[k - 1]
+                        k -= 1
+                    agent_dist[k] = dist_sq
+                    agent_idx[k] = j
+                    if n_nb == max_neighbors:
+                        range_sq = agent_dist[n_nb - 1]
+        n = _obstacle_lines(
+            px, py, vx, vy, radius, inv_th_obst, n_obst_nb, obst_edge, opoint, odir, onext,
+            oprev, oconvex, lines,
+        )
+        n_obst = n
+        for k in range(n_nb):
+            j = agent_idx[k]
+            rpx = px_[j] - px
+            rpy = py_[j] - py
+            rvx = vx - vx_[j]
+            rvy = vy - vy_[j]
+            dist_sq = rpx * rpx + rpy * rpy
+            comb = radius + r_[j]
+            comb_sq = comb * comb
+            if dist_sq > comb_sq:
+                wx = rvx - inv_th * rpx
+                wy = rvy - inv_th * rpy
+                w_len_sq = wx * wx + wy * wy
+                dot = wx * rpx + wy * rpy
+                if dot < ZERO and dot * dot > comb_sq * w_len_sq:
+                    w_len = np.sqrt(w_len_sq)
                     inv = ONE / w_len
                     ux = wx * inv
                     uy = wy * inv
                     dx = uy
                     dy = -ux
-                    s = comb * inv_step - w_len
+                    s = comb * inv_th - w_len
                     ux = s * ux
                     uy = s * uy
-                lines[n, 0] = vx + HALF * ux
-                lines[n, 1] = vy + HALF * uy
-                lines[n, 2] = dx
-                lines[n, 3] = dy
-                n += 1
-            fail = _lp2(lines, n, max_speed, np.float32(pref[b, i, 0]), np.float32(pref[b, i, 1]), False, result)
-            if fail < n:
-                _lp3(lines, n, n_obst, fail, max_speed, result, proj)
-            out[b, i, 0] = result[0]
-            out[b, i, 1] = result[1]
+                else:
+                    leg = np.sqrt(dist_sq - comb_sq)
+                    inv = ONE / dist_sq
+                    if _det(rpx, rpy, wx, wy) > ZERO:
+                        dx = (rpx * leg - rpy * comb) * inv
+                        dy = (rpx * comb + rpy * leg) * inv
+                    else:
+                        dx = -((rpx * leg + rpy * comb) * inv)
+                        dy = -((-rpx * comb + rpy * leg) * inv)
+                    d = rvx * dx + rvy * dy
+                    ux = d * dx - rvx
+                    uy = d * dy - rvy
+            else:
+                wx = rvx - inv_step * rpx
+                wy = rvy - inv_step * rpy
+                w_len = np.sqrt(wx * wx + wy * wy)
+                inv = ONE / w_len
+                ux = wx * inv
+                uy = wy * inv
+                dx = uy
+                dy = -ux
+                s = comb * inv_step - w_len
+                ux = s * ux
+                uy = s * uy
+            lines[n, 0] = vx + HALF * ux
+            lines[n, 1] = vy + HALF * uy
+            lines[n, 2] = dx
+            lines[n, 3] = dy
+            n += 1
+        fail = _lp2(lines, n, max_speed, np.float32(pref[i, 0]), np.float32(pref[i, 1]), False, result)
+        if fail < n:
+            _lp3(lines, n, n_obst, fail, max_speed, result, proj)
+        out[i, 0] = result[0]
+        out[i, 1] = result[1]
+
+
+@nb.njit(**_KERNEL)
+def _solve_scenes(
+    pos, vel, pref, radii, max_speeds, mask, time_step, neighbor_dist, max_neighbors,
+    time_horizon, time_horizon_obst, opoint, odir, onext, oprev, oconvex, node_edge, node_left,
+    node_right, out, fbuf, ibuf,
+):
+    for b in range(mask.shape[0]):
+        solve_scene(
+            pos[b], vel[b], pref[b], radii[b], max_speeds[b], mask[b], out[b], time_step,
+            neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, opoint, odir, onext,
+            oprev, oconvex, node_edge, node_left, node_right, fbuf, ibuf,
+        )
 
 
 @nb.njit(cache=True)

@@ -1,0 +1,1 @@
+"""Drawing the elevator: frames for `render()`, and later figures and animations."""

@@ -1,0 +1,79 @@
+"""One frame of an elevator scene, drawn with matplotlib (the Agg backend off-screen)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from elevnav.config import WorldConfig
+from elevnav.world.dynamics import WorldState
+from elevnav.world.geometry import robot_walls
+
+__all__ = ["FrameRenderer", "draw_scene"]
+
+
+def _pyplot(interactive: bool):
+    try:
+        import matplotlib
+    except ImportError as err:  # pragma: no cover - matplotlib is a dependency
+        raise ImportError('rendering needs matplotlib: pip install "elevnav"') from err
+    if not interactive:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def draw_scene(ax, cfg: WorldConfig, state: WorldState, trail: np.ndarray,
+               beeps: np.ndarray) -> None:
+    """Draw scene 0 of `state` on `ax`: walls, door, humans (with their goals), the robot, its
+    path so far and the places it beeped (small red circles)."""
+    from matplotlib.patches import Circle
+
+    hx = cfg.cabin_width / 2
+    for (ax0, ay0), (ax1, ay1) in robot_walls(cfg):
+        ax.plot([ax0, ax1], [ay0, ay1], color="0.2", lw=3, solid_capstyle="butt")
+    hd = cfg.door_width / 2
+    ax.plot([-hd, hd], [0, 0], color="tab:green", lw=1, ls="--")
+    for i in np.flatnonzero(state.mask[0]):
+        p = state.human_pos[0, i]
+        g = state.human_goal[0, i]
+        ax.add_patch(Circle(p, state.human_radius[0, i], fc="#9ecae1", ec="#3182bd"))
+        ax.text(p[0], p[1], str(i), ha="center", va="center", fontsize=8)
+        if np.hypot(*(g - p)) > 1e-6:
+            ax.plot([p[0], g[0]], [p[1], g[1]], color="#3182bd", lw=0.8, ls=":")
+    if len(trail) > 1:
+        ax.plot(trail[:, 0], trail[:, 1], color="tab:orange", lw=1.2)
+    rp = state.robot_pos[0]
+    ax.add_patch(Circle(rp, cfg.robot_radius, fc="tab:orange", ec="k"))
+    for b in beeps:
+        ax.add_patch(Circle(b, 0.15 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
+    ax.axhline(cfg.goal_y, color="tab:green", lw=0.5, alpha=0.5)
+    ax.set_xlim(-hx - 0.5 * cfg.robot_radius, hx + 0.5 * cfg.robot_radius)
+    ax.set_ylim(min(-cfg.hall_depth / 1.5, rp[1] - 1.5 * cfg.robot_radius), cfg.cabin_depth + 0.3)
+    ax.set_aspect("equal")
+    t = state.step[0] * cfg.time_step
+    ax.set_title(f"t = {t:.2f} s", fontsize=9)
+
+
+class FrameRenderer:
+    """Draws frames into one reused figure; `draw` returns an (H, W, 3) uint8 array."""
+
+    def __init__(self, cfg: WorldConfig, interactive: bool = False, dpi: int = 80):
+        self.cfg = cfg
+        self.interactive = interactive
+        self._plt = _pyplot(interactive)
+        self.fig, self.ax = self._plt.subplots(figsize=(4, 6), dpi=dpi)
+
+    def draw(self, state: WorldState, trail: np.ndarray, beeps: np.ndarray) -> np.ndarray:
+        """Redraw the figure for scene 0 of `state` and return its pixels."""
+        self.ax.clear()
+        draw_scene(self.ax, self.cfg, state, trail, beeps)
+        self.fig.canvas.draw()
+        frame = np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+        if self.interactive:
+            self._plt.pause(1 / 30)
+        return frame
+
+    def close(self) -> None:
+        """Release the figure."""
+        self._plt.close(self.fig)

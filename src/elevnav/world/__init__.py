@@ -1,0 +1,1 @@
+"""The simulated elevator: geometry, scenarios, the crowd and the batched world dynamics."""

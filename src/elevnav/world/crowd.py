@@ -1,0 +1,102 @@
+"""Humans: how they respond to the robot's beep, and how ORCA moves them.
+
+A response model answers one question for each human that hears a beep: where does it want to
+go, or which way is it pushed. Models are registered by name with `register_response` and run
+inside the compiled world step, selected by their code:
+
+- `none`: beeps do nothing.
+- `lateral` (default, SPEC.md): a human ahead of the robot, within hearing range and inside the
+  robot's swept corridor steps sideways, perpendicular to the robot's heading, far enough to
+  clear the corridor (plus `clearance`); ORCA then walks it there, keeping humans apart and off
+  the walls, and it keeps that goal.
+- `radial` (L2B, Nishimura and Yonetani 2020): every human within hearing range gets a unit
+  velocity push straight away from the robot for one step, added after ORCA; it then stays
+  where it was pushed.
+
+For every model, each human decides once per episode whether it heeds beeps (probability
+`compliance`) and responds `reaction_delay` seconds after the beep.
+"""
+
+from __future__ import annotations
+
+
+import numba as nb
+import numpy as np
+
+__all__ = ["RESPONSES", "register_response", "response_code"]
+
+RESPONSES: dict[str, int] = {}
+"""Registered response models: name -> code used by the compiled step."""
+_DOCS: dict[str, str] = {}
+
+
+def register_response(name: str, code: int, doc: str) -> None:
+    """Register a response model under `name`; names and codes must be new."""
+    if name in RESPONSES:
+        raise ValueError(f"response model {name!r} is already registered")
+    if code in RESPONSES.values():
+        raise ValueError(f"response code {code} is already taken")
+    RESPONSES[name] = code
+    _DOCS[name] = doc
+
+
+def response_code(name: str) -> int:
+    """The compiled-step code of a registered response model."""
+    try:
+        return RESPONSES[name]
+    except KeyError:
+        raise ValueError(f"unknown response model {name!r}; known: {sorted(RESPONSES)}") from None
+
+
+NONE, LATERAL, RADIAL = 0, 1, 2
+register_response("none", NONE, "beeps do nothing")
+register_response("lateral", LATERAL, "step sideways out of the robot's corridor (default)")
+register_response("radial", RADIAL, "a one-step unit push away from the robot (L2B)")
+
+
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
+def beep_response(model, hx, hy, radius, rx, ry, robot_radius, ux, uy, hearing, clearance,
+                  bounds, target):
+    """What human (hx, hy) does on hearing a beep from the robot at (rx, ry) heading (ux, uy).
+
+    Writes into `target` the human's new goal (`lateral`) or its push direction (`radial`) and
+    returns True, or returns False if the human does not respond. `bounds` is the box
+    [x0, x1, y0, y1] the human's centre must stay in.
+    """
+    qx = hx - rx
+    qy = hy - ry
+    dist = np.sqrt(qx * qx + qy * qy)
+    if model == NONE or dist > hearing:
+        return False
+    if model == RADIAL:
+        if dist == 0.0:
+            return False
+        target[0] = qx / dist
+        target[1] = qy / dist
+        return True
+    nx = -uy
+    ny = ux
+    ahead = qx * ux + qy * uy
+    lateral = qx * nx + qy * ny
+    reach = radius + robot_radius + clearance
+    if ahead <= 0.0 or abs(lateral) >= reach:
+        return False
+    if lateral > 0.0:
+        side = 1.0
+    elif lateral < 0.0:
+        side = -1.0
+    else:  # dead ahead: step to the side with more room, toward the cabin's centre line
+        cx = 0.5 * (bounds[0] + bounds[1])
+        cy = 0.5 * (bounds[2] + bounds[3])
+        side = 1.0 if nx * (cx - hx) + ny * (cy - hy) >= 0.0 else -1.0
+    step = side * (reach - abs(lateral))
+    target[0] = min(bounds[1], max(bounds[0], hx + step * nx))
+    target[1] = min(bounds[3], max(bounds[2], hy + step * ny))
+    return True
+
+
+def describe_responses() -> dict[str, str]:
+    """Name -> one-line description of each registered response model."""
+    return dict(_DOCS)
+
+

@@ -1,0 +1,103 @@
+"""Cabin geometry: walls, the robot's action set, and distances to segments."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numba as nb
+import numpy as np
+
+if TYPE_CHECKING:
+    from elevnav.config import WorldConfig
+
+__all__ = [
+    "N_MOVES",
+    "STAY",
+    "action_velocities",
+    "human_walls",
+    "robot_walls",
+    "robot_position_problem",
+    "point_segment_distance",
+]
+
+N_MOVES = 17
+"""16 headings and stay; with the beep, action a = move + 17 * beep."""
+STAY = 16
+
+
+def action_velocities(v_pref: float) -> np.ndarray:
+    """(17, 2) velocity of each move: heading 2 pi k / 16 at v_pref (k = 4 is +y), then stay."""
+    k = np.arange(16)
+    theta = 2 * np.pi * k / 16
+    vel = np.zeros((N_MOVES, 2))
+    vel[:16, 0] = v_pref * np.cos(theta)
+    vel[:16, 1] = v_pref * np.sin(theta)
+    return vel
+
+
+def _corners(cfg: WorldConfig) -> tuple[float, float, float]:
+    return cfg.cabin_width / 2, cfg.cabin_depth, cfg.door_width / 2
+
+
+def human_walls(cfg: WorldConfig) -> np.ndarray:
+    """(4, 2, 2) ORCA obstacles for humans: the side and back walls and the whole front line.
+
+    The door line is closed for humans (people in the cabin do not step out of it); only the
+    robot passes it.
+    """
+    hx, depth, _ = _corners(cfg)
+    return np.array(
+        [
+            [[-hx, 0.0], [-hx, depth]],
+            [[-hx, depth], [hx, depth]],
+            [[hx, depth], [hx, 0.0]],
+            [[hx, 0.0], [-hx, 0.0]],
+        ]
+    )
+
+
+def robot_walls(cfg: WorldConfig) -> np.ndarray:
+    """(M, 2, 2) wall segments the robot collides with: side and back walls, and the front wall
+    beside the door (absent when the door spans the whole front)."""
+    hx, depth, hd = _corners(cfg)
+    walls = [
+        [[-hx, 0.0], [-hx, depth]],
+        [[-hx, depth], [hx, depth]],
+        [[hx, depth], [hx, 0.0]],
+    ]
+    if hd < hx:
+        walls += [[[hx, 0.0], [hd, 0.0]], [[-hd, 0.0], [-hx, 0.0]]]
+    return np.array(walls, dtype=np.float64)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
+                           by: float) -> float:
+    """Distance from point p to segment ab."""
+    sx = bx - ax
+    sy = by - ay
+    den = sx * sx + sy * sy
+    t = 0.0 if den == 0.0 else ((px - ax) * sx + (py - ay) * sy) / den
+    t = min(1.0, max(0.0, t))
+    dx = px - (ax + t * sx)
+    dy = py - (ay + t * sy)
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def robot_position_problem(cfg: WorldConfig, pos: tuple[float, float]) -> str | None:
+    """Why the robot cannot stand at `pos` (None if it can): it must be on the floor (the
+    landing or the cabin), clear of every wall, and not already past the goal line."""
+    x, y = float(pos[0]), float(pos[1])
+    r = cfg.robot_radius
+    hx = cfg.cabin_width / 2
+    if not (np.isfinite(x) and np.isfinite(y)):
+        return f"position {[x, y]} is not finite"
+    if abs(x) + r > hx + 1e-9 or y - r < -cfg.hall_depth - 1e-9 or y + r > cfg.cabin_depth + 1e-9:
+        return (f"position {[x, y]} puts the robot (radius {r}) off the floor "
+                f"(x in [{-hx}, {hx}], y in [{-cfg.hall_depth}, {cfg.cabin_depth}])")
+    if y >= cfg.goal_y:
+        return f"position {[x, y]} is already past the goal line y = {cfg.goal_y}"
+    for (ax, ay), (bx, by) in robot_walls(cfg):
+        if point_segment_distance(x, y, ax, ay, bx, by) < r:
+            return f"position {[x, y]} overlaps the wall {[[ax, ay], [bx, by]]}"
+    return None

@@ -1,0 +1,193 @@
+"""Scenarios: where the humans stand and where the robot starts.
+
+A scenario is random (`random_scenario`: n humans placed without overlap, `uniform` or `door`
+placement) or explicit, from the JSON form of SPEC.md section 5::
+
+    {"preset": "paper", "humans": [[x, y], ...], "robot": [x, y]}
+
+`robot` and `preset` are optional (the robot then starts where the preset says). A file may hold
+one scenario or a list of them. Explicit scenarios are validated against the world config and a
+bad entry is named in the error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from elevnav.config import WorldConfig
+from elevnav.world.geometry import robot_position_problem
+
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "random_scenario",
+    "parse_scenario",
+    "load_scenarios",
+    "validate_scenario",
+]
+
+_KEYS = {"preset", "humans", "robot"}
+
+
+class ScenarioError(ValueError):
+    """A scenario is invalid; the message names the bad entry."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Human positions (n, 2), the robot's start (2,), and the preset it was written for."""
+
+    humans: np.ndarray
+    robot: np.ndarray
+    preset: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The scenario in its JSON form."""
+        out: dict[str, Any] = {"humans": self.humans.tolist(), "robot": self.robot.tolist()}
+        if self.preset is not None:
+            out = {"preset": self.preset, **out}
+        return out
+
+
+def _human_bounds(cfg: WorldConfig, gap: float) -> tuple[float, float, float, float]:
+    r = cfg.human_radius
+    hx = cfg.cabin_width / 2
+    return -hx + r + gap, hx - r - gap, r + gap, cfg.cabin_depth - r - gap
+
+
+def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scenario:
+    """n humans placed at random without overlap, each at least `safety_space` from the others
+    and from the walls; with `door` placement the first ceil(n / 2) stand within `door_zone` of
+    the door line. Fails with a clear error when the crowd cannot be placed in
+    `placement_tries` attempts per human (three restarts of the whole crowd)."""
+    if n < 0:
+        raise ScenarioError(f"the number of humans must be >= 0, got {n}")
+    s = cfg.safety_space
+    r = cfg.human_radius
+    x0, x1, y0, y1 = _human_bounds(cfg, s)
+    if n and (x0 > x1 or y0 > y1):
+        raise ScenarioError(
+            f"a human of radius {r} with gap {s} does not fit in a "
+            f"{cfg.cabin_width} x {cfg.cabin_depth} cabin"
+        )
+    min_dist_sq = (2 * r + s) ** 2
+    n_door = math.ceil(n / 2) if cfg.placement == "door" else 0
+    y_door = min(y1, cfg.door_zone)
+    if n_door and y_door < y0:
+        raise ScenarioError(
+            f"door_zone = {cfg.door_zone} leaves no room for a human of radius {r} by the door"
+        )
+    for _restart in range(3):
+        placed = np.empty((n, 2))
+        for i in range(n):
+            hi = y_door if i < n_door else y1
+            for _try in range(cfg.placement_tries):
+                p = np.array([rng.uniform(x0, x1), rng.uniform(y0, hi)])
+                d = placed[:i] - p
+                if i == 0 or np.min(np.einsum("ij,ij->i", d, d)) >= min_dist_sq:
+                    placed[i] = p
+                    break
+            else:
+                break
+        else:
+            return Scenario(humans=placed, robot=np.array(cfg.robot_start, dtype=float))
+    raise ScenarioError(
+        f"could not place {n} humans of radius {r} with gap {s} in a {cfg.cabin_width} x "
+        f"{cfg.cabin_depth} cabin ({cfg.placement} placement) after {cfg.placement_tries} "
+        f"tries per human and 3 restarts; use fewer humans"
+    )
+
+
+def validate_scenario(scenario: Scenario, cfg: WorldConfig, preset: str | None = None) -> None:
+    """Raise ScenarioError if a human overlaps a wall or another human, or the robot is off
+    the floor, in a wall, past the goal, or on a human."""
+    if scenario.preset is not None and preset is not None and scenario.preset != preset:
+        raise ScenarioError(
+            f"scenario was written for preset {scenario.preset!r}, the world is {preset!r}"
+        )
+    humans = scenario.humans
+    r = cfg.human_radius
+    x0, x1, y0, y1 = _human_bounds(cfg, 0.0)
+    tol = 1e-9
+    for i, (x, y) in enumerate(humans):
+        if not (x0 - tol <= x <= x1 + tol and y0 - tol <= y <= y1 + tol):
+            raise ScenarioError(
+                f"human {i} at {[float(x), float(y)]} overlaps a wall: a human of radius {r} "
+                f"needs x in [{x0}, {x1}] and y in [{y0}, {y1}]"
+            )
+    for i in range(len(humans)):
+        for j in range(i + 1, len(humans)):
+            d = float(np.hypot(*(humans[i] - humans[j])))
+            if d < 2 * r - tol:
+                raise ScenarioError(
+                    f"humans {i} and {j} overlap: centres {d:.3g} apart, radius {r} each"
+                )
+    problem = robot_position_problem(cfg, scenario.robot)
+    if problem is not None:
+        raise ScenarioError(f"robot {problem}")
+    for i, h in enumerate(humans):
+        d = float(np.hypot(*(h - scenario.robot)))
+        if d < r + cfg.robot_radius - tol:
+            raise ScenarioError(f"robot at {scenario.robot.tolist()} overlaps human {i}")
+
+
+def _point(value: Any, what: str) -> np.ndarray:
+    ok = (
+        isinstance(value, (list, tuple))
+        and len(value) == 2
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        and all(math.isfinite(v) for v in value)
+    )
+    if not ok:
+        raise ScenarioError(f"{what} must be a pair of finite numbers [x, y], got {value!r}")
+    return np.array(value, dtype=float)
+
+
+def parse_scenario(data: Any, cfg: WorldConfig, preset: str | None = None,
+                   where: str = "scenario") -> Scenario:
+    """A validated Scenario from its JSON form (a dict)."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{where} must be an object, got {type(data).__name__}")
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key {unknown[0]!r}; known keys: {sorted(_KEYS)}")
+    if "humans" not in data:
+        raise ScenarioError(f"{where}: missing key 'humans'")
+    if not isinstance(data["humans"], list):
+        raise ScenarioError(f"{where}.humans must be a list of [x, y] pairs")
+    humans = np.array(
+        [_point(h, f"{where}.humans[{i}]") for i, h in enumerate(data["humans"])], dtype=float
+    ).reshape(-1, 2)
+    robot = (_point(data["robot"], f"{where}.robot") if "robot" in data
+             else np.array(cfg.robot_start, dtype=float))
+    name = data.get("preset")
+    if name is not None and not isinstance(name, str):
+        raise ScenarioError(f"{where}.preset must be a string, got {name!r}")
+    scenario = Scenario(humans=humans, robot=robot, preset=name)
+    try:
+        validate_scenario(scenario, cfg, preset)
+    except ScenarioError as err:
+        raise ScenarioError(f"{where}: {err}") from None
+    return scenario
+
+
+def load_scenarios(path: str | Path, cfg: WorldConfig, preset: str | None = None) -> list[Scenario]:
+    """Every scenario in a JSON file holding one scenario or a list of them."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as err:
+        raise ScenarioError(f"cannot read scenario file {path}: {err.strerror}") from None
+    except json.JSONDecodeError as err:
+        raise ScenarioError(f"{path} is not valid JSON: {err}") from None
+    items = data if isinstance(data, list) else [data]
+    return [
+        parse_scenario(item, cfg, preset, where=f"{path.name}[{i}]")
+        for i, item in enumerate(items)
+    ]
