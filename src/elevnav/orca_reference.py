@@ -25,19 +25,32 @@ def import_pyrvo():
 
 
 class PyrvoScenes:
-    """One pyrvo simulator per scene, built once and reused: each call sets every agent's
-    position, velocity, preferred velocity, radius and max speed, steps, and reads velocities."""
+    """One pyrvo simulator per scene, built once and reused: agents get their radius and max
+    speed here; each call sets every agent's position, velocity and preferred velocity, steps,
+    and reads the new velocities."""
 
-    def __init__(self, n_scenes: int, n_agents: int, walls: np.ndarray, params: OrcaParams):
+    def __init__(
+        self,
+        n_scenes: int,
+        n_agents: int,
+        walls: np.ndarray,
+        params: OrcaParams,
+        radii: np.ndarray,
+        max_speeds: np.ndarray,
+    ):
         pyrvo = import_pyrvo()
-        self._sims = []
-        for _ in range(n_scenes):
+        self._sims: list = []
+        radii = np.broadcast_to(radii, (n_scenes, n_agents))
+        max_speeds = np.broadcast_to(max_speeds, (n_scenes, n_agents))
+        for s in range(n_scenes):
             sim = pyrvo.RVOSimulator(
                 params.time_step, params.neighbor_dist, params.max_neighbors,
                 params.time_horizon, params.time_horizon_obst, 1.0, 1.0,
             )
-            for _ in range(n_agents):
+            for i in range(n_agents):
                 sim.add_agent((0.0, 0.0))
+                sim.set_agent_radius(i, float(radii[s, i]))
+                sim.set_agent_max_speed(i, float(max_speeds[s, i]))
             for a, b in np.asarray(walls, dtype=np.float64):
                 sim.add_obstacle([tuple(a), tuple(b)])
             sim.process_obstacles()
@@ -49,8 +62,6 @@ class PyrvoScenes:
         positions: np.ndarray,
         velocities: np.ndarray,
         pref_velocities: np.ndarray,
-        radii: np.ndarray,
-        max_speeds: np.ndarray,
     ) -> np.ndarray:
         """New velocities (B, N, 2) as float32, every agent present."""
         out = np.empty(positions.shape, dtype=np.float32)
@@ -61,8 +72,6 @@ class PyrvoScenes:
                 sim.set_agent_pref_velocity(
                     i, (float(pref_velocities[b, i, 0]), float(pref_velocities[b, i, 1]))
                 )
-                sim.set_agent_radius(i, float(radii[b, i]))
-                sim.set_agent_max_speed(i, float(max_speeds[b, i]))
             sim.do_step()
             for i in range(self.n_agents):
                 v = sim.get_agent_velocity(i)

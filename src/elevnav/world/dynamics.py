@@ -182,15 +182,33 @@ def _crowd_step(
             out_hv[i, 0] = 0.0
             out_hv[i, 1] = 0.0
             continue
-        nvx = np.float64(anew[i, 0]) + push[i, 0]
-        nvy = np.float64(anew[i, 1]) + push[i, 1]
-        out_hv[i, 0] = nvx
-        out_hv[i, 1] = nvy
-        out_hp[i, 0] = min(bounds[1], max(bounds[0], hp[i, 0] + nvx * dt))
-        out_hp[i, 1] = min(bounds[3], max(bounds[2], hp[i, 1] + nvy * dt))
-        if push[i, 0] != 0.0 or push[i, 1] != 0.0:
+        _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv)
+    # A push (radial model) comes on top of ORCA, so it could walk a human into another: such
+    # a push is dropped. A pushed human stays where it ends up.
+    for i in range(n):
+        if hm[i] and (push[i, 0] != 0.0 or push[i, 1] != 0.0):
+            for j in range(n):
+                if j != i and hm[j]:
+                    dx = out_hp[i, 0] - out_hp[j, 0]
+                    dy = out_hp[i, 1] - out_hp[j, 1]
+                    if dx * dx + dy * dy < (hr[i] + hr[j]) ** 2:
+                        push[i, 0] = 0.0
+                        push[i, 1] = 0.0
+                        _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv)
+                        break
             out_hg[i, 0] = out_hp[i, 0]
             out_hg[i, 1] = out_hp[i, 1]
+
+
+@nb.njit(**_KERNEL)
+def _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv):
+    """Human i's new velocity (ORCA's plus any push) and position, kept inside the cabin."""
+    nvx = np.float64(anew[i, 0]) + push[i, 0]
+    nvy = np.float64(anew[i, 1]) + push[i, 1]
+    out_hv[i, 0] = nvx
+    out_hv[i, 1] = nvy
+    out_hp[i, 0] = min(bounds[1], max(bounds[0], hp[i, 0] + nvx * dt))
+    out_hp[i, 1] = min(bounds[3], max(bounds[2], hp[i, 1] + nvy * dt))
 
 
 @nb.njit(**_KERNEL)

@@ -1,0 +1,7 @@
+"""`python -m elevnav` runs the command line."""
+
+import sys
+
+from elevnav.cli import main
+
+sys.exit(main())

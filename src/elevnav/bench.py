@@ -1,0 +1,222 @@
+"""`elevnav bench`: the world's speed, each figure beside a reference loop driving pyrvo.
+
+Measured, in one process and one thread (OMP_NUM_THREADS=1 for pyrvo's OpenMP loop):
+
+- ORCA agent-steps per second for B = 1, 64, 1024 scenes of 9 agents with the cabin walls,
+  for a standing crowd (the env's usual case) and for agents that all move at random:
+  `compute_velocities` against RVO2 through pyrvo, one simulator per scene, reused, with each
+  agent's position, velocity and preferred velocity set every step.
+- Environment steps per second, single (`ElevatorEntryEnv.step`) and batched
+  (`World.step` on 64 scenes), against a Python step that does the same work per scene: the
+  crowd through pyrvo, then the robot's move, closest approach and reward in Python.
+- Lookahead decisions per second (34 actions, 8 humans, one scene per decision) against the
+  CrowdNav way: that Python step once for every candidate action.
+
+Every figure is the best of `repeats` timed runs after a warm-up.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from elevnav.config import WorldConfig, preset
+from elevnav.orca import OrcaParams, build_obstacles, compute_velocities
+from elevnav.world.dynamics import World
+from elevnav.world.geometry import human_walls
+from elevnav.world.scenarios import random_scenario
+
+__all__ = ["run_bench", "format_bench"]
+
+
+def _best_rate(fn: Callable[[], int], repeats: int, min_time: float) -> float:
+    """Work units per second of `fn` (which returns the units it did), best of `repeats`."""
+    fn()
+    best = 0.0
+    for _ in range(repeats):
+        units = 0
+        t0 = time.perf_counter()
+        while True:
+            units += fn()
+            elapsed = time.perf_counter() - t0
+            if elapsed >= min_time:
+                break
+        best = max(best, units / elapsed)
+    return best
+
+
+def _crowd(cfg: WorldConfig, n_scenes: int, n_humans: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.stack([random_scenario(cfg, n_humans, rng).humans for _ in range(n_scenes)])
+
+
+class _ReferenceStep:
+    """The same step as World.step, written as a CrowdNav-style Python loop over pyrvo."""
+
+    def __init__(self, cfg: WorldConfig, n_scenes: int, n_humans: int):
+        from elevnav.orca_reference import PyrvoScenes
+
+        self.cfg = cfg
+        params = OrcaParams(cfg.time_step, cfg.neighbor_dist, cfg.max_neighbors,
+                            cfg.time_horizon, cfg.time_horizon_obst)
+        self.sims = PyrvoScenes(n_scenes, n_humans, human_walls(cfg), params,
+                                np.full((n_scenes, n_humans), cfg.human_radius + cfg.safety_space / 2),
+                                np.full((n_scenes, n_humans), cfg.human_max_speed))
+
+    def __call__(self, hp, hv, hg, rp, v):
+        cfg = self.cfg
+        dt = cfg.time_step
+        pref = (hg - hp) / dt
+        norm = np.linalg.norm(pref, axis=-1, keepdims=True)
+        pref = np.where(norm > cfg.human_max_speed, pref * cfg.human_max_speed / np.maximum(norm, 1e-12), pref)
+        nv = self.sims.compute_velocities(hp, hv, pref).astype(np.float64)
+        nhp = hp + nv * dt
+        rewards = []
+        for b in range(hp.shape[0]):
+            nrp = rp[b] + v * dt
+            d_t = np.inf
+            for i in range(hp.shape[1]):
+                d0 = hp[b, i] - rp[b]
+                e = (nhp[b, i] - nrp) - d0
+                ee = float(e @ e)
+                s = 0.0 if ee == 0 else min(1.0, max(0.0, -float(d0 @ e) / ee))
+                d_t = min(d_t, float(np.hypot(*(d0 + s * e))) - cfg.human_radius - cfg.robot_radius)
+            if d_t < 0:
+                rewards.append(cfg.reward_collision)
+            elif nrp[1] >= cfg.goal_y:
+                rewards.append(cfg.reward_success)
+            elif d_t < cfg.discomfort_dist:
+                rewards.append(cfg.discomfort_base + d_t * cfg.discomfort_slope)
+            else:
+                rewards.append(cfg.reward_step)
+        return nhp, nv, rewards
+
+
+def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
+              seed: int = 0) -> dict[str, Any]:
+    """Run every benchmark; returns {"machine": ..., "results": [{name, ours, reference,
+    ratio, unit}]} (reference and ratio None when `reference` is False)."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import elevnav.envs.elevator as elevator
+
+    cfg = preset("paper")
+    results: list[dict[str, Any]] = []
+
+    def record(name: str, unit: str, ours: float, ref: float | None) -> None:
+        results.append({"name": name, "unit": unit, "ours": ours, "reference": ref,
+                        "ratio": None if ref is None else ours / ref})
+
+    # ORCA: 9 agents (8 humans and a visible robot) in the cabin.
+    walls = human_walls(cfg)
+    obst = build_obstacles(walls)
+    params = OrcaParams(cfg.time_step, cfg.neighbor_dist, cfg.max_neighbors, cfg.time_horizon,
+                        cfg.time_horizon_obst)
+    rng = np.random.default_rng(seed)
+    n_agents = 9
+    for b in (1, 64, 1024):
+        pos = np.concatenate([_crowd(cfg, b, 8, seed + b), np.tile([[[0.0, -3.0]]], (b, 1, 1))], 1)
+        radii = np.full((b, n_agents), cfg.human_radius + cfg.safety_space / 2)
+        speeds = np.full((b, n_agents), cfg.human_max_speed)
+        # `standing`: the env's usual crowd, humans at rest at their goals and the robot
+        # driving in; `moving`: every agent with a random velocity and preferred velocity.
+        standing = np.zeros(pos.shape)
+        standing[:, -1] = (0.0, 1.0)
+        workloads = {
+            "standing": (standing, standing),
+            "moving": (rng.normal(0.0, 0.3, pos.shape), rng.normal(0.0, 0.5, pos.shape)),
+        }
+        sims = None
+        if reference:
+            from elevnav.orca_reference import PyrvoScenes
+
+            sims = PyrvoScenes(b, n_agents, walls, params, radii, speeds)
+        for label, (vel, pref) in workloads.items():
+            ours = _best_rate(
+                lambda vel=vel, pref=pref: (compute_velocities(
+                    pos, vel, pref, radii, speeds, None, obst, params), b * n_agents)[1],
+                repeats, min_time,
+            )
+            ref = None if sims is None else _best_rate(
+                lambda vel=vel, pref=pref: (sims.compute_velocities(pos, vel, pref),
+                                            b * n_agents)[1],
+                repeats, min_time,
+            )
+            record(f"orca agent-steps/s, B={b}, 9 agents, walls, {label}", "agent-steps/s",
+                   ours, ref)
+
+    # Environment steps.
+    env = elevator.ElevatorEntryEnv(humans=8, beep=True)
+    env.reset(seed=seed)
+    actions = np.random.default_rng(seed).integers(0, 34, 4096)
+    counter = {"k": 0}
+
+    def env_steps() -> int:
+        for _ in range(64):
+            a = int(actions[counter["k"] % 4096])
+            counter["k"] += 1
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset()
+        return 64
+
+    world = World(cfg)
+    batch = 64
+    scs = [random_scenario(cfg, 8, np.random.default_rng(seed + i)) for i in range(batch)]
+    state = world.initial_state(scs, 8, [np.random.default_rng(i) for i in range(batch)])
+    batch_actions = actions[:batch]
+    ours_single = _best_rate(env_steps, repeats, min_time)
+    ours_batch = _best_rate(lambda: (world.step(state, batch_actions), batch)[1], repeats,
+                            min_time)
+    ref_single = ref_batch = ref_look = None
+    hp = state.human_pos
+    hv = state.human_vel
+    hg = state.human_goal
+    rp = state.robot_pos
+    if reference:
+        ref1 = _ReferenceStep(cfg, 1, 8)
+        ref_single = _best_rate(lambda: (ref1(hp[:1], hv[:1], hg[:1], rp[:1], world.moves[4]), 1)[1],
+                                repeats, min_time)
+        refb = _ReferenceStep(cfg, batch, 8)
+        ref_batch = _best_rate(lambda: (refb(hp, hv, hg, rp, world.moves[4]), batch)[1], repeats,
+                               min_time)
+
+        def ref_decision() -> int:
+            for a in range(34):
+                ref1(hp[:1], hv[:1], hg[:1], rp[:1], world.moves[a % 17])
+            return 1
+
+        ref_look = _best_rate(ref_decision, repeats, min_time)
+    record("env steps/s, single env", "steps/s", ours_single, ref_single)
+    record(f"env steps/s, batched B={batch}", "steps/s", ours_batch, ref_batch)
+    one = state.take(slice(0, 1))
+    ours_look = _best_rate(lambda: (world.lookahead(one, 34), 1)[1], repeats, min_time)
+    record("lookahead decisions/s, 34 actions, 8 humans", "decisions/s", ours_look, ref_look)
+    return {
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "threads": "single (numba kernels unthreaded; OMP_NUM_THREADS="
+                       + os.environ.get("OMP_NUM_THREADS", "") + ")",
+            "python": platform.python_version(),
+        },
+        "seed": seed,
+        "results": results,
+    }
+
+
+def format_bench(report: dict[str, Any]) -> str:
+    """The bench report as an aligned text table."""
+    lines = [f"machine: {report['machine']['platform']}, {report['machine']['cpus']} cpus, "
+             f"{report['machine']['threads']}, seed {report['seed']}"]
+    lines.append(f"{'benchmark':58s} {'elevnav':>14s} {'pyrvo loop':>14s} {'ratio':>8s}")
+    for r in report["results"]:
+        ref = "-" if r["reference"] is None else f"{r['reference']:14,.0f}"
+        ratio = "-" if r["ratio"] is None else f"{r['ratio']:7.1f}x"
+        lines.append(f"{r['name']:58s} {r['ours']:14,.0f} {ref:>14s} {ratio:>8s}")
+    return "\n".join(lines)

@@ -1,0 +1,53 @@
+"""The `elevnav` command line (also `python -m elevnav`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from elevnav.bench import format_bench, run_bench
+
+    report = run_bench(repeats=args.repeats, min_time=args.min_time,
+                       reference=not args.no_reference, seed=args.seed)
+    print(format_bench(report))
+    if args.json:
+        from elevnav.io import write_text_atomic
+
+        write_text_atomic(Path(args.json), json.dumps(report, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog="elevnav", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    bench = sub.add_parser("bench", help="measure ORCA, env and lookahead speed against pyrvo")
+    bench.add_argument("--json", metavar="OUT", help="also write the figures as JSON")
+    bench.add_argument("--repeats", type=int, default=3, help="timed runs per figure (best kept)")
+    bench.add_argument("--min-time", type=float, default=0.3, help="seconds per timed run")
+    bench.add_argument("--seed", type=int, default=0, help="seed of the benchmark scenes")
+    bench.add_argument("--no-reference", action="store_true",
+                       help="skip the pyrvo reference loops (pyrvo not installed)")
+    bench.set_defaults(run=_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (ValueError, ImportError, OSError) as err:
+        print(f"elevnav {args.command}: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

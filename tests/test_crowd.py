@@ -1,0 +1,91 @@
+"""Humans' response to the beep: geometry, models, compliance and delay."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from elevnav.world.crowd import RESPONSES, register_response
+
+UP, STAY, BEEP = 4, 16, 17
+
+
+def _steps(world, state, action, n):
+    for _ in range(n):
+        state, _ = world.step(state, np.array([action]))
+    return state
+
+
+def test_human_ahead_moves_sideways_and_one_outside_the_corridor_stays(make_state):
+    # Robot at (0, -1) heading +y; human 0 straight ahead, human 1 beside the corridor.
+    world, state = make_state(humans=[[0.3, 1.6], [-3.0, 4.0]], robot=[0.0, -1.0])
+    after = _steps(world, state, UP + BEEP, 1)
+    # Goal: perpendicular to the heading (x only), just clear of the corridor.
+    goal = after.human_goal[0, 0]
+    assert goal[1] == pytest.approx(1.6, abs=1e-12)
+    assert goal[0] == pytest.approx(1.0 + 1.0 + 0.2, abs=1e-12)
+    moved = after.human_pos[0, 0] - state.human_pos[0, 0]
+    assert moved[0] > 0.1 and moved[1] == 0.0
+    np.testing.assert_array_equal(after.human_pos[0, 1], [-3.0, 4.0])
+    np.testing.assert_array_equal(after.human_goal[0, 1], [-3.0, 4.0])
+    # It keeps the new goal: later steps without a beep carry on toward it.
+    # (ORCA's 5 s obstacle horizon slows it as it nears the side wall.)
+    later = _steps(world, after, STAY, 30)
+    assert later.human_pos[0, 0, 0] == pytest.approx(2.2, abs=1e-2)
+
+
+def test_sideways_is_perpendicular_to_a_diagonal_heading(make_state):
+    world, state = make_state(humans=[[0.0, 3.5]], robot=[-1.5, 0.0], cabin_depth=12.0)
+    move = 3  # heading 3 pi / 8
+    after = _steps(world, state, move + BEEP, 1)
+    u = np.array([np.cos(3 * np.pi / 8), np.sin(3 * np.pi / 8)])
+    shift = after.human_goal[0, 0] - state.human_pos[0, 0]
+    assert abs(shift @ u) < 1e-12 and np.linalg.norm(shift) > 0
+
+
+def test_no_beep_no_motion(make_state):
+    world, state = make_state(humans=[[0.3, 1.6]], robot=[0.0, -1.0])
+    after = _steps(world, state, UP, 5)
+    np.testing.assert_array_equal(after.human_pos[0, 0], [0.3, 1.6])
+
+
+def test_out_of_hearing_range(make_state):
+    world, state = make_state(humans=[[0.0, 6.0]], robot=[0.0, -1.0])
+    after = _steps(world, state, STAY + BEEP, 1)
+    np.testing.assert_array_equal(after.human_goal[0, 0], [0.0, 6.0])
+
+
+def test_radial_pushes_away(make_state):
+    world, state = make_state(humans=[[1.0, 1.5]], robot=[0.0, -1.0], response="radial")
+    after = _steps(world, state, STAY + BEEP, 1)
+    away = np.array([1.0, 2.5]) / np.hypot(1.0, 2.5)
+    np.testing.assert_allclose(after.human_vel[0, 0], away, atol=1e-6)
+    later = _steps(world, after, STAY, 5)  # it stays where it was pushed
+    np.testing.assert_allclose(later.human_pos[0, 0], after.human_pos[0, 0], atol=1e-6)
+
+
+def test_none_model_ignores_beeps(make_state):
+    world, state = make_state(humans=[[0.3, 1.6]], robot=[0.0, -1.0], response="none")
+    after = _steps(world, state, UP + BEEP, 3)
+    np.testing.assert_array_equal(after.human_pos[0, 0], [0.3, 1.6])
+
+
+def test_compliance_zero_ignores_beeps(make_state):
+    world, state = make_state(humans=[[0.3, 1.6]], robot=[0.0, -1.0], compliance=0.0)
+    after = _steps(world, state, UP + BEEP, 3)
+    np.testing.assert_array_equal(after.human_pos[0, 0], [0.3, 1.6])
+
+
+def test_reaction_delay(make_state):
+    world, state = make_state(humans=[[0.3, 1.6]], robot=[0.0, -1.0], reaction_delay=0.5)
+    s1 = _steps(world, state, STAY + BEEP, 1)
+    s2 = _steps(world, s1, STAY, 1)
+    np.testing.assert_array_equal(s2.human_pos[0, 0], [0.3, 1.6])  # still waiting at t = 0.25
+    s3 = _steps(world, s2, STAY, 1)  # reacts at t = 0.5
+    assert s3.human_pos[0, 0, 0] > 0.3
+
+
+def test_registry_refuses_duplicates():
+    assert {"none", "lateral", "radial"} <= set(RESPONSES)
+    with pytest.raises(ValueError, match="already registered"):
+        register_response("lateral", 99, "again")

@@ -1,0 +1,102 @@
+"""Every row of the reward table (SPEC.md section 1) with exact values."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from elevnav.world.dynamics import EVENTS, TERMS
+
+UP = 4  # move k = 4 heads straight into the cabin (+y)
+STAY = 16
+BEEP = 17
+
+
+def _run(world, state, actions):
+    rewards, outs = [], []
+    for a in actions:
+        state, out = world.step(state, np.array([a]))
+        rewards.append(out.reward[0])
+        outs.append(out)
+    return state, rewards, outs
+
+
+def test_empty_cabin_straight_in(make_state):
+    world, state = make_state()
+    state, rewards, outs = _run(world, state, [UP] * 16)
+    assert state.robot_pos[0, 1] == 1.0
+    assert state.step[0] * world.cfg.time_step == 4.0
+    assert rewards[:15] == [-0.01] * 15
+    assert rewards[15] == 10.75
+    assert [EVENTS[o.event[0]] for o in outs] == ["running"] * 15 + ["success"]
+
+
+def test_success_reward_depends_on_time(make_state):
+    world, state = make_state()
+    state, rewards, _ = _run(world, state, [STAY] * 4 + [UP] * 16)
+    assert rewards[-1] == 10 + (9.0 - 5.0) * 0.15
+
+
+def test_collision_with_a_human(make_state):
+    world, state = make_state(humans=[[0.0, 2.2]], robot=[0.0, 0.0])
+    _, rewards, outs = _run(world, state, [UP])
+    assert EVENTS[outs[0].event[0]] == "collision"
+    assert rewards == [-0.25]
+    assert outs[0].d_t[0] == pytest.approx(-0.05, abs=1e-12)
+
+
+def test_collision_is_checked_during_the_step(make_state):
+    # The robot passes the human sideways: the closest approach lies inside the step.
+    world, state = make_state(humans=[[0.0, 3.0]], robot=[-2.0, 0.95], time_step=4.0,
+                              time_limit=36.0)
+    state, out = world.step(state, np.array([0]))  # heading 0: +x, 4 units in one step
+    assert out.d_t[0] == pytest.approx(3.0 - 0.95 - 2.0, abs=1e-12)
+    assert EVENTS[out.event[0]] == "running"
+
+
+def test_collision_with_a_wall(make_state):
+    world, state = make_state(robot=[3.0, -1.0], door_width=4.0)
+    _, rewards, outs = _run(world, state, [UP])
+    assert EVENTS[outs[0].event[0]] == "collision"
+    assert rewards == [-0.25]
+
+
+def test_timeout_after_36_steps(make_state):
+    world, state = make_state()
+    _, rewards, outs = _run(world, state, [STAY] * 36)
+    assert rewards == [0.0] * 35 + [-2.0]
+    assert EVENTS[outs[-1].event[0]] == "timeout"
+    assert all(EVENTS[o.event[0]] == "running" for o in outs[:-1])
+
+
+def test_stay_is_free_and_beeping_costs(make_state):
+    world, state = make_state()
+    _, rewards, outs = _run(world, state, [STAY, STAY + BEEP, UP + BEEP])
+    assert rewards == [0.0, -0.1, -0.01 + -0.1]
+    assert [bool(o.beeped[0]) for o in outs] == [False, True, True]
+    terms = dict(zip(TERMS, outs[2].terms[0]))
+    assert terms["step"] == -0.01 and terms["beep"] == -0.1
+
+
+def test_discomfort(make_state):
+    world, state = make_state(humans=[[0.0, 2.4]], robot=[0.0, 0.0])
+    _, rewards, outs = _run(world, state, [UP])
+    d_t = outs[0].d_t[0]
+    assert d_t == pytest.approx(0.15, abs=1e-12)
+    assert rewards == [-0.1 + d_t / 2]
+    assert dict(zip(TERMS, outs[0].terms[0]))["discomfort"] == rewards[0]
+
+
+def test_stay_beats_discomfort(make_state):
+    world, state = make_state(humans=[[0.0, 2.1]], robot=[0.0, 0.0])
+    _, rewards, _ = _run(world, state, [STAY])
+    assert rewards == [0.0]
+
+
+def test_discount_per_step():
+    from elevnav.config import preset
+
+    cfg = preset("paper")
+    assert cfg.discount == 0.9 ** 0.25
+    # Table II's check: a success at 4.64 s is worth about 6.70 at the start.
+    assert 0.9 ** 4.64 * (10 + (9 - 4.64) * 0.15) == pytest.approx(6.70, abs=0.2)
