@@ -64,16 +64,17 @@ class _ReferenceStep:
         self.cfg = cfg
         params = OrcaParams(cfg.time_step, cfg.neighbor_dist, cfg.max_neighbors,
                             cfg.time_horizon, cfg.time_horizon_obst)
-        self.sims = PyrvoScenes(n_scenes, n_humans, human_walls(cfg), params,
-                                np.full((n_scenes, n_humans), cfg.human_radius + cfg.safety_space / 2),
-                                np.full((n_scenes, n_humans), cfg.human_max_speed))
+        radii = np.full((n_scenes, n_humans), cfg.human_radius + cfg.safety_space / 2)
+        speeds = np.full((n_scenes, n_humans), cfg.human_max_speed)
+        self.sims = PyrvoScenes(n_scenes, n_humans, human_walls(cfg), params, radii, speeds)
 
     def __call__(self, hp, hv, hg, rp, v):
         cfg = self.cfg
         dt = cfg.time_step
         pref = (hg - hp) / dt
         norm = np.linalg.norm(pref, axis=-1, keepdims=True)
-        pref = np.where(norm > cfg.human_max_speed, pref * cfg.human_max_speed / np.maximum(norm, 1e-12), pref)
+        scale = cfg.human_max_speed / np.maximum(norm, 1e-12)
+        pref = np.where(norm > cfg.human_max_speed, pref * scale, pref)
         nv = self.sims.compute_velocities(hp, hv, pref).astype(np.float64)
         nhp = hp + nv * dt
         rewards = []
@@ -85,7 +86,8 @@ class _ReferenceStep:
                 e = (nhp[b, i] - nrp) - d0
                 ee = float(e @ e)
                 s = 0.0 if ee == 0 else min(1.0, max(0.0, -float(d0 @ e) / ee))
-                d_t = min(d_t, float(np.hypot(*(d0 + s * e))) - cfg.human_radius - cfg.robot_radius)
+                gap = float(np.hypot(*(d0 + s * e))) - cfg.human_radius - cfg.robot_radius
+                d_t = min(d_t, gap)
             if d_t < 0:
                 rewards.append(cfg.reward_collision)
             elif nrp[1] >= cfg.goal_y:
@@ -136,16 +138,16 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
 
             sims = PyrvoScenes(b, n_agents, walls, params, radii, speeds)
         for label, (vel, pref) in workloads.items():
-            ours = _best_rate(
-                lambda vel=vel, pref=pref: (compute_velocities(
-                    pos, vel, pref, radii, speeds, None, obst, params), b * n_agents)[1],
-                repeats, min_time,
-            )
-            ref = None if sims is None else _best_rate(
-                lambda vel=vel, pref=pref: (sims.compute_velocities(pos, vel, pref),
-                                            b * n_agents)[1],
-                repeats, min_time,
-            )
+            def ours_run(pos=pos, vel=vel, pref=pref, radii=radii, speeds=speeds, b=b) -> int:
+                compute_velocities(pos, vel, pref, radii, speeds, None, obst, params)
+                return b * n_agents
+
+            def ref_run(sims=sims, pos=pos, vel=vel, pref=pref, b=b) -> int:
+                sims.compute_velocities(pos, vel, pref)
+                return b * n_agents
+
+            ours = _best_rate(ours_run, repeats, min_time)
+            ref = None if sims is None else _best_rate(ref_run, repeats, min_time)
             record(f"orca agent-steps/s, B={b}, 9 agents, walls, {label}", "agent-steps/s",
                    ours, ref)
 
@@ -179,8 +181,9 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
     rp = state.robot_pos
     if reference:
         ref1 = _ReferenceStep(cfg, 1, 8)
-        ref_single = _best_rate(lambda: (ref1(hp[:1], hv[:1], hg[:1], rp[:1], world.moves[4]), 1)[1],
-                                repeats, min_time)
+        ref_single = _best_rate(
+            lambda: (ref1(hp[:1], hv[:1], hg[:1], rp[:1], world.moves[4]), 1)[1], repeats, min_time
+        )
         refb = _ReferenceStep(cfg, batch, 8)
         ref_batch = _best_rate(lambda: (refb(hp, hv, hg, rp, world.moves[4]), batch)[1], repeats,
                                min_time)

@@ -150,7 +150,8 @@ def _build_obstacles_cached(raw: bytes, m: int) -> ObstacleSet:
             elif j1 <= EPS and j2 <= EPS:
                 right_edges.append(ej)
             else:
-                t = F32(_f32_det(p2 - p1, point[ej] - p1) / _f32_det(p2 - p1, point[ej] - point[ej2]))
+                num = _f32_det(p2 - p1, point[ej] - p1)
+                t = F32(num / _f32_det(p2 - p1, point[ej] - point[ej2]))
                 split = point[ej] + t * (point[ej2] - point[ej])
                 new = len(point)
                 point.append(split.astype(F32))
@@ -393,14 +394,10 @@ def _obstacle_lines(
         covered = False
         for j in range(n):
             if (
-                _det(inv_th_obst * r1x - lines[j, 0], inv_th_obst * r1y - lines[j, 1], lines[j, 2], lines[j, 3])
-                - inv_th_obst * radius
-                >= -EPS
-                and _det(
-                    inv_th_obst * r2x - lines[j, 0], inv_th_obst * r2y - lines[j, 1], lines[j, 2], lines[j, 3]
-                )
-                - inv_th_obst * radius
-                >= -EPS
+                _det(inv_th_obst * r1x - lines[j, 0], inv_th_obst * r1y - lines[j, 1],
+                     lines[j, 2], lines[j, 3]) - inv_th_obst * radius >= -EPS
+                and _det(inv_th_obst * r2x - lines[j, 0], inv_th_obst * r2y - lines[j, 1],
+                         lines[j, 2], lines[j, 3]) - inv_th_obst * radius >= -EPS
             ):
                 covered = True
                 break
@@ -712,7 +709,9 @@ def solve_scene(
             lines[n, 2] = dx
             lines[n, 3] = dy
             n += 1
-        fail = _lp2(lines, n, max_speed, np.float32(pref[i, 0]), np.float32(pref[i, 1]), False, result)
+        opt_x = np.float32(pref[i, 0])
+        opt_y = np.float32(pref[i, 1])
+        fail = _lp2(lines, n, max_speed, opt_x, opt_y, False, result)
         if fail < n:
             _lp3(lines, n, n_obst, fail, max_speed, result, proj)
         out[i, 0] = result[0]
@@ -734,7 +733,7 @@ def _solve_scenes(
 
 
 @nb.njit(cache=True)
-def workspace(n_agents: int, obst: ObstacleSet, max_neighbors: int) -> tuple[np.ndarray, np.ndarray]:
+def workspace(n_agents: int, obst: ObstacleSet, max_neighbors: int) -> tuple[np.ndarray, ...]:
     """Scratch buffers (float32, int64) for `_solve_scenes` with these sizes."""
     n_edges = obst.point.shape[0]
     max_lines = n_edges + max_neighbors
@@ -751,7 +750,7 @@ def compute_velocities(
     max_speeds: np.ndarray,
     mask: np.ndarray | None,
     walls: np.ndarray | ObstacleSet | None,
-    params: OrcaParams = OrcaParams(),
+    params: OrcaParams | None = None,
 ) -> np.ndarray:
     """New velocities (B, N, 2) float32 that RVO2 gives B scenes of N agents in one step.
 
@@ -760,6 +759,7 @@ def compute_velocities(
     segments (or a prebuilt `ObstacleSet`) shared by all scenes. Inputs are rounded to float32
     as pyrvo rounds them.
     """
+    params = OrcaParams() if params is None else params
     positions = np.asarray(positions)
     if positions.ndim != 3 or positions.shape[2] != 2:
         raise ValueError(f"positions must have shape (B, N, 2), got {positions.shape}")

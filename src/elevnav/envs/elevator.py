@@ -128,8 +128,8 @@ class ElevatorEntryEnv(gym.Env):
 
     | key | shape | content |
     |---|---|---|
-    | `robot` | (7,) float32 | d_g = abs(p_y - goal_y), v_x, v_y, v_pref, r, x offset from the door centre, door half-width |
-    | `humans` | (n_max, 7) float32 | per human: p_x, p_y (relative), v_x, v_y, r_i, d_i (centre distance), r_i + r; zero rows for absent humans |
+    | `robot` | (7,) f32 | d_g = abs(p_y - goal_y), v_x, v_y, v_pref, r, x offset, door half-width |
+    | `humans` | (n_max, 7) f32 | p_x, p_y (relative), v_x, v_y, r_i, d_i, r_i + r (zeros: absent) |
     | `mask` | (n_max,) int8 | 1 where a human is present |
 
     ## Rewards (checked top to bottom; SPEC.md section 1)
@@ -226,7 +226,9 @@ class ElevatorEntryEnv(gym.Env):
         if self._renderer is None:
             self._renderer = FrameRenderer(self.cfg, interactive=self.render_mode == "human")
         frame = self._renderer.draw(
-            self.state.take(slice(0, 1)), np.array(self._trail), np.array(self._beeps).reshape(-1, 2)
+            self.state.take(slice(0, 1)),
+            np.array(self._trail),
+            np.array(self._beeps).reshape(-1, 2),
         )
         return frame if self.render_mode == "rgb_array" else None
 
@@ -315,7 +317,7 @@ class ElevatorEntryVectorEnv(VectorEnv):
         if seed is not None or not self._rngs:
             super().reset(seed=seeds[0])
             self._rngs = [
-                seeding.np_random(int(s) if s is not None else int(self.np_random.integers(2**62)))[0]
+                seeding.np_random(int(self.np_random.integers(2**62)) if s is None else int(s))[0]
                 for s in seeds
             ]
         mask = (options or {}).get("reset_mask")

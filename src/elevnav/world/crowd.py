@@ -19,7 +19,6 @@ For every model, each human decides once per episode whether it heeds beeps (pro
 
 from __future__ import annotations
 
-
 import numba as nb
 import numpy as np
 

@@ -230,7 +230,7 @@ def _segment_segment(p0x, p0y, p1x, p1y, ax, ay, bx, by):
     d2 = (bx - ax) * (p1y - ay) - (by - ay) * (p1x - ax)
     d3 = (p1x - p0x) * (ay - p0y) - (p1y - p0y) * (ax - p0x)
     d4 = (p1x - p0x) * (by - p0y) - (p1y - p0y) * (bx - p0x)
-    if ((d1 > 0 and d2 < 0) or (d1 < 0 and d2 > 0)) and ((d3 > 0 and d4 < 0) or (d3 < 0 and d4 > 0)):
+    if d1 * d2 < 0 and d3 * d4 < 0:
         return 0.0
     return min(
         min(_point_segment(p0x, p0y, ax, ay, bx, by), _point_segment(p1x, p1y, ax, ay, bx, by)),

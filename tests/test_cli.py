@@ -1,0 +1,32 @@
+"""The command line, end to end in a subprocess."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+@pytest.mark.slow
+def test_bench_prints_and_writes_json(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "elevnav", "bench", "--repeats", "1", "--min-time", "0.02",
+         "--json", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "lookahead decisions/s" in proc.stdout
+    report = json.loads(out.read_text())
+    names = [r["name"] for r in report["results"]]
+    assert any("B=1024" in n for n in names) and any("single env" in n for n in names)
+    for r in report["results"]:
+        assert r["ours"] > 0 and r["reference"] > 0
+
+
+def test_bad_command_exits_nonzero():
+    proc = subprocess.run([sys.executable, "-m", "elevnav", "fly"], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode != 0 and "invalid choice" in proc.stderr

@@ -1,0 +1,66 @@
+"""Typed configs: presets, overrides and named errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset, to_dict
+from elevnav.world.scenarios import load_scenarios, random_scenario
+
+
+def test_presets_are_valid_and_placeable():
+    for name, n in (("paper", 8), ("metric", 4)):
+        cfg = preset(name)
+        for placement in ("uniform", "door"):
+            sc = random_scenario(preset(name, placement=placement), n, np.random.default_rng(0))
+            assert sc.humans.shape == (n, 2)
+        assert from_dict(WorldConfig, to_dict(cfg)) == cfg
+
+
+def test_door_placement_puts_half_by_the_door():
+    cfg = preset("paper", placement="door")
+    sc = random_scenario(cfg, 8, np.random.default_rng(1))
+    assert np.all(sc.humans[:4, 1] <= cfg.door_zone)
+
+
+def test_overrides():
+    cfg = override(preset("paper"), ["door_width=4", "placement=door", "robot_start=[1, -3]"])
+    assert cfg.door_width == 4.0 and cfg.placement == "door" and cfg.robot_start == (1.0, -3.0)
+
+
+@pytest.mark.parametrize(
+    "items, message",
+    [
+        (["nope=1"], "unknown key 'nope'"),
+        (["door_width=wide"], "door_width = 'wide' is not a valid float"),
+        (["max_neighbors=2.5"], "max_neighbors = 2.5 is not a valid int"),
+        (["robot_visible=1"], "robot_visible = 1 is not a valid bool"),
+        (["compliance=2"], "compliance = 2.0 must be in"),
+        (["response=shout"], "response = 'shout' must be one of"),
+        (["robot_start=[0, 5]"], "robot_start"),
+        (["time_limit=9.1"], "whole number of time steps"),
+        (["door_width"], "key=value"),
+    ],
+)
+def test_bad_overrides_are_named(items, message):
+    with pytest.raises(ConfigError, match=message):
+        override(preset("paper"), items)
+
+
+def test_unknown_preset():
+    with pytest.raises(ConfigError, match="unknown preset 'big'"):
+        preset("big")
+
+
+def test_scenario_files(tmp_path):
+    cfg = preset("paper")
+    path = tmp_path / "cases.json"
+    path.write_text('[{"humans": [[0, 3]]}, {"preset": "paper", "humans": [], "robot": [1, -2]}]')
+    scs = load_scenarios(path, cfg, "paper")
+    assert len(scs) == 2 and scs[1].robot.tolist() == [1.0, -2.0]
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_scenarios(path, cfg)
+    with pytest.raises(ValueError, match="cannot read"):
+        load_scenarios(tmp_path / "missing.json", cfg)
