@@ -18,7 +18,14 @@ import numpy as np
 from elevnav.config import WorldConfig
 from elevnav.orca import ObstacleSet, build_obstacles, solve_scene, workspace
 from elevnav.world.crowd import RADIAL, beep_response, response_code
-from elevnav.world.geometry import N_MOVES, STAY, action_velocities, human_walls, robot_walls
+from elevnav.world.geometry import (
+    N_MOVES,
+    STAY,
+    action_velocities,
+    human_walls,
+    robot_walls,
+    segment_distance,
+)
 from elevnav.world.scenarios import Scenario
 
 __all__ = [
@@ -212,33 +219,6 @@ def _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv):
 
 
 @nb.njit(**_KERNEL)
-def _point_segment(px, py, ax, ay, bx, by):
-    sx = bx - ax
-    sy = by - ay
-    den = sx * sx + sy * sy
-    t = 0.0 if den == 0.0 else ((px - ax) * sx + (py - ay) * sy) / den
-    t = min(1.0, max(0.0, t))
-    dx = px - (ax + t * sx)
-    dy = py - (ay + t * sy)
-    return np.sqrt(dx * dx + dy * dy)
-
-
-@nb.njit(**_KERNEL)
-def _segment_segment(p0x, p0y, p1x, p1y, ax, ay, bx, by):
-    """Distance between segments p0p1 and ab (0 if they cross)."""
-    d1 = (bx - ax) * (p0y - ay) - (by - ay) * (p0x - ax)
-    d2 = (bx - ax) * (p1y - ay) - (by - ay) * (p1x - ax)
-    d3 = (p1x - p0x) * (ay - p0y) - (p1y - p0y) * (ax - p0x)
-    d4 = (p1x - p0x) * (by - p0y) - (p1y - p0y) * (bx - p0x)
-    if d1 * d2 < 0 and d3 * d4 < 0:
-        return 0.0
-    return min(
-        min(_point_segment(p0x, p0y, ax, ay, bx, by), _point_segment(p1x, p1y, ax, ay, bx, by)),
-        min(_point_segment(ax, ay, p0x, p0y, p1x, p1y), _point_segment(bx, by, p0x, p0y, p1x, p1y)),
-    )
-
-
-@nb.njit(**_KERNEL)
 def _robot_outcome(k, rp, vx, vy, move, beep, hp0, hp1, hr, hm, P, rwalls, out_rp, out_rv, terms):
     """The robot's move, the step's event and reward terms; returns (reward, event, d_t)."""
     dt = P[DT]
@@ -266,7 +246,7 @@ def _robot_outcome(k, rp, vx, vy, move, beep, hp0, hp1, hr, hm, P, rwalls, out_r
         d_t = min(d_t, gap)
     hit_wall = False
     for w in range(rwalls.shape[0]):
-        if _segment_segment(rp[0], rp[1], nx, ny, rwalls[w, 0, 0], rwalls[w, 0, 1],
+        if segment_distance(rp[0], rp[1], nx, ny, rwalls[w, 0, 0], rwalls[w, 0, 1],
                             rwalls[w, 1, 0], rwalls[w, 1, 1]) < r:
             hit_wall = True
     for j in range(terms.shape[0]):

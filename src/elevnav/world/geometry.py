@@ -18,6 +18,7 @@ __all__ = [
     "robot_walls",
     "robot_position_problem",
     "point_segment_distance",
+    "segment_distance",
 ]
 
 N_MOVES = 17
@@ -70,7 +71,7 @@ def robot_walls(cfg: WorldConfig) -> np.ndarray:
     return np.array(walls, dtype=np.float64)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
 def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
                            by: float) -> float:
     """Distance from point p to segment ab."""
@@ -82,6 +83,24 @@ def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float
     dx = px - (ax + t * sx)
     dy = py - (ay + t * sy)
     return np.sqrt(dx * dx + dy * dy)
+
+
+@nb.njit(cache=True, error_model="numpy", _nrt=False)
+def segment_distance(p0x: float, p0y: float, p1x: float, p1y: float, ax: float, ay: float,
+                     bx: float, by: float) -> float:
+    """Distance between segments p0p1 and ab (0 if they cross)."""
+    d1 = (bx - ax) * (p0y - ay) - (by - ay) * (p0x - ax)
+    d2 = (bx - ax) * (p1y - ay) - (by - ay) * (p1x - ax)
+    d3 = (p1x - p0x) * (ay - p0y) - (p1y - p0y) * (ax - p0x)
+    d4 = (p1x - p0x) * (by - p0y) - (p1y - p0y) * (bx - p0x)
+    if d1 * d2 < 0 and d3 * d4 < 0:
+        return 0.0
+    return min(
+        min(point_segment_distance(p0x, p0y, ax, ay, bx, by),
+            point_segment_distance(p1x, p1y, ax, ay, bx, by)),
+        min(point_segment_distance(ax, ay, p0x, p0y, p1x, p1y),
+            point_segment_distance(bx, by, p0x, p0y, p1x, p1y)),
+    )
 
 
 def robot_position_problem(cfg: WorldConfig, pos: tuple[float, float]) -> str | None:
