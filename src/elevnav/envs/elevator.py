@@ -12,9 +12,22 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from elevnav.config import ConfigError, WorldConfig, preset, replace
-from elevnav.world.dynamics import EVENTS, TERMS, Observation, World, WorldState
+from elevnav.world.dynamics import (
+    EVENTS,
+    TERMS,
+    Observation,
+    World,
+    WorldState,
+    episode_end,
+)
 from elevnav.world.geometry import N_MOVES
-from elevnav.world.scenarios import Scenario, ScenarioError, parse_scenario, random_scenario
+from elevnav.world.scenarios import (
+    Scenario,
+    ScenarioError,
+    parse_scenario,
+    random_scenario,
+    validate_scenario,
+)
 
 __all__ = ["ElevatorEntryEnv", "ElevatorEntryVectorEnv", "make_world_config"]
 
@@ -82,8 +95,6 @@ class _Episodes:
         sc = options.get("scenario")
         if sc is not None:
             if isinstance(sc, Scenario):
-                from elevnav.world.scenarios import validate_scenario
-
                 validate_scenario(sc, self.cfg, self.preset)
             else:
                 sc = parse_scenario(sc, self.cfg, self.preset)
@@ -99,14 +110,6 @@ class _Episodes:
         elif not (isinstance(n, (int, np.integer)) and 0 <= n <= self.n_max):
             raise ValueError(f"options['humans'] = {n!r} must be an int in [0, {self.n_max}]")
         return random_scenario(self.cfg, int(n), rng)
-
-    def info(self, out, index) -> dict[str, Any]:
-        return {
-            "event": EVENTS[int(out.event[index])],
-            "reward_terms": {name: float(out.terms[index, j]) for j, name in enumerate(TERMS)},
-            "d_t": float(out.d_t[index]),
-            "beeped": bool(out.beeped[index]),
-        }
 
 
 class ElevatorEntryEnv(gym.Env):
@@ -208,12 +211,16 @@ class ElevatorEntryEnv(gym.Env):
         if out.beeped[0]:
             self._beeps.append(before)
         self._trail.append(self.state.robot_pos[0].copy())
-        event = int(out.event[0])
-        terminated = EVENTS[event] in ("success", "collision")
-        truncated = EVENTS[event] == "timeout"
+        terminated, truncated = episode_end(out.event[0])
         if self.render_mode == "human":
             self.render()
-        return self._obs(), float(out.reward[0]), terminated, truncated, self._ep.info(out, 0)
+        info = {
+            "event": EVENTS[int(out.event[0])],
+            "reward_terms": {name: float(out.terms[0, j]) for j, name in enumerate(TERMS)},
+            "d_t": float(out.d_t[0]),
+            "beeped": bool(out.beeped[0]),
+        }
+        return self._obs(), float(out.reward[0]), bool(terminated), bool(truncated), info
 
     def render(self):
         if self.render_mode is None:
@@ -342,8 +349,7 @@ class ElevatorEntryVectorEnv(VectorEnv):
         if done_before.size:
             self._start(done_before, None)
         event = out.event
-        terminated = (event == 1) | (event == 2)
-        truncated = event == 3
+        terminated, truncated = episode_end(event)
         reward = out.reward.copy()
         reward[done_before] = 0.0
         terminated[done_before] = False

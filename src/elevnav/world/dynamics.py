@@ -38,6 +38,7 @@ __all__ = [
     "StepOutcome",
     "Observation",
     "Lookahead",
+    "episode_end",
 ]
 
 RUNNING, SUCCESS, COLLISION, TIMEOUT = 0, 1, 2, 3
@@ -47,6 +48,14 @@ TERMS = ("collision", "timeout", "success", "stay", "discomfort", "step", "beep"
 """Reward terms by column of `StepOutcome.terms`; the reward is their sum."""
 ROBOT_FEATURES = ("d_g", "v_x", "v_y", "v_pref", "r", "offset_x", "door_half_width")
 HUMAN_FEATURES = ("p_x", "p_y", "v_x", "v_y", "r_i", "d_i", "r_i + r")
+
+
+
+def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gymnasium's (terminated, truncated) of event codes: success or collision; timeout."""
+    event = np.asarray(event)
+    return (event == SUCCESS) | (event == COLLISION), event == TIMEOUT
+
 
 # Indices into the parameter vector the compiled code reads.
 (DT, T_LIMIT, GOAL_Y, ROBOT_R, V_PREF, H_SPEED, ORCA_PAD, HEARING, CLEARANCE, DELAY, R_COLL,
