@@ -20,7 +20,6 @@ from elevnav.orca import ObstacleSet, build_obstacles, solve_scene, workspace
 from elevnav.world.crowd import RADIAL, beep_response, response_code
 from elevnav.world.geometry import (
     N_MOVES,
-    STAY,
     action_velocities,
     human_walls,
     robot_walls,
@@ -228,7 +227,7 @@ def _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv):
 
 
 @nb.njit(**_KERNEL)
-def _robot_outcome(k, rp, vx, vy, move, beep, hp0, hp1, hr, hm, P, rwalls, out_rp, out_rv, terms):
+def _robot_outcome(k, rp, vx, vy, beep, hp0, hp1, hr, hm, P, rwalls, out_rp, out_rv, terms):
     """The robot's move, the step's event and reward terms; returns (reward, event, d_t)."""
     dt = P[DT]
     r = P[ROBOT_R]
@@ -270,7 +269,7 @@ def _robot_outcome(k, rp, vx, vy, move, beep, hp0, hp1, hr, hm, P, rwalls, out_r
     elif ny >= P[GOAL_Y]:
         event = SUCCESS
         terms[2] = P[R_SUCC] + (P[T_LIMIT] - t_next) * P[R_SUCC_T]
-    elif move == STAY:
+    elif vx == 0.0 and vy == 0.0:  # stay
         event = RUNNING
         terms[3] = 0.0
     elif d_t < P[DISC_D]:
@@ -289,18 +288,16 @@ def _robot_outcome(k, rp, vx, vy, move, beep, hp0, hp1, hr, hm, P, rwalls, out_r
 
 @nb.njit(**_KERNEL)
 def _step_scenes(
-    rp, rv, steps, hp, hv, hg, hr, hm, pend, react, comp, actions, moves, P, rwalls,
+    rp, rv, steps, hp, hv, hg, hr, hm, pend, react, comp, vel, beeps, P, rwalls,
     opoint, odir, onext, oprev, oconvex, node_edge, node_left, node_right,
     o_rp, o_rv, o_steps, o_hp, o_hv, o_hg, o_hr, o_hm, o_pend, o_react, o_comp,
     reward, event, terms, d_t, beeped,
     apos, avel, apref, arad, amax, amask, anew, push, target, bounds, fbuf, ibuf,
 ):
-    for b in range(actions.shape[0]):
-        a = actions[b]
-        move = a % 17
-        beep = a >= 17
-        vx = moves[move, 0]
-        vy = moves[move, 1]
+    for b in range(vel.shape[0]):
+        beep = beeps[b]
+        vx = vel[b, 0]
+        vy = vel[b, 1]
         _crowd_step(
             steps[b], hp[b], hv[b], hg[b], hr[b], hm[b], pend[b], react[b], comp[b], rp[b], vx,
             vy, beep, P, opoint, odir, onext, oprev, oconvex, node_edge, node_left, node_right,
@@ -308,7 +305,7 @@ def _step_scenes(
             amask, anew, push, target, bounds, fbuf, ibuf,
         )
         reward[b], event[b], d_t[b] = _robot_outcome(
-            steps[b], rp[b], vx, vy, move, beep, hp[b], o_hp[b], hr[b], hm[b], P, rwalls,
+            steps[b], rp[b], vx, vy, beep, hp[b], o_hp[b], hr[b], hm[b], P, rwalls,
             o_rp[b], o_rv[b], terms[b],
         )
         beeped[b] = beep
@@ -383,7 +380,7 @@ def _lookahead_scenes(
                     anew, push, target, bounds, fbuf, ibuf,
                 )
             reward[b, a], event[b, a], d_t[b, a] = _robot_outcome(
-                steps[b], rp[b], vx, vy, move, beep, hp[b], n_hp[variant], hr[b], hm[b], P,
+                steps[b], rp[b], vx, vy, beep, hp[b], n_hp[variant], hr[b], hm[b], P,
                 rwalls, o_rp, o_rv, terms,
             )
             _observe_one(
@@ -486,19 +483,35 @@ class World:
 
     def step(self, state: WorldState, actions: np.ndarray) -> tuple[WorldState, StepOutcome]:
         """Advance every scene by one step with its action (move + 17 * beep)."""
-        actions = np.ascontiguousarray(actions, dtype=np.int64).reshape(-1)
-        b, n = state.mask.shape
-        if actions.shape[0] != b:
-            raise ValueError(f"{actions.shape[0]} actions for {b} scenes")
+        actions = np.asarray(actions).reshape(-1)
+        if not np.issubdtype(actions.dtype, np.integer):
+            raise ValueError(f"actions must be integers, got dtype {actions.dtype}")
         if actions.size and (actions.min() < 0 or actions.max() >= 2 * N_MOVES):
             raise ValueError(f"actions must be in [0, {2 * N_MOVES}), got {actions}")
+        return self.step_velocity(state, self.moves[actions % N_MOVES], actions >= N_MOVES)
+
+    def step_velocity(
+        self, state: WorldState, velocities: np.ndarray, beeps: np.ndarray
+    ) -> tuple[WorldState, StepOutcome]:
+        """Advance every scene by one step with the robot driving at `velocities` (B, 2), any
+        holonomic velocity (the ORCA robot's), beeping where `beeps` (B,) is True."""
+        b, n = state.mask.shape
+        velocities = np.ascontiguousarray(velocities, dtype=np.float64)
+        beeps = np.ascontiguousarray(beeps, dtype=np.bool_)
+        if velocities.shape != (b, 2) or beeps.shape != (b,):
+            raise ValueError(
+                f"{b} scenes need velocities (B, 2) and beeps (B,), got {velocities.shape} "
+                f"and {beeps.shape}"
+            )
+        if not np.all(np.isfinite(velocities)):
+            raise ValueError("robot velocities must be finite")
         new = WorldState(*(np.empty_like(a) for a in state))
         out = StepOutcome(
             reward=np.empty(b), event=np.empty(b, dtype=np.int8), terms=np.empty((b, len(TERMS))),
             d_t=np.empty(b), beeped=np.empty(b, dtype=np.bool_),
         )
         _step_scenes(
-            *state, actions, self.moves, self.params, self.robot_walls, *self.obstacles, *new,
+            *state, velocities, beeps, self.params, self.robot_walls, *self.obstacles, *new,
             *out, *self._scratch(n),
         )
         return new, out
