@@ -24,6 +24,28 @@ def _bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from elevnav.config import WorldConfig, from_dict
+    from elevnav.train import TrainConfig, load_train_config, train
+
+    if args.resume:
+        run = Path(args.resume)
+        try:
+            data = json.loads((run / "config.json").read_text())
+        except OSError:
+            raise ValueError(f"{run} is not a run folder (no config.json)") from None
+        data["world"] = from_dict(WorldConfig, data["world"], where="world")
+        cfg = from_dict(TrainConfig, data, where="config.json")
+    elif args.config is None:
+        raise ValueError("give a CONFIG (a .toml file or a variant name) or --resume RUN")
+    else:
+        cfg = load_train_config(args.config, args.set)
+    run_dir = train(cfg, runs_root=args.runs, resume=args.resume, progress=not args.quiet)
+    print(f"run folder: {run_dir}")
+    print((run_dir / "summary.json").read_text())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="elevnav", description=__doc__)
@@ -36,6 +58,15 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-reference", action="store_true",
                        help="skip the pyrvo reference loops (pyrvo not installed)")
     bench.set_defaults(run=_bench)
+    tr = sub.add_parser("train", help="train a value policy (imitation from ORCA, then RL)")
+    tr.add_argument("config", nargs="?",
+                    help="a .toml config or a variant: sarl, sarl-beep, navformer, navformer-beep")
+    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config field (world.FIELD for the world); repeatable")
+    tr.add_argument("--runs", default="runs", help="folder that receives the run folder")
+    tr.add_argument("--resume", metavar="RUN", help="continue an interrupted run folder")
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.set_defaults(run=_train)
     return parser
 
 

@@ -1,0 +1,40 @@
+"""SARL (Chen et al. 2019), with CrowdNav's dimensions."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from elevnav.nets.common import HUMAN_IN, ROBOT_IN, joint_input, masked_softmax, mlp
+
+
+class SARL(nn.Module):
+    """Socially attentive value network.
+
+    Per human: mlp1 (joint state -> 150 -> 100, ReLU) gives e_i, mlp2 (100 -> 100 -> 50) the
+    features h_i; attention scores from [e_i, mean_j e_j] (200 -> 100 -> 100 -> 1), softmaxed
+    over present humans; the weighted sum of h_i beside the robot state goes through mlp3
+    (-> 150 -> 100 -> 100 -> 1).
+    """
+
+    def __init__(self, mlp1: tuple[int, ...] = (150, 100), mlp2: tuple[int, ...] = (100, 50),
+                 attention: tuple[int, ...] = (100, 100), mlp3: tuple[int, ...] = (150, 100, 100)):
+        super().__init__()
+        joint = ROBOT_IN + HUMAN_IN
+        self.mlp1 = mlp([joint, *mlp1], last_relu=True)
+        self.mlp2 = mlp([mlp1[-1], *mlp2], last_relu=False)
+        self.attention = mlp([2 * mlp1[-1], *attention, 1], last_relu=False)
+        self.mlp3 = mlp([mlp2[-1] + ROBOT_IN, *mlp3, 1], last_relu=False)
+
+    def forward(self, robot: torch.Tensor, humans: torch.Tensor,
+                mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Value (B, 1) and attention weights (B, N) of robot (B, 7), humans (B, N, 7) and
+        mask (B, N)."""
+        m = mask.to(humans.dtype)
+        e = self.mlp1(joint_input(robot, humans))
+        h = self.mlp2(e)
+        mean = (e * m.unsqueeze(-1)).sum(1) / m.sum(1, keepdim=True).clamp_min(1.0)
+        scores = self.attention(torch.cat([e, mean.unsqueeze(1).expand_as(e)], -1)).squeeze(-1)
+        weights = masked_softmax(scores, m, dim=1)
+        crowd = (weights.unsqueeze(-1) * h).sum(1)
+        return self.mlp3(torch.cat([robot, crowd], -1)), weights

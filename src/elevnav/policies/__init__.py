@@ -1,0 +1,24 @@
+"""Robot policies, all batched over scenes: the ORCA baselines and the value-based policies.
+
+A policy's `act(world, state, rngs)` returns a `Decision` for every scene of a `WorldState`;
+`make_policy(name)` builds a baseline by name (`orca`, `orca-beep`), and a model file loads
+with `elevnav.models.load_policy`.
+"""
+
+from __future__ import annotations
+
+from elevnav.policies.base import Decision, Policy
+from elevnav.policies.orca_robot import OrcaBeepPolicy, OrcaPolicy
+from elevnav.policies.value import ValuePolicy
+
+__all__ = ["Decision", "Policy", "OrcaPolicy", "OrcaBeepPolicy", "ValuePolicy", "BASELINES",
+           "make_policy"]
+
+BASELINES: dict[str, type] = {"orca": OrcaPolicy, "orca-beep": OrcaBeepPolicy}
+
+
+def make_policy(name: str) -> Policy:
+    """The baseline policy registered as `name`."""
+    if name not in BASELINES:
+        raise ValueError(f"unknown policy {name!r}; baselines are {sorted(BASELINES)}")
+    return BASELINES[name]()

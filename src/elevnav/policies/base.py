@@ -1,0 +1,29 @@
+"""What every policy returns, and the interface it implements."""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from elevnav.world.dynamics import World, WorldState
+
+
+class Decision(NamedTuple):
+    """Per scene: the robot's velocity (B, 2), whether it beeps (B,), and the discrete action
+    index (B,), -1 for a continuous velocity."""
+
+    velocity: np.ndarray
+    beep: np.ndarray
+    action: np.ndarray
+
+
+class Policy(Protocol):
+    """A batched robot policy."""
+
+    name: str
+
+    def act(self, world: World, state: WorldState,
+            rngs: list[np.random.Generator] | None = None) -> Decision:
+        """The decision for every scene of `state`; `rngs` (one per scene) for exploration."""
+        ...

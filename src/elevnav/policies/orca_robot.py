@@ -1,0 +1,78 @@
+"""The ORCA baselines: the robot as an ORCA agent, and the rule-based beep of industry."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from elevnav.orca import OrcaParams, build_obstacles, compute_velocities
+from elevnav.policies.base import Decision
+from elevnav.world.dynamics import World, WorldState
+
+
+def _target(world: World) -> np.ndarray:
+    """A point inside the door: the door's centre, one robot radius past the goal line."""
+    return np.array([0.0, world.cfg.goal_y + world.cfg.robot_radius])
+
+
+class OrcaPolicy:
+    """The robot as an ORCA agent (RVO2-exact) that sees the humans and the walls and prefers
+    to drive at v_pref toward a point inside the door; continuous velocity, never beeps.
+
+    Humans count as ORCA agents whose preferred velocity is their current one, and everyone
+    keeps the safety gap (radius + safety_space / 2), as the humans do among themselves.
+    """
+
+    name = "orca"
+
+    def _velocity(self, world: World, state: WorldState) -> np.ndarray:
+        cfg = world.cfg
+        b, n = state.mask.shape
+        pad = cfg.safety_space / 2
+        pos = np.concatenate([state.robot_pos[:, None], state.human_pos], 1)
+        vel = np.concatenate([state.robot_vel[:, None], state.human_vel], 1)
+        to_goal = _target(world) - state.robot_pos
+        dist = np.linalg.norm(to_goal, axis=1, keepdims=True)
+        pref = vel.copy()
+        pref[:, 0] = to_goal / np.maximum(dist, 1e-12) * cfg.robot_v_pref
+        radii = np.concatenate([np.full((b, 1), cfg.robot_radius), state.human_radius], 1) + pad
+        speeds = np.full((b, n + 1), cfg.human_max_speed)
+        speeds[:, 0] = cfg.robot_v_pref
+        mask = np.concatenate([np.ones((b, 1), bool), state.mask], 1)
+        params = OrcaParams(cfg.time_step, cfg.neighbor_dist, cfg.max_neighbors,
+                            cfg.time_horizon, cfg.time_horizon_obst)
+        walls = build_obstacles(world.robot_walls)
+        return compute_velocities(pos, vel, pref, radii, speeds, mask, walls, params)[:, 0]
+
+    def act(self, world: World, state: WorldState,
+            rngs: list[np.random.Generator] | None = None) -> Decision:
+        """ORCA's velocity for every scene, no beep."""
+        b = state.mask.shape[0]
+        return Decision(self._velocity(world, state).astype(np.float64),
+                        np.zeros(b, dtype=bool), np.full(b, -1))
+
+
+class OrcaBeepPolicy(OrcaPolicy):
+    """ORCA that beeps whenever its way to the door is blocked: some human within hearing range
+    stands ahead of it in the corridor its body sweeps toward the door (the test the `lateral`
+    response model uses), as robots in industry do."""
+
+    name = "orca-beep"
+
+    def act(self, world: World, state: WorldState,
+            rngs: list[np.random.Generator] | None = None) -> Decision:
+        """ORCA's velocity, beeping where the straight way in is blocked."""
+        cfg = world.cfg
+        velocity = self._velocity(world, state).astype(np.float64)
+        to_goal = _target(world) - state.robot_pos
+        u = to_goal / np.maximum(np.linalg.norm(to_goal, axis=1, keepdims=True), 1e-12)
+        normal = np.stack([-u[:, 1], u[:, 0]], 1)
+        q = state.human_pos - state.robot_pos[:, None]
+        ahead = np.einsum("bnk,bk->bn", q, u)
+        lateral = np.einsum("bnk,bk->bn", q, normal)
+        blocked = (
+            state.mask
+            & (ahead > 0)
+            & (np.linalg.norm(q, axis=-1) <= cfg.hearing_range)
+            & (np.abs(lateral) < state.human_radius + cfg.robot_radius + cfg.clearance)
+        )
+        return Decision(velocity, blocked.any(1), np.full(len(velocity), -1))

@@ -1,0 +1,51 @@
+"""The value-based policy: a one-step lookahead through the world model and a value network."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from elevnav.policies.base import Decision
+from elevnav.world.dynamics import RUNNING, Lookahead, World, WorldState
+
+
+class ValuePolicy:
+    """CrowdNav's deep V-learning policy: for every action, one simulated step gives the next
+    observation and reward; the action maximising reward + discount * V(next) is taken (the
+    reward alone where the step ends the episode). `epsilon` > 0 explores: each scene takes a
+    uniformly random action with that probability, drawn from the scene's own generator.
+    All actions of all scenes go through the simulator and the network in one call each."""
+
+    name = "value"
+
+    def __init__(self, net: torch.nn.Module, n_actions: int, discount: float,
+                 epsilon: float = 0.0):
+        self.net = net
+        self.n_actions = n_actions
+        self.discount = discount
+        self.epsilon = epsilon
+
+    @torch.no_grad()
+    def action_values(self, look: Lookahead) -> np.ndarray:
+        """reward + discount * V(next) (B, A) of a lookahead."""
+        b, a = look.reward.shape
+        n = look.mask.shape[-1]
+        value, _ = self.net(
+            torch.from_numpy(look.robot.reshape(b * a, -1)),
+            torch.from_numpy(look.humans.reshape(b * a, n, -1)),
+            torch.from_numpy(look.mask.reshape(b * a, n)),
+        )
+        v = value.numpy().reshape(b, a).astype(np.float64)
+        return look.reward + self.discount * np.where(look.event == RUNNING, v, 0.0)
+
+    def act(self, world: World, state: WorldState,
+            rngs: list[np.random.Generator] | None = None) -> Decision:
+        """The best action of every scene (epsilon-greedy when epsilon > 0 and rngs given)."""
+        q = self.action_values(world.lookahead(state, self.n_actions))
+        actions = np.argmax(q, axis=1)
+        if self.epsilon > 0 and rngs is not None:
+            for i, rng in enumerate(rngs):
+                if rng.random() < self.epsilon:
+                    actions[i] = rng.integers(self.n_actions)
+        moves = actions % 17
+        return Decision(world.moves[moves], actions >= 17, actions)

@@ -1,0 +1,143 @@
+"""Running whole episodes of a policy, many at once, each reproducible from its own seed.
+
+Episode i of a phase draws everything random (its crowd size, its scenario, the humans'
+compliance, the policy's exploration) from its own generator, seeded by (seed, phase, i).
+So an episode does not depend on which batch slot ran it or on how many ran beside it, and
+the phases (imitation demonstrations, RL training, validation, test) never share a case.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from elevnav.policies.base import Policy
+from elevnav.world.dynamics import EVENTS, RUNNING, World
+from elevnav.world.scenarios import Scenario, random_scenario
+
+__all__ = ["PHASES", "Episode", "episode_rng", "run_episodes"]
+
+PHASES = {"imitation": 0, "train": 1, "validation": 2, "test": 3}
+"""Seed ranges: episode i of phase p is seeded by (seed, PHASES[p], i)."""
+
+
+def episode_rng(seed: int, phase: str, index: int) -> np.random.Generator:
+    """The generator of episode `index` of `phase` under run seed `seed`."""
+    return np.random.default_rng(np.random.SeedSequence([seed, PHASES[phase], index]))
+
+
+@dataclass
+class Episode:
+    """One finished episode: its outcome, per-step rewards and (when recorded) observations."""
+
+    index: int
+    scenario: Scenario
+    event: str = "running"
+    rewards: list[float] = field(default_factory=list)
+    beeps: int = 0
+    min_gap: float = np.inf
+    path_length: float = 0.0
+    human_displacement: float = 0.0
+    robot: list[np.ndarray] = field(default_factory=list)
+    humans: list[np.ndarray] = field(default_factory=list)
+    mask: list[np.ndarray] = field(default_factory=list)
+    positions: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def steps(self) -> int:
+        """Steps taken."""
+        return len(self.rewards)
+
+    def discounted_return(self, discount: float) -> float:
+        """sum_t discount**t r_t from the start."""
+        return float(np.dot(discount ** np.arange(self.steps), self.rewards))
+
+    def returns(self, discount: float) -> np.ndarray:
+        """Monte-Carlo value targets: V_i = sum_{t >= i} discount**(t - i) r_t."""
+        out = np.zeros(self.steps)
+        acc = 0.0
+        for t in range(self.steps - 1, -1, -1):
+            acc = self.rewards[t] + discount * acc
+            out[t] = acc
+        return out
+
+
+def run_episodes(
+    world: World,
+    policy: Policy,
+    indices: Iterable[int],
+    seed: int,
+    phase: str,
+    humans: tuple[int, int],
+    n_max: int,
+    num_envs: int = 16,
+    record: bool = False,
+    scenarios: list[Scenario] | None = None,
+    on_episode: Callable[[Episode], None] | None = None,
+) -> list[Episode]:
+    """Run the episodes `indices` of `phase`, `num_envs` at a time, and return them in order.
+
+    Each episode draws its crowd size from `humans` (inclusive) and a random scenario, or takes
+    `scenarios[k]` for the k-th index. `record` keeps each step's observation (before the
+    action) and the humans' and robot's positions. `on_episode` is called as each ends.
+    """
+    indices = list(indices)
+    queue = list(range(len(indices)))
+    results: list[Episode | None] = [None] * len(indices)
+    slots: list[tuple[int, Episode, np.random.Generator] | None] = []
+    state = None
+
+    def start(k: int):
+        rng = episode_rng(seed, phase, indices[k])
+        if scenarios is not None:
+            sc = scenarios[k]
+        else:
+            sc = random_scenario(world.cfg, int(rng.integers(humans[0], humans[1] + 1)), rng)
+        fresh = world.initial_state([sc], n_max, [rng])
+        return (k, Episode(index=indices[k], scenario=sc), rng), fresh
+
+    while queue and len(slots) < num_envs:
+        slot, fresh = start(queue.pop(0))
+        slots.append(slot)
+        state = fresh if state is None else type(fresh)(
+            *(np.concatenate([a, f]) for a, f in zip(state, fresh))
+        )
+    while any(s is not None for s in slots):
+        live = [i for i, s in enumerate(slots) if s is not None]
+        sub = state.take(live) if len(live) < len(slots) else state
+        rngs = [slots[i][2] for i in live]
+        if record:
+            obs = world.observe(sub)
+        decision = policy.act(world, sub, rngs)
+        nxt, out = world.step_velocity(sub, decision.velocity, decision.beep)
+        for j, i in enumerate(live):
+            _, ep, _ = slots[i]
+            if record:
+                ep.robot.append(obs.robot[j])
+                ep.humans.append(obs.humans[j])
+                ep.mask.append(obs.mask[j])
+                ep.positions.append(np.concatenate([sub.robot_pos[j][None], sub.human_pos[j]]))
+            ep.rewards.append(float(out.reward[j]))
+            ep.beeps += int(out.beeped[j])
+            ep.min_gap = min(ep.min_gap, float(out.d_t[j]))
+            ep.path_length += float(np.hypot(*(nxt.robot_pos[j] - sub.robot_pos[j])))
+            for arr, new in zip(state, nxt):
+                arr[i] = new[j]
+            if out.event[j] != RUNNING:
+                ep.event = EVENTS[int(out.event[j])]
+                m = nxt.mask[j]
+                ep.human_displacement = float(np.linalg.norm(
+                    nxt.human_pos[j][m] - ep.scenario.humans, axis=1).sum())
+                if record:
+                    ep.positions.append(np.concatenate([nxt.robot_pos[j][None], nxt.human_pos[j]]))
+                results[slots[i][0]] = ep
+                if on_episode is not None:
+                    on_episode(ep)
+                slots[i] = None
+                if queue:
+                    slots[i], fresh = start(queue.pop(0))
+                    for arr, new in zip(state, fresh):
+                        arr[i] = new[0]
+    return [r for r in results if r is not None]

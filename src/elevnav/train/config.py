@@ -1,0 +1,143 @@
+"""The training config: one dataclass whose defaults are the paper's run (SPEC.md sec. 3)."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from elevnav.config import ConfigError, WorldConfig, from_dict, override
+
+__all__ = ["TrainConfig", "load_train_config", "VARIANTS"]
+
+VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run reads; a run folder keeps the resolved copy."""
+
+    name: str = "navformer-beep"
+    """Experiment name (part of the run folder's name)."""
+    network: str = "navformer"
+    """Value network: `sarl` or `navformer`."""
+    beep: bool = True
+    """34 actions (with the beep) or 17."""
+    seed: int = 0
+    """Run seed: the network's initial weights, every episode's case, every SGD batch."""
+    preset: str = "paper"
+    """World preset the `world` table overrides."""
+    world: WorldConfig = field(default_factory=WorldConfig)
+    """The world (the preset with this table's overrides)."""
+    humans_min: int = 5
+    """Fewest humans in a training episode."""
+    humans_max: int = 8
+    """Most humans in a training episode (also the observation's n_max)."""
+    il_episodes: int = 3000
+    """ORCA demonstrations for imitation learning."""
+    il_epochs: int = 50
+    """Passes over the demonstrations."""
+    il_lr: float = 0.01
+    """Imitation learning rate (SGD)."""
+    rl_episodes: int = 10000
+    """Reinforcement learning episodes."""
+    rl_lr: float = 0.001
+    """RL learning rate (SGD)."""
+    momentum: float = 0.9
+    """SGD momentum (CrowdNav)."""
+    batch_size: int = 100
+    """SGD batch size."""
+    sgd_steps_per_episode: int = 100
+    """SGD batches after each RL episode (CrowdNav's train_batches)."""
+    capacity: int = 100000
+    """Replay memory size (kept from imitation into RL, as CrowdNav does)."""
+    target_update: int = 50
+    """Episodes between refreshes of the target network."""
+    epsilon_start: float = 0.5
+    """Exploration rate at the start of RL."""
+    epsilon_end: float = 0.1
+    """Exploration rate at the end."""
+    epsilon_switch: int = 5000
+    """With epsilon_decay 0: episodes at epsilon_start before switching to epsilon_end."""
+    epsilon_decay: int = 0
+    """If > 0: episodes over which epsilon falls linearly (CrowdNav: 4000)."""
+    store_timeouts: bool = False
+    """Whether episodes that time out go into the memory (CrowdNav drops them)."""
+    validate_every: int = 1000
+    """RL episodes between validations."""
+    val_episodes: int = 100
+    """Validation cases (fixed: the validation seeds)."""
+    val_humans: int = 8
+    """Humans in every validation case."""
+    num_envs: int = 16
+    """Episodes collected in parallel."""
+    checkpoint_every: int = 500
+    """RL episodes between checkpoints (also at every validation)."""
+    threads: int = 2
+    """PyTorch threads."""
+
+    def __post_init__(self) -> None:
+        def bad(name: str, why: str) -> ConfigError:
+            return ConfigError(f"TrainConfig.{name} = {getattr(self, name)!r} {why}")
+
+        if self.network not in ("sarl", "navformer"):
+            raise bad("network", "must be 'sarl' or 'navformer'")
+        for name in ("batch_size", "capacity", "num_envs", "threads", "val_episodes",
+                     "target_update", "validate_every", "checkpoint_every"):
+            if getattr(self, name) < 1:
+                raise bad(name, "must be >= 1")
+        for name in ("il_episodes", "il_epochs", "rl_episodes", "sgd_steps_per_episode",
+                     "epsilon_switch", "epsilon_decay"):
+            if getattr(self, name) < 0:
+                raise bad(name, "must be >= 0")
+        for name in ("il_lr", "rl_lr"):
+            if not getattr(self, name) > 0:
+                raise bad(name, "must be > 0")
+        for name in ("epsilon_start", "epsilon_end", "momentum"):
+            if not 0 <= getattr(self, name) <= 1:
+                raise bad(name, "must be in [0, 1]")
+        if not 0 <= self.humans_min <= self.humans_max:
+            raise bad("humans_min", f"must be in [0, humans_max = {self.humans_max}]")
+        if not 0 <= self.val_humans <= self.humans_max:
+            raise bad("val_humans", f"must be in [0, humans_max = {self.humans_max}]")
+
+    @property
+    def n_actions(self) -> int:
+        """17 moves, or 34 with the beep."""
+        return 34 if self.beep else 17
+
+    def epsilon(self, episode: int) -> float:
+        """Exploration rate of RL episode `episode`."""
+        if self.epsilon_decay > 0:
+            frac = min(1.0, episode / self.epsilon_decay)
+            return self.epsilon_start + frac * (self.epsilon_end - self.epsilon_start)
+        return self.epsilon_start if episode < self.epsilon_switch else self.epsilon_end
+
+
+def _config_path(name_or_path: str) -> Path:
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        return path
+    if name_or_path in VARIANTS:
+        return Path(str(resources.files("elevnav.configs") / f"{name_or_path}.toml"))
+    raise ConfigError(f"no config {name_or_path!r}: give a .toml file or one of {VARIANTS}")
+
+
+def load_train_config(name_or_path: str, overrides: list[str] | None = None) -> TrainConfig:
+    """A TrainConfig from a TOML file (or a shipped variant's name), with `key=value`
+    overrides; the `world` table overrides the named preset."""
+    path = _config_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as err:
+        raise ConfigError(f"cannot read config {path}: {err.strerror}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"{path} is not valid TOML: {err}") from None
+    from elevnav.config import preset
+
+    world = data.pop("world", {})
+    base = preset(data.get("preset", "paper"))
+    data["world"] = from_dict(WorldConfig, world, base=base, where="world")
+    cfg = from_dict(TrainConfig, data, where=path.name)
+    return override(cfg, overrides or [])

@@ -1,0 +1,330 @@
+"""The trainer every value network and both action spaces share.
+
+It reads top to bottom as the paper's schedule:
+
+1. imitation: `il_episodes` ORCA demonstrations; each state's value target is its discounted
+   return; `il_epochs` passes of SGD (lr `il_lr`, momentum, batch `batch_size`, MSE);
+2. RL: `rl_episodes` episodes of the epsilon-greedy value policy, `num_envs` at a time; after
+   each batch the episodes go into the replay memory (targets r + discount * V_target(s'),
+   just r at the last step, computed when stored) and `sgd_steps_per_episode` SGD batches per
+   episode follow; the target network is refreshed every `target_update` episodes, the
+   policy is validated every `validate_every` episodes on fixed cases and the best is kept.
+
+A run folder `runs/{env}__{name}__{seed}__{time}` holds `config.json`, TensorBoard logs
+(`charts/`, `losses/`, `eval/`), `checkpoint.pt` (atomic, every `checkpoint_every`
+episodes and at every validation), `best.zip`, `final.zip` and `summary.json`. A resumed run
+continues from its checkpoint and ends with the same model as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from elevnav.config import to_dict
+from elevnav.io import write_bytes_atomic, write_text_atomic
+from elevnav.models import save_model
+from elevnav.nets import make_network
+from elevnav.policies import OrcaPolicy, ValuePolicy
+from elevnav.rollout import Episode, run_episodes
+from elevnav.train.config import TrainConfig
+from elevnav.world.dynamics import World
+
+__all__ = ["ReplayMemory", "train", "fit_batches"]
+
+ENV_NAME = "ElevatorEntry-v0"
+
+
+class ReplayMemory:
+    """A ring buffer of (robot, humans, mask, value target) rows, as torch tensors."""
+
+    def __init__(self, capacity: int, n_max: int):
+        self.robot = torch.zeros(capacity, 7)
+        self.humans = torch.zeros(capacity, n_max, 7)
+        self.mask = torch.zeros(capacity, n_max)
+        self.target = torch.zeros(capacity, 1)
+        self.size = 0
+        self.next = 0
+
+    def push(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray,
+             target: np.ndarray) -> None:
+        """Append rows, overwriting the oldest when full."""
+        cap = self.robot.shape[0]
+        for start in range(0, len(target), cap):
+            rows = slice(start, min(start + cap, len(target)))
+            k = rows.stop - rows.start
+            idx = (self.next + torch.arange(k)) % cap
+            self.robot[idx] = torch.as_tensor(robot[rows], dtype=torch.float32)
+            self.humans[idx] = torch.as_tensor(humans[rows], dtype=torch.float32)
+            self.mask[idx] = torch.as_tensor(mask[rows], dtype=torch.float32)
+            self.target[idx, 0] = torch.as_tensor(target[rows], dtype=torch.float32)
+            self.next = (self.next + k) % cap
+            self.size = min(cap, self.size + k)
+
+    def state_dict(self) -> dict[str, Any]:
+        """Contents for a checkpoint."""
+        return {"robot": self.robot[: self.size], "humans": self.humans[: self.size],
+                "mask": self.mask[: self.size], "target": self.target[: self.size],
+                "next": self.next}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore from `state_dict`."""
+        n = state["target"].shape[0]
+        self.robot[:n] = state["robot"]
+        self.humans[:n] = state["humans"]
+        self.mask[:n] = state["mask"]
+        self.target[:n] = state["target"]
+        self.size = n
+        self.next = int(state["next"])
+
+
+def fit_batches(net: torch.nn.Module, opt: torch.optim.Optimizer, memory: ReplayMemory,
+                batches: torch.Tensor) -> float:
+    """One SGD step (MSE) per row of `batches` (indices into the memory); the mean loss."""
+    total = 0.0
+    for idx in batches:
+        value, _ = net(memory.robot[idx], memory.humans[idx], memory.mask[idx])
+        loss = torch.nn.functional.mse_loss(value, memory.target[idx])
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        total += float(loss)
+    return total / max(1, len(batches))
+
+
+def _stack(episodes: list[Episode], targets: list[np.ndarray]):
+    robot = np.concatenate([np.array(e.robot) for e in episodes])
+    humans = np.concatenate([np.array(e.humans) for e in episodes])
+    mask = np.concatenate([np.array(e.mask) for e in episodes])
+    return robot, humans, mask, np.concatenate(targets)
+
+
+def _keep(cfg: TrainConfig, ep: Episode) -> bool:
+    return ep.event in ("success", "collision") or (cfg.store_timeouts and ep.event == "timeout")
+
+
+@torch.no_grad()
+def _rl_targets(target_net: torch.nn.Module, ep: Episode, discount: float) -> np.ndarray:
+    """r_i + discount * V_target(s_{i+1}), and r at the last step."""
+    rewards = np.asarray(ep.rewards)
+    if ep.steps > 1:
+        value, _ = target_net(
+            torch.from_numpy(np.array(ep.robot[1:])),
+            torch.from_numpy(np.array(ep.humans[1:])),
+            torch.from_numpy(np.array(ep.mask[1:])),
+        )
+        rewards[:-1] += discount * value.numpy()[:, 0].astype(np.float64)
+    return rewards
+
+
+class _Progress:
+    """A one-line progress bar on stderr."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled and sys.stderr is not None
+        self.t0 = time.time()
+
+    def show(self, phase: str, done: int, total: int, extra: str = "") -> None:
+        if not self.enabled:
+            return
+        frac = done / max(1, total)
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r{phase:10s} [{bar:30s}] {done}/{total} "
+                         f"{time.time() - self.t0:7.0f}s {extra}   ")
+        sys.stderr.flush()
+        if done >= total:
+            sys.stderr.write("\n")
+
+
+def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    path = root / f"{ENV_NAME}__{cfg.name}__{cfg.seed}__{stamp}"
+    suffix = 1
+    while path.exists():
+        suffix += 1
+        path = root / f"{ENV_NAME}__{cfg.name}__{cfg.seed}__{stamp}-{suffix}"
+    return path
+
+
+def _validate(world: World, net: torch.nn.Module, cfg: TrainConfig) -> dict[str, float]:
+    policy = ValuePolicy(net, cfg.n_actions, cfg.world.discount)
+    eps = run_episodes(world, policy, range(cfg.val_episodes), cfg.seed, "validation",
+                       (cfg.val_humans, cfg.val_humans), cfg.humans_max, cfg.num_envs)
+    events = [e.event for e in eps]
+    return {
+        "success": events.count("success") / len(eps),
+        "collision": events.count("collision") / len(eps),
+        "timeout": events.count("timeout") / len(eps),
+        "reward": float(np.mean([e.discounted_return(cfg.world.discount) for e in eps])),
+    }
+
+
+def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path | None = None,
+          progress: bool = True) -> Path:
+    """Run (or resume) the whole schedule; returns the run folder."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    torch.set_num_threads(cfg.threads)
+    discount = cfg.world.discount
+    world = World(cfg.world)
+    net_kwargs: dict[str, Any] = {}
+    torch.manual_seed(cfg.seed)
+    net = make_network(cfg.network, **net_kwargs)
+    target = make_network(cfg.network, **net_kwargs)
+    target.load_state_dict(net.state_dict())
+    memory = ReplayMemory(cfg.capacity, cfg.humans_max)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    state: dict[str, Any] = {"phase": "imitation", "episode": 0, "sgd_steps": 0,
+                             "best": None, "history": [], "elapsed": 0.0,
+                             "time_to": {"0.9": None, "0.95": None}, "timings": {}}
+    ckpt: dict[str, Any] = {}
+    if resume is not None:
+        run_dir = Path(resume)
+        if not (run_dir / "checkpoint.pt").is_file():
+            raise ValueError(f"{run_dir} has no checkpoint.pt yet (it stopped during imitation "
+                             f"learning): start the run again")
+        ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+        if json.loads(ckpt["config"]) != json.loads(json.dumps(to_dict(cfg))):
+            raise ValueError(f"{run_dir} was trained with another config; resume it with its "
+                             f"own (config.json)")
+        net.load_state_dict(ckpt["net"])
+        target.load_state_dict(ckpt["target"])
+        memory.load_state_dict(ckpt["memory"])
+        gen.set_state(ckpt["generator"])
+        state = json.loads(ckpt["state"])
+    else:
+        run_dir = _new_run_dir(cfg, Path(runs_root))
+        run_dir.mkdir(parents=True)
+        write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
+    lr = cfg.il_lr if state["phase"] == "imitation" else cfg.rl_lr
+    opt = torch.optim.SGD(net.parameters(), lr=lr, momentum=cfg.momentum)
+    if "optimizer" in ckpt:
+        opt.load_state_dict(ckpt["optimizer"])
+    writer = SummaryWriter(str(run_dir))
+    bar = _Progress(progress)
+    t_start = time.time() - state["elapsed"]
+
+    def checkpoint() -> None:
+        state["elapsed"] = time.time() - t_start
+        buf = io.BytesIO()
+        torch.save({"config": json.dumps(to_dict(cfg)), "net": net.state_dict(),
+                    "target": target.state_dict(), "optimizer": opt.state_dict(),
+                    "memory": memory.state_dict(), "generator": gen.get_state(),
+                    "state": json.dumps(state)}, buf)
+        write_bytes_atomic(run_dir / "checkpoint.pt", buf.getvalue())
+
+    def save(name: str, extra: dict[str, Any]) -> None:
+        save_model(run_dir / name, net, cfg.network, net_kwargs, cfg.n_actions, cfg.world,
+                   {"train": {"config": to_dict(cfg), **extra}})
+
+    # 1. Imitation learning from ORCA.
+    if state["phase"] == "imitation":
+        t0 = time.time()
+        demos = run_episodes(
+            world, OrcaPolicy(), range(cfg.il_episodes), cfg.seed, "imitation",
+            (cfg.humans_min, cfg.humans_max), cfg.humans_max, cfg.num_envs, record=True,
+            on_episode=lambda ep: bar.show("demos", ep.index + 1, cfg.il_episodes),
+        )
+        kept = [e for e in demos if _keep(cfg, e)]
+        if kept:
+            memory.push(*_stack(kept, [e.returns(discount) for e in kept]))
+        t1 = time.time()
+        for epoch in range(cfg.il_epochs):
+            order = torch.randperm(memory.size, generator=gen)
+            n_full = memory.size // cfg.batch_size
+            batches = order[: n_full * cfg.batch_size].view(n_full, cfg.batch_size)
+            loss = fit_batches(net, opt, memory, batches)
+            state["sgd_steps"] += n_full
+            writer.add_scalar("losses/imitation_loss", loss, epoch)
+            bar.show("imitation", epoch + 1, cfg.il_epochs, f"loss {loss:.4f}")
+        ok = sum(e.event == "success" for e in demos) / max(1, len(demos))
+        writer.add_scalar("charts/orca_demo_success", ok, 0)
+        state["timings"]["imitation_demos_s"] = t1 - t0
+        state["timings"]["imitation_fit_s"] = time.time() - t1
+        state["phase"] = "rl"
+        target.load_state_dict(net.state_dict())
+        opt = torch.optim.SGD(net.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum)
+        checkpoint()
+
+    # 2. Reinforcement learning.
+    sim_time = sgd_time = 0.0
+    while state["phase"] == "rl" and state["episode"] < cfg.rl_episodes:
+        first = state["episode"]
+        last = min(first + cfg.num_envs, cfg.rl_episodes)
+        # Never let one batch cross a target refresh, validation or checkpoint point.
+        for every in (cfg.target_update, cfg.validate_every, cfg.checkpoint_every):
+            last = min(last, (first // every + 1) * every)
+        t0 = time.time()
+        net.eval()
+        policy = ValuePolicy(net, cfg.n_actions, discount, cfg.epsilon(first))
+        eps = run_episodes(world, policy, range(first, last), cfg.seed, "train",
+                           (cfg.humans_min, cfg.humans_max), cfg.humans_max, cfg.num_envs,
+                           record=True)
+        kept = [e for e in eps if _keep(cfg, e)]
+        if kept:
+            memory.push(*_stack(kept, [_rl_targets(target, e, discount) for e in kept]))
+        t1 = time.time()
+        net.train()
+        steps = cfg.sgd_steps_per_episode * len(eps) if memory.size else 0
+        idx = torch.randint(memory.size or 1, (steps, cfg.batch_size), generator=gen)
+        loss = fit_batches(net, opt, memory, idx) if steps else float("nan")
+        t2 = time.time()
+        sim_time += t1 - t0
+        sgd_time += t2 - t1
+        state["sgd_steps"] += steps
+        state["episode"] = last
+        ep = last
+        events = [e.event for e in eps]
+        writer.add_scalar("charts/success_rate", events.count("success") / len(eps), ep)
+        writer.add_scalar("charts/collision_rate", events.count("collision") / len(eps), ep)
+        writer.add_scalar("charts/episodic_return",
+                          float(np.mean([e.discounted_return(discount) for e in eps])), ep)
+        writer.add_scalar("charts/epsilon", policy.epsilon, ep)
+        writer.add_scalar("charts/episodes_per_second", len(eps) / max(t1 - t0, 1e-9), ep)
+        writer.add_scalar("charts/sgd_steps_per_second", steps / max(t2 - t1, 1e-9), ep)
+        writer.add_scalar("losses/value_loss", loss, ep)
+        if ep % cfg.target_update == 0:
+            target.load_state_dict(net.state_dict())
+        if ep % cfg.validate_every == 0 or ep == cfg.rl_episodes:
+            net.eval()
+            val = _validate(world, net, cfg)
+            minutes = (time.time() - t_start) / 60
+            for key, value in val.items():
+                writer.add_scalar(f"eval/{key}", value, ep)
+            state["history"].append({"episode": ep, "minutes": minutes, **val})
+            for level in ("0.9", "0.95"):
+                if state["time_to"][level] is None and val["success"] >= float(level):
+                    state["time_to"][level] = minutes
+            score = (val["success"], val["reward"])
+            if state["best"] is None or score > tuple(state["best"]["score"]):
+                state["best"] = {"episode": ep, "score": list(score), **val}
+                save("best.zip", {"episode": ep, "validation": val})
+        bar.show("rl", ep, cfg.rl_episodes, f"loss {loss:.4f} eps {policy.epsilon:.2f}")
+        if ep % cfg.checkpoint_every == 0 or ep % cfg.validate_every == 0:
+            state["timings"]["rl_sim_s"] = state["timings"].get("rl_sim_s", 0.0) + sim_time
+            state["timings"]["rl_sgd_s"] = state["timings"].get("rl_sgd_s", 0.0) + sgd_time
+            sim_time = sgd_time = 0.0
+            checkpoint()
+
+    state["timings"]["rl_sim_s"] = state["timings"].get("rl_sim_s", 0.0) + sim_time
+    state["timings"]["rl_sgd_s"] = state["timings"].get("rl_sgd_s", 0.0) + sgd_time
+    state["phase"] = "done"
+    state["elapsed"] = time.time() - t_start
+    save("final.zip", {"episode": state["episode"]})
+    if state["best"] is None:
+        save("best.zip", {"episode": state["episode"]})
+    checkpoint()
+    summary = {"config": cfg.name, "seed": cfg.seed, "minutes": state["elapsed"] / 60,
+               "sgd_steps": state["sgd_steps"], "timings_s": state["timings"],
+               "best": state["best"], "validation": state["history"],
+               "minutes_to_success": state["time_to"]}
+    write_text_atomic(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    writer.close()
+    return run_dir
