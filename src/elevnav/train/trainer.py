@@ -167,8 +167,10 @@ def _validate(world: World, net: torch.nn.Module, cfg: TrainConfig) -> dict[str,
 
 
 def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path | None = None,
-          progress: bool = True) -> Path:
-    """Run (or resume) the whole schedule; returns the run folder."""
+          progress: bool = True, stop_at: int | None = None) -> Path:
+    """Run (or resume) the whole schedule; returns the run folder. With `stop_at`, stop at
+    the first checkpoint at or after that RL episode, as an interrupted run would, to be
+    continued with `resume`."""
     from torch.utils.tensorboard import SummaryWriter
 
     torch.set_num_threads(cfg.threads)
@@ -312,6 +314,9 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
             state["timings"]["rl_sgd_s"] = state["timings"].get("rl_sgd_s", 0.0) + sgd_time
             sim_time = sgd_time = 0.0
             checkpoint()
+            if stop_at is not None and ep >= stop_at and ep < cfg.rl_episodes:
+                writer.close()
+                return run_dir
 
     state["timings"]["rl_sim_s"] = state["timings"].get("rl_sim_s", 0.0) + sim_time
     state["timings"]["rl_sgd_s"] = state["timings"].get("rl_sgd_s", 0.0) + sgd_time

@@ -1,0 +1,70 @@
+"""Policies: the ORCA baselines and the value lookahead."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from elevnav.config import preset
+from elevnav.policies import OrcaBeepPolicy, OrcaPolicy, ValuePolicy, make_policy
+from elevnav.rollout import run_episodes
+from elevnav.world.dynamics import World
+from elevnav.world.scenarios import Scenario
+
+
+class _PreferLeftOfDoor(torch.nn.Module):
+    """A hand-made value: larger the farther left (relative x of human 0 larger)."""
+
+    def forward(self, robot, humans, mask):
+        return -robot[:, 5:6] * 10.0, mask.float()
+
+
+def _state(world, humans, robot=(0.0, -3.0)):
+    sc = Scenario(np.array(humans, dtype=float).reshape(-1, 2), np.array(robot))
+    return world.initial_state([sc], 8, [np.random.default_rng(0)])
+
+
+def test_lookahead_picks_the_action_the_value_prefers():
+    world = World(preset("paper"))
+    state = _state(world, [[3.0, 8.0]])
+    policy = ValuePolicy(_PreferLeftOfDoor(), 17, world.cfg.discount)
+    decision = policy.act(world, state)
+    assert decision.action[0] == 8  # heading pi: straight left
+    np.testing.assert_allclose(decision.velocity[0], [-1.0, 0.0], atol=1e-12)
+    q = policy.action_values(world.lookahead(state, 17))
+    assert np.argmax(q[0]) == 8
+
+
+def test_terminal_steps_are_worth_their_reward_only():
+    world = World(preset("paper"))
+    state = _state(world, [], robot=(0.0, 0.9))
+    look = world.lookahead(state, 17)
+    q = ValuePolicy(_PreferLeftOfDoor(), 17, world.cfg.discount).action_values(look)
+    success = look.event[0] == 1
+    assert success.any()
+    np.testing.assert_array_equal(q[0, success], look.reward[0, success])
+
+
+def test_orca_drives_into_an_empty_cabin():
+    world = World(preset("paper"))
+    eps = run_episodes(world, OrcaPolicy(), range(3), 0, "test", (0, 0), 8, 3)
+    assert all(e.event == "success" for e in eps)
+    assert all(e.beeps == 0 for e in eps)
+
+
+def test_orca_beeps_only_when_blocked():
+    world = World(preset("paper"))
+    blocked = _state(world, [[0.0, 1.4]], robot=(0.0, -1.0))
+    free = _state(world, [[3.0, 9.0]], robot=(0.0, -1.0))
+    policy = make_policy("orca-beep")
+    assert isinstance(policy, OrcaBeepPolicy)
+    assert policy.act(world, blocked).beep[0]
+    assert not policy.act(world, free).beep[0]
+
+
+def test_episodes_do_not_depend_on_batching():
+    world = World(preset("paper"))
+    a = run_episodes(world, OrcaPolicy(), range(6), 3, "validation", (5, 8), 8, num_envs=6)
+    b = run_episodes(world, OrcaPolicy(), range(6), 3, "validation", (5, 8), 8, num_envs=2)
+    assert [e.rewards for e in a] == [e.rewards for e in b]
+    assert [e.event for e in a] == [e.event for e in b]

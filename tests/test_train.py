@@ -1,0 +1,114 @@
+"""Training: targets, resume, model files, and every shipped config end to end."""
+
+from __future__ import annotations
+
+import io
+import json
+import pickle
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+import torch
+
+from elevnav.config import ConfigError
+from elevnav.models import ModelFileError, load_model, load_policy
+from elevnav.rollout import Episode
+from elevnav.train import load_train_config, train
+from elevnav.train.config import VARIANTS
+from elevnav.world.scenarios import Scenario
+
+TINY = ["il_episodes=12", "il_epochs=2", "rl_episodes=16", "sgd_steps_per_episode=3",
+        "validate_every=8", "val_episodes=4", "checkpoint_every=8", "target_update=4",
+        "num_envs=4", "batch_size=16", "threads=1", "capacity=2000"]
+
+
+def test_imitation_targets_are_discounted_returns():
+    ep = Episode(index=0, scenario=Scenario(np.zeros((0, 2)), np.zeros(2)),
+                 rewards=[-0.01, 0.0, -0.01, 10.75])
+    g = 0.9 ** 0.25
+    expected = [
+        -0.01 + g * 0.0 + g**2 * -0.01 + g**3 * 10.75,
+        0.0 + g * -0.01 + g**2 * 10.75,
+        -0.01 + g * 10.75,
+        10.75,
+    ]
+    np.testing.assert_allclose(ep.returns(g), expected, rtol=0, atol=1e-12)
+    assert ep.discounted_return(g) == pytest.approx(expected[0], abs=1e-12)
+
+
+def test_configs_load_and_validate():
+    for name in VARIANTS:
+        cfg = load_train_config(name)
+        assert cfg.name == name and cfg.rl_episodes == 10000 and cfg.il_episodes == 3000
+        assert cfg.beep == name.endswith("beep")
+    cfg = load_train_config("sarl", ["world.placement=door", "seed=4"])
+    assert cfg.world.placement == "door" and cfg.seed == 4
+    with pytest.raises(ConfigError, match="unknown key 'lr'"):
+        load_train_config("sarl", ["lr=3"])
+    with pytest.raises(ConfigError, match="batch_size"):
+        load_train_config("sarl", ["batch_size=0"])
+    with pytest.raises(ConfigError, match="door_width"):
+        load_train_config("sarl", ["world.door_width=-2"])
+
+
+def test_resume_equals_an_uninterrupted_run(tmp_path):
+    cfg = load_train_config("sarl-beep", TINY)
+    full = train(cfg, runs_root=tmp_path / "a", progress=False)
+    part = train(cfg, runs_root=tmp_path / "b", progress=False, stop_at=8)
+    assert not (part / "final.zip").exists()
+    resumed = train(cfg, resume=part, progress=False)
+    a, _ = load_model(full / "final.zip")
+    b, _ = load_model(resumed / "final.zip")
+    for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert ka == kb
+        torch.testing.assert_close(va, vb, rtol=0, atol=0)
+    with pytest.raises(ValueError, match="another config"):
+        train(load_train_config("sarl-beep", [*TINY, "seed=9"]), resume=part, progress=False)
+
+
+def test_malicious_model_file_is_refused(tmp_path):
+    class Evil:
+        def __reduce__(self):
+            return (print, ("this ran",))
+
+    path = tmp_path / "evil.zip"
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("meta.json", json.dumps({"format": "elevnav-model", "version": 1,
+                                             "network": "sarl", "n_actions": 17}))
+        zf.writestr("weights.pt", pickle.dumps(Evil()))
+    with pytest.raises(ModelFileError, match="refused"):
+        load_model(path)
+    (tmp_path / "junk.zip").write_bytes(b"not a zip")
+    with pytest.raises(ModelFileError, match="not a zip"):
+        load_model(tmp_path / "junk.zip")
+    with pytest.raises(ModelFileError, match="does not exist"):
+        load_model(tmp_path / "missing.zip")
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr("other.txt", "hi")
+    (tmp_path / "other.zip").write_bytes(buf.getvalue())
+    with pytest.raises(ModelFileError, match="not an elevnav model file"):
+        load_model(tmp_path / "other.zip")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_train_each_config_end_to_end(tmp_path, variant):
+    args = [a for kv in TINY for a in ("--set", kv)]
+    proc = subprocess.run(
+        [sys.executable, "-m", "elevnav", "train", variant, "--runs", str(tmp_path), "--quiet",
+         *args],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (run,) = list(tmp_path.iterdir())
+    for name in ("config.json", "checkpoint.pt", "best.zip", "final.zip", "summary.json"):
+        assert (run / name).is_file()
+    assert any(p.name.startswith("events.out.tfevents") for p in run.iterdir())
+    policy, world = load_policy(run / "final.zip")
+    assert policy.n_actions == (34 if variant.endswith("beep") else 17)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["sgd_steps"] > 0 and len(summary["validation"]) == 2
