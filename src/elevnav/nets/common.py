@@ -1,4 +1,4 @@
-"""Pieces the value networks share: input sizes, MLPs and the joint per-human input."""
+"""Pieces the value networks share: input sizes, MLPs and the per-human joint embedding."""
 
 from __future__ import annotations
 
@@ -19,15 +19,25 @@ def mlp(sizes: list[int], last_relu: bool) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def joint_input(robot: torch.Tensor, humans: torch.Tensor) -> torch.Tensor:
-    """(B, N, 14): each human's features beside the robot's (CrowdNav's joint state)."""
-    b, n, _ = humans.shape
-    return torch.cat([robot.unsqueeze(1).expand(b, n, robot.shape[-1]), humans], dim=-1)
+class JointMLP(nn.Module):
+    """An MLP on each human's joint state [robot, human] (CrowdNav's per-human input), with
+    its first layer split as W_r robot + W_h human so the robot's part is computed once per
+    scene instead of once per human (the same function, less work)."""
+
+    def __init__(self, sizes: list[int], last_relu: bool):
+        super().__init__()
+        self.robot = nn.Linear(ROBOT_IN, sizes[0])
+        self.human = nn.Linear(HUMAN_IN, sizes[0], bias=False)
+        self.rest = mlp(sizes, last_relu) if len(sizes) > 1 else nn.Identity()
+        self.first_relu = len(sizes) > 1 or last_relu
+
+    def forward(self, robot: torch.Tensor, humans: torch.Tensor) -> torch.Tensor:
+        """(B, N, sizes[-1]) features of robot (B, 7) and humans (B, N, 7)."""
+        x = self.human(humans) + self.robot(robot).unsqueeze(1)
+        return self.rest(torch.relu(x) if self.first_relu else x)
 
 
 def masked_softmax(scores: torch.Tensor, mask: torch.Tensor, dim: int) -> torch.Tensor:
     """Softmax of `scores` over `dim` ignoring entries where `mask` is 0; all-zero where a
-    scene has no humans at all."""
-    scores = scores.masked_fill(mask == 0, -1e9)
-    weights = torch.softmax(scores, dim=dim) * mask
-    return weights / weights.sum(dim=dim, keepdim=True).clamp_min(1e-12)
+    scene has no humans at all (the fill is finite, so nothing becomes NaN)."""
+    return torch.softmax(scores.masked_fill(mask == 0, -1e9), dim=dim) * mask

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from elevnav.nets.common import HUMAN_IN, ROBOT_IN, joint_input, masked_softmax, mlp
+from elevnav.nets.common import ROBOT_IN, JointMLP, masked_softmax, mlp
 
 
 class SARL(nn.Module):
@@ -20,10 +20,13 @@ class SARL(nn.Module):
     def __init__(self, mlp1: tuple[int, ...] = (150, 100), mlp2: tuple[int, ...] = (100, 50),
                  attention: tuple[int, ...] = (100, 100), mlp3: tuple[int, ...] = (150, 100, 100)):
         super().__init__()
-        joint = ROBOT_IN + HUMAN_IN
-        self.mlp1 = mlp([joint, *mlp1], last_relu=True)
+        self.mlp1 = JointMLP(list(mlp1), last_relu=True)
         self.mlp2 = mlp([mlp1[-1], *mlp2], last_relu=False)
-        self.attention = mlp([2 * mlp1[-1], *attention, 1], last_relu=False)
+        # The attention's first layer on [e_i, mean_j e_j], split in its two halves so the
+        # mean's half runs once per scene.
+        self.attention_e = nn.Linear(mlp1[-1], attention[0])
+        self.attention_mean = nn.Linear(mlp1[-1], attention[0], bias=False)
+        self.attention = mlp([*attention, 1], last_relu=False)
         self.mlp3 = mlp([mlp2[-1] + ROBOT_IN, *mlp3, 1], last_relu=False)
 
     def forward(self, robot: torch.Tensor, humans: torch.Tensor,
@@ -31,10 +34,11 @@ class SARL(nn.Module):
         """Value (B, 1) and attention weights (B, N) of robot (B, 7), humans (B, N, 7) and
         mask (B, N)."""
         m = mask.to(humans.dtype)
-        e = self.mlp1(joint_input(robot, humans))
+        e = self.mlp1(robot, humans)
         h = self.mlp2(e)
         mean = (e * m.unsqueeze(-1)).sum(1) / m.sum(1, keepdim=True).clamp_min(1.0)
-        scores = self.attention(torch.cat([e, mean.unsqueeze(1).expand_as(e)], -1)).squeeze(-1)
+        a = torch.relu(self.attention_e(e) + self.attention_mean(mean).unsqueeze(1))
+        scores = self.attention(a).squeeze(-1)
         weights = masked_softmax(scores, m, dim=1)
         crowd = (weights.unsqueeze(-1) * h).sum(1)
         return self.mlp3(torch.cat([robot, crowd], -1)), weights
