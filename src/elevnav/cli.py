@@ -11,11 +11,18 @@ __all__ = ["main"]
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from elevnav.bench import format_bench, run_bench
+    if args.train:
+        from elevnav.bench_train import format_train_bench, run_train_bench
 
-    report = run_bench(repeats=args.repeats, min_time=args.min_time,
-                       reference=not args.no_reference, seed=args.seed)
-    print(format_bench(report))
+        report = run_train_bench(seed=args.seed, sgd_steps=max(20, 100 * args.repeats),
+                                 episodes=max(16, int(64 * args.min_time / 0.3)))
+        print(format_train_bench(report))
+    else:
+        from elevnav.bench import format_bench, run_bench
+
+        report = run_bench(repeats=args.repeats, min_time=args.min_time,
+                           reference=not args.no_reference, seed=args.seed)
+        print(format_bench(report))
     if args.json:
         from elevnav.io import write_text_atomic
 
@@ -57,6 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seed", type=int, default=0, help="seed of the benchmark scenes")
     bench.add_argument("--no-reference", action="store_true",
                        help="skip the pyrvo reference loops (pyrvo not installed)")
+    bench.add_argument("--train", action="store_true",
+                       help="measure training instead: RL episodes/s, SGD steps/s and GFLOP/s, "
+                            "decision latency, projected schedule")
     bench.set_defaults(run=_bench)
     tr = sub.add_parser("train", help="train a value policy (imitation from ORCA, then RL)")
     tr.add_argument("config", nargs="?",

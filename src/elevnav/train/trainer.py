@@ -95,7 +95,7 @@ def fit_batches(net: torch.nn.Module, opt: torch.optim.Optimizer, memory: Replay
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        total += float(loss)
+        total += float(loss.detach())
     return total / max(1, len(batches))
 
 
