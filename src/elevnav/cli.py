@@ -53,6 +53,24 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate(args: argparse.Namespace) -> int:
+    from elevnav.config import override
+    from elevnav.evaluation import evaluate, load_policy_or_baseline, tables_markdown, write_outputs
+    from elevnav.world.scenarios import load_scenarios
+
+    policy, cfg, name = load_policy_or_baseline(args.policy)
+    cfg = override(cfg, args.set)
+    scenarios = load_scenarios(args.scenarios, cfg) if args.scenarios else None
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    results = evaluate(policy, cfg, args.humans, args.episodes, args.seed, args.num_envs,
+                       scenarios, progress=not args.quiet)
+    print(tables_markdown({name: results}))
+    for path in write_outputs(name, args.seed, results, args.json, args.csv):
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="elevnav", description=__doc__)
@@ -77,6 +95,20 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", metavar="RUN", help="continue an interrupted run folder")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(run=_train)
+    ev = sub.add_parser("evaluate", help="the paper's metrics of a model file or a baseline")
+    ev.add_argument("policy", help="a model file (.zip) or a baseline: orca, orca-beep")
+    ev.add_argument("--humans", type=int, nargs="+", default=[5, 6, 7, 8],
+                    help="crowd sizes (default 5 6 7 8)")
+    ev.add_argument("--episodes", type=int, default=1000, help="test cases per crowd size")
+    ev.add_argument("--seed", type=int, default=0, help="seed of the test cases")
+    ev.add_argument("--scenarios", metavar="FILE", help="evaluate on these scenarios instead")
+    ev.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a world field, e.g. placement=door; repeatable")
+    ev.add_argument("--num-envs", type=int, default=32, help="episodes run in parallel")
+    ev.add_argument("--json", metavar="OUT", help="write the results as JSON")
+    ev.add_argument("--csv", metavar="OUT", help="write the results as CSV")
+    ev.add_argument("--quiet", action="store_true", help="no progress")
+    ev.set_defaults(run=_evaluate)
     return parser
 
 

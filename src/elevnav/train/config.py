@@ -48,6 +48,9 @@ class TrainConfig:
     """SGD momentum (CrowdNav)."""
     batch_size: int = 100
     """SGD batch size."""
+    grad_clip: float = 0.0
+    """Clip each SGD step's gradient norm to this (0: no clipping, as CrowdNav). NavFormer's
+    configs set 10: under the paper's SGD (lr 0.01, momentum 0.9) it diverges without it."""
     sgd_steps_per_episode: int = 100
     """SGD batches after each RL episode (CrowdNav's train_batches)."""
     capacity: int = 100000
@@ -91,6 +94,8 @@ class TrainConfig:
                      "epsilon_switch", "epsilon_decay"):
             if getattr(self, name) < 0:
                 raise bad(name, "must be >= 0")
+        if self.grad_clip < 0:
+            raise bad("grad_clip", "must be >= 0")
         for name in ("il_lr", "rl_lr"):
             if not getattr(self, name) > 0:
                 raise bad(name, "must be > 0")

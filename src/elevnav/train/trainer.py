@@ -86,14 +86,18 @@ class ReplayMemory:
 
 
 def fit_batches(net: torch.nn.Module, opt: torch.optim.Optimizer, memory: ReplayMemory,
-                batches: torch.Tensor) -> float:
-    """One SGD step (MSE) per row of `batches` (indices into the memory); the mean loss."""
+                batches: torch.Tensor, grad_clip: float = 0.0) -> float:
+    """One SGD step (MSE) per row of `batches` (indices into the memory), the gradient's norm
+    clipped to `grad_clip` when it is > 0; the mean loss."""
     total = 0.0
+    params = list(net.parameters())
     for idx in batches:
         value, _ = net(memory.robot[idx], memory.humans[idx], memory.mask[idx])
         loss = torch.nn.functional.mse_loss(value, memory.target[idx])
         opt.zero_grad(set_to_none=True)
         loss.backward()
+        if grad_clip > 0:
+            torch.nn.utils.clip_grad_norm_(params, grad_clip)
         opt.step()
         total += float(loss.detach())
     return total / max(1, len(batches))
@@ -242,7 +246,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
             order = torch.randperm(memory.size, generator=gen)
             n_full = memory.size // cfg.batch_size
             batches = order[: n_full * cfg.batch_size].view(n_full, cfg.batch_size)
-            loss = fit_batches(net, opt, memory, batches)
+            loss = fit_batches(net, opt, memory, batches, cfg.grad_clip)
             state["sgd_steps"] += n_full
             writer.add_scalar("losses/imitation_loss", loss, epoch)
             bar.show("imitation", epoch + 1, cfg.il_epochs, f"loss {loss:.4f}")
@@ -276,7 +280,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         net.train()
         steps = cfg.sgd_steps_per_episode * len(eps) if memory.size else 0
         idx = torch.randint(memory.size or 1, (steps, cfg.batch_size), generator=gen)
-        loss = fit_batches(net, opt, memory, idx) if steps else float("nan")
+        loss = fit_batches(net, opt, memory, idx, cfg.grad_clip) if steps else float("nan")
         t2 = time.time()
         sim_time += t1 - t0
         sgd_time += t2 - t1

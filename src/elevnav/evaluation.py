@@ -1,0 +1,155 @@
+"""Evaluation: the paper's metrics per crowd size, as Tables I and II, JSON and CSV.
+
+Test cases come from the `test` seed range (disjoint from imitation, training and validation
+cases); each crowd size n has its own cases: episode i with n humans is seeded by
+(seed, test, n * 1_000_000 + i).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from elevnav.config import WorldConfig, preset
+from elevnav.io import write_text_atomic
+from elevnav.policies import BASELINES, make_policy
+from elevnav.policies.base import Policy
+from elevnav.rollout import Episode, run_episodes
+from elevnav.world.dynamics import World
+from elevnav.world.scenarios import Scenario
+
+__all__ = ["CrowdResult", "evaluate", "load_policy_or_baseline", "tables_markdown",
+           "results_json", "results_csv", "summarize"]
+
+
+@dataclass
+class CrowdResult:
+    """The metrics of one crowd size (rates are fractions; time in seconds, successes only)."""
+
+    humans: int
+    episodes: int
+    success: float
+    collision: float
+    timeout: float
+    time: float
+    reward: float
+    beeps: float
+    human_displacement: float
+    closest_approach: float
+    path_length: float
+
+
+def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdResult:
+    """The paper's metrics (and ours) over finished episodes."""
+    events = [e.event for e in episodes]
+    n = len(episodes)
+    times = [e.steps * cfg.time_step for e in episodes if e.event == "success"]
+    return CrowdResult(
+        humans=humans,
+        episodes=n,
+        success=events.count("success") / n,
+        collision=events.count("collision") / n,
+        timeout=events.count("timeout") / n,
+        time=float(np.mean(times)) if times else float("nan"),
+        reward=float(np.mean([e.discounted_return(cfg.discount) for e in episodes])),
+        beeps=float(np.mean([e.beeps for e in episodes])),
+        human_displacement=float(np.mean([e.human_displacement for e in episodes])),
+        closest_approach=float(np.mean([e.min_gap for e in episodes if np.isfinite(e.min_gap)]
+                                       or [np.nan])),
+        path_length=float(np.mean([e.path_length for e in episodes])),
+    )
+
+
+def load_policy_or_baseline(name: str, world_cfg: WorldConfig | None = None
+                            ) -> tuple[Policy, WorldConfig, str]:
+    """A baseline by name (on `world_cfg` or the paper preset) or a model file (on its own
+    world); returns (policy, world config, display name)."""
+    if name in BASELINES:
+        return make_policy(name), world_cfg or preset("paper"), name
+    from elevnav.models import load_policy
+
+    policy, cfg = load_policy(name)
+    return policy, world_cfg or cfg, Path(name).stem
+
+
+def evaluate(policy: Policy, cfg: WorldConfig, humans: list[int], episodes: int, seed: int,
+             num_envs: int = 32, scenarios: list[Scenario] | None = None,
+             progress: bool = True) -> list[CrowdResult]:
+    """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row)."""
+    world = World(cfg)
+    done = [0]
+    total = len(scenarios) if scenarios is not None else episodes * len(humans)
+
+    def tick(_ep: Episode) -> None:
+        done[0] += 1
+        if progress and (done[0] % 50 == 0 or done[0] == total):
+            sys.stderr.write(f"\revaluate {done[0]}/{total}")
+            if done[0] == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    if scenarios is not None:
+        n_max = max([len(s.humans) for s in scenarios] + [1])
+        eps = run_episodes(world, policy, range(len(scenarios)), seed, "test", (0, 0), n_max,
+                           num_envs, scenarios=scenarios, on_episode=tick)
+        return [summarize(-1, eps, cfg)]
+    results = []
+    n_max = max(humans)
+    for n in humans:
+        eps = run_episodes(world, policy, range(n * 1_000_000, n * 1_000_000 + episodes), seed,
+                           "test", (n, n), n_max, num_envs, on_episode=tick)
+        results.append(summarize(n, eps, cfg))
+    return results
+
+
+def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
+    """Tables I (success, timeout, time) and II (collision, reward) for several policies."""
+    sizes = [r.humans for r in next(iter(rows.values()))]
+    label = [("scenarios" if n < 0 else f"{n} humans") for n in sizes]
+    head1 = "| Method | " + " | ".join(f"{s} success | timeout | time (s)" for s in label) + " |"
+    head2 = "| Method | " + " | ".join(f"{s} collision | reward" for s in label) + " |"
+    t1 = [head1, "|---|" + "---:|---:|---:|" * len(sizes)]
+    t2 = [head2, "|---|" + "---:|---:|" * len(sizes)]
+    for name, results in rows.items():
+        t1.append(f"| {name} | " + " | ".join(
+            f"{r.success:.2f} | {r.timeout:.2f} | {r.time:.2f}" for r in results) + " |")
+        t2.append(f"| {name} | " + " | ".join(
+            f"{r.collision:.2f} | {r.reward:.4f}" for r in results) + " |")
+    return ("Table I: efficiency\n\n" + "\n".join(t1) + "\n\nTable II: safety and total reward\n\n"
+            + "\n".join(t2) + "\n")
+
+
+def results_json(name: str, seed: int, results: list[CrowdResult]) -> str:
+    """The `evaluate --json` document (SPEC.md section 5)."""
+    return json.dumps({"policy": name, "seed": seed, "results": [asdict(r) for r in results]},
+                      indent=2) + "\n"
+
+
+def results_csv(name: str, seed: int, results: list[CrowdResult]) -> str:
+    """One CSV row per crowd size."""
+    buf = io.StringIO()
+    fields = ["policy", "seed", *asdict(results[0]).keys()]
+    writer = csv.DictWriter(buf, fieldnames=fields)
+    writer.writeheader()
+    for r in results:
+        writer.writerow({"policy": name, "seed": seed, **asdict(r)})
+    return buf.getvalue()
+
+
+def write_outputs(name: str, seed: int, results: list[CrowdResult], json_out: str | None,
+                  csv_out: str | None) -> list[str]:
+    """Write the requested JSON/CSV files atomically; returns what was written."""
+    written = []
+    if json_out:
+        write_text_atomic(Path(json_out), results_json(name, seed, results))
+        written.append(json_out)
+    if csv_out:
+        write_text_atomic(Path(csv_out), results_csv(name, seed, results))
+        written.append(csv_out)
+    return written
