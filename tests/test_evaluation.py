@@ -1,0 +1,66 @@
+"""Evaluation: metrics, determinism, the JSON/CSV outputs and the CLI."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from elevnav.config import preset
+from elevnav.evaluation import evaluate, results_csv, results_json, tables_markdown
+from elevnav.policies import make_policy
+from elevnav.world.scenarios import Scenario
+
+
+def test_metrics_are_consistent_and_deterministic():
+    cfg = preset("paper")
+    a = evaluate(make_policy("orca-beep"), cfg, [5, 8], 12, seed=1, num_envs=5, progress=False)
+    b = evaluate(make_policy("orca-beep"), cfg, [5, 8], 12, seed=1, num_envs=12, progress=False)
+    assert a == b
+    for r in a:
+        assert r.episodes == 12
+        assert r.success + r.collision + r.timeout == pytest.approx(1.0)
+        assert r.beeps > 0 and r.path_length > 0
+    c = evaluate(make_policy("orca-beep"), cfg, [5, 8], 12, seed=2, num_envs=5, progress=False)
+    assert a != c
+
+
+def test_empty_cabin_scenario_row():
+    cfg = preset("paper")
+    import numpy as np
+
+    sc = [Scenario(np.zeros((0, 2)), np.array([0.0, -3.0]))]
+    (r,) = evaluate(make_policy("orca"), cfg, [], 1, 0, scenarios=sc, progress=False)
+    assert r.success == 1.0 and r.time == pytest.approx(4.0) and r.beeps == 0
+    assert r.reward == pytest.approx(sum(-0.01 * cfg.discount**t for t in range(15))
+                                     + 10.75 * cfg.discount**15)
+
+
+def test_outputs():
+    cfg = preset("paper")
+    res = evaluate(make_policy("orca"), cfg, [6], 4, 0, progress=False)
+    doc = json.loads(results_json("orca", 0, res))
+    assert doc["policy"] == "orca" and doc["seed"] == 0
+    row = doc["results"][0]
+    for key in ("humans", "episodes", "success", "collision", "timeout", "time", "reward",
+                "beeps"):
+        assert key in row
+    assert results_csv("orca", 0, res).splitlines()[0].startswith("policy,seed,humans")
+    md = tables_markdown({"orca": res})
+    assert "Table I" in md and "| orca |" in md
+
+
+def test_cli(tmp_path):
+    out = tmp_path / "r.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "elevnav", "evaluate", "orca", "--humans", "5", "--episodes",
+         "3", "--json", str(out), "--csv", str(tmp_path / "r.csv"), "--quiet"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(out.read_text())["results"][0]["episodes"] == 3
+    bad = subprocess.run([sys.executable, "-m", "elevnav", "evaluate", "nope.zip"],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "does not exist" in bad.stderr
