@@ -71,6 +71,36 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _render(args: argparse.Namespace) -> int:
+    from elevnav.config import override
+    from elevnav.evaluation import load_policy_or_baseline
+    from elevnav.rollout import run_episodes
+    from elevnav.viz.trajectory import animate, draw_cases
+    from elevnav.world.dynamics import World
+    from elevnav.world.scenarios import load_scenarios
+
+    if len(args.policy) > 2:
+        raise ValueError("render draws one policy, or two side by side")
+    loaded = [load_policy_or_baseline(p) for p in args.policy]
+    cfg = override(loaded[0][1], args.set)
+    world = World(cfg)
+    scenarios = None
+    if args.scenario:
+        scenarios = load_scenarios(args.scenario, cfg)[args.index : args.index + 1]
+        if not scenarios:
+            raise ValueError(f"{args.scenario} has no scenario number {args.index}")
+    runs = {}
+    for policy, _, name in loaded:
+        (ep,) = run_episodes(world, policy, [args.seed], 0, "test", (args.humans, args.humans),
+                             max(args.humans, 1), 1, record=True, scenarios=scenarios)
+        runs[name if name not in runs else f"{name} (2)"] = ep
+    out = Path(args.out)
+    print(f"wrote {draw_cases(out.with_suffix('.png'), cfg, runs)}")
+    if not args.no_animation:
+        print(f"wrote {animate(out.with_suffix('.mp4' if args.mp4 else '.gif'), cfg, runs)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="elevnav", description=__doc__)
@@ -109,6 +139,18 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--csv", metavar="OUT", help="write the results as CSV")
     ev.add_argument("--quiet", action="store_true", help="no progress")
     ev.set_defaults(run=_evaluate)
+    rd = sub.add_parser("render", help="draw an episode (PNG) and animate it (GIF or MP4)")
+    rd.add_argument("policy", nargs="+", help="one or two model files or baselines")
+    rd.add_argument("--seed", type=int, default=0, help="the test case to draw")
+    rd.add_argument("--humans", type=int, default=8, help="crowd size of a random case")
+    rd.add_argument("--scenario", metavar="FILE", help="draw this scenario file's case instead")
+    rd.add_argument("--index", type=int, default=0, help="which scenario of the file")
+    rd.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a world field; repeatable")
+    rd.add_argument("--out", default="episode", help="output path without suffix")
+    rd.add_argument("--mp4", action="store_true", help="animate to MP4 (needs ffmpeg)")
+    rd.add_argument("--no-animation", action="store_true", help="only the PNG")
+    rd.set_defaults(run=_render)
     return parser
 
 
@@ -117,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ValueError, ImportError, OSError) as err:
+    except (ValueError, ImportError, OSError, RuntimeError) as err:
         print(f"elevnav {args.command}: error: {err}", file=sys.stderr)
         return 2
 

@@ -44,6 +44,7 @@ class Episode:
     humans: list[np.ndarray] = field(default_factory=list)
     mask: list[np.ndarray] = field(default_factory=list)
     positions: list[np.ndarray] = field(default_factory=list)
+    beeped: list[bool] = field(default_factory=list)
 
     @property
     def steps(self) -> int:
@@ -81,7 +82,8 @@ def run_episodes(
 
     Each episode draws its crowd size from `humans` (inclusive) and a random scenario, or takes
     `scenarios[k]` for the k-th index. `record` keeps each step's observation (before the
-    action) and the humans' and robot's positions. `on_episode` is called as each ends.
+    action), whether it beeped, and the robot's and humans' positions (row 0 the robot; one
+    more row of positions at the end). `on_episode` is called as each ends.
     """
     indices = list(indices)
     queue = list(range(len(indices)))
@@ -119,6 +121,7 @@ def run_episodes(
                 ep.humans.append(obs.humans[j])
                 ep.mask.append(obs.mask[j])
                 ep.positions.append(np.concatenate([sub.robot_pos[j][None], sub.human_pos[j]]))
+                ep.beeped.append(bool(out.beeped[j]))
             ep.rewards.append(float(out.reward[j]))
             ep.beeps += int(out.beeped[j])
             ep.min_gap = min(ep.min_gap, float(out.d_t[j]))

@@ -6,7 +6,7 @@ import numpy as np
 
 from elevnav.orca import OrcaParams, build_obstacles, compute_velocities
 from elevnav.policies.base import Decision
-from elevnav.world.dynamics import World, WorldState
+from elevnav.world.dynamics import STILL, World, WorldState
 
 
 def _target(world: World) -> np.ndarray:
@@ -52,27 +52,31 @@ class OrcaPolicy:
 
 
 class OrcaBeepPolicy(OrcaPolicy):
-    """ORCA that beeps whenever its way to the door is blocked: some human within hearing range
-    stands ahead of it in the corridor its body sweeps toward the door (the test the `lateral`
-    response model uses), as robots in industry do."""
+    """ORCA that beeps when its way is blocked, as robots in industry do: ORCA makes it crawl
+    (below half of v_pref) while some human within hearing range stands ahead of it in the
+    corridor its body sweeps along its heading (+y while it stands), exactly the humans a beep
+    moves under the `lateral` response. It keeps driving as ORCA says."""
 
     name = "orca-beep"
+    crawl = 0.5
+    """Speeds below this fraction of v_pref count as blocked."""
 
     def act(self, world: World, state: WorldState,
             rngs: list[np.random.Generator] | None = None) -> Decision:
-        """ORCA's velocity, beeping where the straight way in is blocked."""
+        """ORCA's velocity, beeping where it is blocked."""
         cfg = world.cfg
         velocity = self._velocity(world, state).astype(np.float64)
-        to_goal = _target(world) - state.robot_pos
-        u = to_goal / np.maximum(np.linalg.norm(to_goal, axis=1, keepdims=True), 1e-12)
+        speed = np.linalg.norm(velocity, axis=1, keepdims=True)
+        standing = speed < STILL * cfg.robot_v_pref
+        u = np.where(standing, [[0.0, 1.0]], velocity / np.maximum(speed, 1e-12))
         normal = np.stack([-u[:, 1], u[:, 0]], 1)
         q = state.human_pos - state.robot_pos[:, None]
-        ahead = np.einsum("bnk,bk->bn", q, u)
-        lateral = np.einsum("bnk,bk->bn", q, normal)
-        blocked = (
+        in_way = (
             state.mask
-            & (ahead > 0)
+            & (np.einsum("bnk,bk->bn", q, u) > 0)
             & (np.linalg.norm(q, axis=-1) <= cfg.hearing_range)
-            & (np.abs(lateral) < state.human_radius + cfg.robot_radius + cfg.clearance)
+            & (np.abs(np.einsum("bnk,bk->bn", q, normal))
+               < state.human_radius + cfg.robot_radius + cfg.clearance)
         )
-        return Decision(velocity, blocked.any(1), np.full(len(velocity), -1))
+        blocked = (speed[:, 0] < self.crawl * cfg.robot_v_pref) & in_way.any(1)
+        return Decision(velocity, blocked, np.full(len(velocity), -1))

@@ -61,6 +61,8 @@ def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
  R_TIMEOUT, R_SUCC, R_SUCC_T, DISC_D, DISC_BASE, DISC_SLOPE, R_STEP, R_BEEP, NB_DIST, TH, TH_OBST,
  BX0, BX1, BY0, BY1, MAX_NB, MODEL, VISIBLE, DOOR_HALF, N_PARAMS) = range(31)
 TIME_EPS = 1e-9
+STILL = 0.01
+"""Below this fraction of v_pref the robot counts as standing for the beep's heading."""
 
 
 class WorldState(NamedTuple):
@@ -138,9 +140,12 @@ def _crowd_step(
         push[i, 0] = 0.0
         push[i, 1] = 0.0
     if beep:
+        # The heading of the robot's velocity; a robot that (nearly) stands still faces the
+        # door (+y), so a creeping ORCA robot does not beep along a random direction.
         speed = np.sqrt(vx * vx + vy * vy)
-        ux = vx / speed if speed > 0.0 else 0.0
-        uy = vy / speed if speed > 0.0 else 1.0
+        moving = speed > STILL * P[V_PREF]
+        ux = vx / speed if moving else 0.0
+        uy = vy / speed if moving else 1.0
         for i in range(n):
             if hm[i] and comp[i] and beep_response(
                 model, hp[i, 0], hp[i, 1], hr[i], rp[0], rp[1], P[ROBOT_R], ux, uy, P[HEARING],

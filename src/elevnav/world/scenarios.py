@@ -33,6 +33,10 @@ __all__ = [
 ]
 
 _KEYS = {"preset", "humans", "robot"}
+RESTARTS = 50
+"""Whole-crowd restarts before random placement gives up."""
+CHUNK = 64
+"""Candidate positions drawn at once."""
 
 
 class ScenarioError(ValueError):
@@ -65,7 +69,7 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
     """n humans placed at random without overlap, each at least `safety_space` from the others
     and from the walls; with `door` placement the first ceil(n / 2) stand within `door_zone` of
     the door line. Fails with a clear error when the crowd cannot be placed in
-    `placement_tries` attempts per human (three restarts of the whole crowd)."""
+    `placement_tries` attempts per human and RESTARTS restarts of the whole crowd."""
     if n < 0:
         raise ScenarioError(f"the number of humans must be >= 0, got {n}")
     s = cfg.safety_space
@@ -83,15 +87,18 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
         raise ScenarioError(
             f"door_zone = {cfg.door_zone} leaves no room for a human of radius {r} by the door"
         )
-    for _restart in range(3):
+    for _restart in range(RESTARTS):
         placed = np.empty((n, 2))
         for i in range(n):
             hi = y_door if i < n_door else y1
-            for _try in range(cfg.placement_tries):
-                p = np.array([rng.uniform(x0, x1), rng.uniform(y0, hi)])
-                d = placed[:i] - p
-                if i == 0 or np.min(np.einsum("ij,ij->i", d, d)) >= min_dist_sq:
-                    placed[i] = p
+            # Candidates in chunks: the first that keeps its distance from everyone placed.
+            for start in range(0, cfg.placement_tries, CHUNK):
+                k = min(CHUNK, cfg.placement_tries - start)
+                cand = np.stack([rng.uniform(x0, x1, k), rng.uniform(y0, hi, k)], 1)
+                d = cand[:, None, :] - placed[None, :i]
+                ok = np.flatnonzero(np.all(np.einsum("cik,cik->ci", d, d) >= min_dist_sq, 1))
+                if ok.size:
+                    placed[i] = cand[ok[0]]
                     break
             else:
                 break
@@ -100,7 +107,7 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
     raise ScenarioError(
         f"could not place {n} humans of radius {r} with gap {s} in a {cfg.cabin_width} x "
         f"{cfg.cabin_depth} cabin ({cfg.placement} placement) after {cfg.placement_tries} "
-        f"tries per human and 3 restarts; use fewer humans"
+        f"tries per human and {RESTARTS} restarts; use fewer humans"
     )
 
 
