@@ -101,6 +101,14 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo(args: argparse.Namespace) -> int:
+    from elevnav.demo import run_demo
+
+    run_demo(args.model, args.against, args.episodes, args.humans, args.seed, args.out,
+             progress=not args.quiet)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="elevnav", description=__doc__)
@@ -151,6 +159,15 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--mp4", action="store_true", help="animate to MP4 (needs ffmpeg)")
     rd.add_argument("--no-animation", action="store_true", help="only the PNG")
     rd.set_defaults(run=_render)
+    dm = sub.add_parser("demo", help="the shipped navformer-beep beside ORCA, and a beep case")
+    dm.add_argument("--model", help="model file (default: the shipped navformer-beep)")
+    dm.add_argument("--against", default="orca", help="policy to compare with")
+    dm.add_argument("--episodes", type=int, default=200, help="test cases")
+    dm.add_argument("--humans", type=int, default=8, help="crowd size")
+    dm.add_argument("--seed", type=int, default=0, help="seed of the test cases")
+    dm.add_argument("--out", default="elevnav-demo", help="folder for the figure and animation")
+    dm.add_argument("--quiet", action="store_true", help="no progress")
+    dm.set_defaults(run=_demo)
     return parser
 
 

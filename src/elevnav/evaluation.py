@@ -24,8 +24,8 @@ from elevnav.rollout import Episode, run_episodes
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import Scenario
 
-__all__ = ["CrowdResult", "evaluate", "load_policy_or_baseline", "tables_markdown",
-           "results_json", "results_csv", "summarize"]
+__all__ = ["CrowdResult", "evaluate", "run_test_cases", "load_policy_or_baseline",
+           "tables_markdown", "results_json", "results_csv", "summarize"]
 
 
 @dataclass
@@ -99,13 +99,18 @@ def evaluate(policy: Policy, cfg: WorldConfig, humans: list[int], episodes: int,
         eps = run_episodes(world, policy, range(len(scenarios)), seed, "test", (0, 0), n_max,
                            num_envs, scenarios=scenarios, on_episode=tick)
         return [summarize(-1, eps, cfg)]
-    results = []
-    n_max = max(humans)
-    for n in humans:
-        eps = run_episodes(world, policy, range(n * 1_000_000, n * 1_000_000 + episodes), seed,
-                           "test", (n, n), n_max, num_envs, on_episode=tick)
-        results.append(summarize(n, eps, cfg))
-    return results
+    return [summarize(n, run_test_cases(policy, cfg, n, episodes, seed, num_envs,
+                                       max(humans), on_episode=tick), cfg) for n in humans]
+
+
+def run_test_cases(policy: Policy, cfg: WorldConfig, humans: int, episodes: int, seed: int,
+                  num_envs: int = 32, n_max: int | None = None, record: bool = False,
+                  first: int = 0, on_episode=None) -> list[Episode]:
+    """Test cases `first`..`first + episodes - 1` with `humans` humans, run by `policy`."""
+    start = humans * 1_000_000 + first
+    return run_episodes(World(cfg), policy, range(start, start + episodes), seed, "test",
+                        (humans, humans), n_max or max(humans, 1), num_envs, record=record,
+                        on_episode=on_episode)
 
 
 def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from elevnav.config import ConfigError, WorldConfig, from_dict, override
+from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset
 
 __all__ = ["TrainConfig", "load_train_config", "VARIANTS"]
 
@@ -139,8 +139,6 @@ def load_train_config(name_or_path: str, overrides: list[str] | None = None) -> 
         raise ConfigError(f"cannot read config {path}: {err.strerror}") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path} is not valid TOML: {err}") from None
-    from elevnav.config import preset
-
     world = data.pop("world", {})
     base = preset(data.get("preset", "paper"))
     data["world"] = from_dict(WorldConfig, world, base=base, where="world")

@@ -1,0 +1,58 @@
+"""`elevnav demo`: the shipped NavFormer-with-beep model on the default elevator.
+
+It evaluates the model beside ORCA on a few hundred test cases, prints the paper's two tables
+for them, then finds a case where the beep made the difference (the model succeeds with a
+beep where the comparison policy fails) and draws it and animates it, side by side.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from elevnav.evaluation import load_policy_or_baseline, summarize, tables_markdown, run_test_cases
+from elevnav.viz.trajectory import animate, draw_cases
+
+__all__ = ["models_dir", "run_demo"]
+
+
+def models_dir() -> Path:
+    """Where shipped models live: $ELEVNAV_MODELS, else the repository's `models/`."""
+    env = os.environ.get("ELEVNAV_MODELS")
+    return Path(env) if env else Path(__file__).resolve().parents[2] / "models"
+
+
+def run_demo(model: str | None = None, against: str = "orca", episodes: int = 200,
+             humans: int = 8, seed: int = 0, out: str | Path = "elevnav-demo",
+             progress: bool = True) -> dict[str, Path]:
+    """Run the demo; returns the files it wrote."""
+    path = Path(model) if model else models_dir() / "navformer-beep.zip"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no model at {path}: train one with `elevnav train navformer-beep` and pass "
+            f"--model RUN/best.zip, or set ELEVNAV_MODELS to a folder holding navformer-beep.zip"
+        )
+    ours, cfg, name = load_policy_or_baseline(str(path))
+    other, _, other_name = load_policy_or_baseline(against, cfg)
+    rows, runs = {}, {}
+    for label, policy in ((name, ours), (other_name, other)):
+        runs[label] = run_test_cases(policy, cfg, humans, episodes, seed)
+        rows[label] = [summarize(humans, runs[label], cfg)]
+    print(f"{episodes} test cases with {humans} humans (seed {seed}):\n")
+    print(tables_markdown(rows))
+    case = next((k for k, (a, b) in enumerate(zip(runs[name], runs[other_name]))
+                 if a.event == "success" and a.beeps > 0 and b.event != "success"), None)
+    if case is None:
+        print("no case among these where the beep made the difference")
+        return {}
+    runs = {label: run_test_cases(policy, cfg, humans, 1, seed, 1, record=True, first=case)[0]
+            for label, policy in ((other_name, other), (name, ours))}
+    out = Path(out)
+    files = {"figure": draw_cases(out / "beep-case.png", cfg, runs),
+             "animation": animate(out / "beep-case.gif", cfg, runs)}
+    print(f"a case where the beep made the difference (test case {case}): "
+          f"{other_name} {runs[other_name].event}, {name} {runs[name].event} with "
+          f"{runs[name].beeps} beeps")
+    for kind, file in files.items():
+        print(f"wrote the {kind}: {file}")
+    return files
