@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from elevnav.evaluation import load_policy_or_baseline, summarize, tables_markdown, run_test_cases
+from elevnav.evaluation import load_policy_or_baseline, run_test_cases, summarize, tables_markdown
 from elevnav.viz.trajectory import animate, draw_cases
 
 __all__ = ["models_dir", "run_demo"]
