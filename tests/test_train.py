@@ -112,3 +112,16 @@ def test_train_each_config_end_to_end(tmp_path, variant):
     assert policy.n_actions == (34 if variant.endswith("beep") else 17)
     summary = json.loads((run / "summary.json").read_text())
     assert summary["sgd_steps"] > 0 and len(summary["validation"]) == 2
+
+
+@pytest.mark.slow
+def test_demo_runs_on_a_trained_model(tmp_path):
+    run = train(load_train_config("navformer-beep", TINY), runs_root=tmp_path, progress=False)
+    proc = subprocess.run(
+        [sys.executable, "-m", "elevnav", "demo", "--model", str(run / "best.zip"),
+         "--episodes", "12", "--out", str(tmp_path / "demo"), "--quiet"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Table I" in proc.stdout and "| orca |" in proc.stdout
+    assert ("wrote the figure" in proc.stdout) == (tmp_path / "demo" / "beep-case.png").is_file()
