@@ -157,8 +157,7 @@ def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
     return path
 
 
-def _validate(world: World, net: torch.nn.Module, cfg: TrainConfig) -> dict[str, float]:
-    policy = ValuePolicy(net, cfg.n_actions, cfg.world.discount)
+def _validate(world: World, policy: ValuePolicy, cfg: TrainConfig) -> dict[str, float]:
     eps = run_episodes(world, policy, range(cfg.val_episodes), cfg.seed, "validation",
                        (cfg.val_humans, cfg.val_humans), cfg.humans_max, cfg.num_envs)
     events = [e.event for e in eps]
@@ -259,7 +258,10 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         opt = torch.optim.SGD(net.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum)
         checkpoint()
 
-    # 2. Reinforcement learning.
+    # 2. Reinforcement learning. The policies keep their traced networks across batches
+    # (traces share the network's weights).
+    policy = ValuePolicy(net, cfg.n_actions, discount)
+    greedy = ValuePolicy(net, cfg.n_actions, discount)
     sim_time = sgd_time = 0.0
     while state["phase"] == "rl" and state["episode"] < cfg.rl_episodes:
         first = state["episode"]
@@ -269,7 +271,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
             last = min(last, (first // every + 1) * every)
         t0 = time.time()
         net.eval()
-        policy = ValuePolicy(net, cfg.n_actions, discount, cfg.epsilon(first))
+        policy.epsilon = cfg.epsilon(first)
         eps = run_episodes(world, policy, range(first, last), cfg.seed, "train",
                            (cfg.humans_min, cfg.humans_max), cfg.humans_max, cfg.num_envs,
                            record=True)
@@ -300,7 +302,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
             target.load_state_dict(net.state_dict())
         if ep % cfg.validate_every == 0 or ep == cfg.rl_episodes:
             net.eval()
-            val = _validate(world, net, cfg)
+            val = _validate(world, greedy, cfg)
             minutes = (time.time() - t_start) / 60
             for key, value in val.items():
                 writer.add_scalar(f"eval/{key}", value, ep)
