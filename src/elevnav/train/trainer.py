@@ -262,7 +262,6 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
     # (traces share the network's weights).
     policy = ValuePolicy(net, cfg.n_actions, discount)
     greedy = ValuePolicy(net, cfg.n_actions, discount)
-    sim_time = sgd_time = 0.0
     while state["phase"] == "rl" and state["episode"] < cfg.rl_episodes:
         first = state["episode"]
         last = min(first + cfg.num_envs, cfg.rl_episodes)
@@ -284,8 +283,9 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         idx = torch.randint(memory.size or 1, (steps, cfg.batch_size), generator=gen)
         loss = fit_batches(net, opt, memory, idx, cfg.grad_clip) if steps else float("nan")
         t2 = time.time()
-        sim_time += t1 - t0
-        sgd_time += t2 - t1
+        timings = state["timings"]
+        timings["rl_sim_s"] = timings.get("rl_sim_s", 0.0) + t1 - t0
+        timings["rl_sgd_s"] = timings.get("rl_sgd_s", 0.0) + t2 - t1
         state["sgd_steps"] += steps
         state["episode"] = last
         ep = last
@@ -316,16 +316,11 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
                 save("best.zip", {"episode": ep, "validation": val})
         bar.show("rl", ep, cfg.rl_episodes, f"loss {loss:.4f} eps {policy.epsilon:.2f}")
         if ep % cfg.checkpoint_every == 0 or ep % cfg.validate_every == 0:
-            state["timings"]["rl_sim_s"] = state["timings"].get("rl_sim_s", 0.0) + sim_time
-            state["timings"]["rl_sgd_s"] = state["timings"].get("rl_sgd_s", 0.0) + sgd_time
-            sim_time = sgd_time = 0.0
             checkpoint()
             if stop_at is not None and ep >= stop_at and ep < cfg.rl_episodes:
                 writer.close()
                 return run_dir
 
-    state["timings"]["rl_sim_s"] = state["timings"].get("rl_sim_s", 0.0) + sim_time
-    state["timings"]["rl_sgd_s"] = state["timings"].get("rl_sgd_s", 0.0) + sgd_time
     state["phase"] = "done"
     state["elapsed"] = time.time() - t_start
     save("final.zip", {"episode": state["episode"]})
