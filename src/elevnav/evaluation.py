@@ -82,7 +82,6 @@ def evaluate(policy: Policy, cfg: WorldConfig, humans: list[int], episodes: int,
              num_envs: int = 32, scenarios: list[Scenario] | None = None,
              progress: bool = True) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row)."""
-    world = World(cfg)
     done = [0]
     total = len(scenarios) if scenarios is not None else episodes * len(humans)
 
@@ -96,7 +95,7 @@ def evaluate(policy: Policy, cfg: WorldConfig, humans: list[int], episodes: int,
 
     if scenarios is not None:
         n_max = max([len(s.humans) for s in scenarios] + [1])
-        eps = run_episodes(world, policy, range(len(scenarios)), seed, "test", (0, 0), n_max,
+        eps = run_episodes(World(cfg), policy, range(len(scenarios)), seed, "test", (0, 0), n_max,
                            num_envs, scenarios=scenarios, on_episode=tick)
         return [summarize(-1, eps, cfg)]
     return [summarize(n, run_test_cases(policy, cfg, n, episodes, seed, num_envs,
