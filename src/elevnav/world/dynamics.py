@@ -21,6 +21,7 @@ from elevnav.world.crowd import RADIAL, beep_response, response_code
 from elevnav.world.geometry import (
     N_MOVES,
     action_velocities,
+    human_bounds,
     human_walls,
     robot_walls,
     segment_distance,
@@ -417,8 +418,6 @@ class World:
 
     def __init__(self, cfg: WorldConfig):
         self.cfg = cfg
-        r = cfg.human_radius
-        hx = cfg.cabin_width / 2
         p = np.zeros(N_PARAMS)
         p[[DT, T_LIMIT, GOAL_Y, ROBOT_R, V_PREF, H_SPEED, ORCA_PAD, HEARING, CLEARANCE, DELAY]] = (
             cfg.time_step, cfg.time_limit, cfg.goal_y, cfg.robot_radius, cfg.robot_v_pref,
@@ -434,7 +433,7 @@ class World:
             cfg.neighbor_dist, cfg.time_horizon, cfg.time_horizon_obst, cfg.max_neighbors,
             response_code(cfg.response), float(cfg.robot_visible), cfg.door_width / 2,
         )
-        p[[BX0, BX1, BY0, BY1]] = (-hx + r, hx - r, r, cfg.cabin_depth - r)
+        p[[BX0, BX1, BY0, BY1]] = human_bounds(cfg)
         self.params = p
         self.bounds = p[[BX0, BX1, BY0, BY1]].copy()
         self.moves = action_velocities(cfg.robot_v_pref)

@@ -14,6 +14,7 @@ __all__ = [
     "N_MOVES",
     "STAY",
     "action_velocities",
+    "human_bounds",
     "human_walls",
     "robot_walls",
     "robot_position_problem",
@@ -34,6 +35,14 @@ def action_velocities(v_pref: float) -> np.ndarray:
     vel[:16, 0] = v_pref * np.cos(theta)
     vel[:16, 1] = v_pref * np.sin(theta)
     return vel
+
+
+def human_bounds(cfg: WorldConfig, gap: float = 0.0) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1): where a human's centre may be so that its body keeps `gap` from the
+    cabin's walls and door line."""
+    r = cfg.human_radius
+    hx = cfg.cabin_width / 2
+    return -hx + r + gap, hx - r - gap, r + gap, cfg.cabin_depth - r - gap
 
 
 def _corners(cfg: WorldConfig) -> tuple[float, float, float]:

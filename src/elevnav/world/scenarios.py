@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from elevnav.config import WorldConfig
-from elevnav.world.geometry import robot_position_problem
+from elevnav.world.geometry import human_bounds, robot_position_problem
 
 __all__ = [
     "Scenario",
@@ -59,12 +59,6 @@ class Scenario:
         return out
 
 
-def _human_bounds(cfg: WorldConfig, gap: float) -> tuple[float, float, float, float]:
-    r = cfg.human_radius
-    hx = cfg.cabin_width / 2
-    return -hx + r + gap, hx - r - gap, r + gap, cfg.cabin_depth - r - gap
-
-
 def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scenario:
     """n humans placed at random without overlap, each at least `safety_space` from the others
     and from the walls; with `door` placement the first ceil(n / 2) stand within `door_zone` of
@@ -74,7 +68,7 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
         raise ScenarioError(f"the number of humans must be >= 0, got {n}")
     s = cfg.safety_space
     r = cfg.human_radius
-    x0, x1, y0, y1 = _human_bounds(cfg, s)
+    x0, x1, y0, y1 = human_bounds(cfg, s)
     if n and (x0 > x1 or y0 > y1):
         raise ScenarioError(
             f"a human of radius {r} with gap {s} does not fit in a "
@@ -120,7 +114,7 @@ def validate_scenario(scenario: Scenario, cfg: WorldConfig, preset: str | None =
         )
     humans = scenario.humans
     r = cfg.human_radius
-    x0, x1, y0, y1 = _human_bounds(cfg, 0.0)
+    x0, x1, y0, y1 = human_bounds(cfg)
     tol = 1e-9
     for i, (x, y) in enumerate(humans):
         if not (x0 - tol <= x <= x1 + tol and y0 - tol <= y <= y1 + tol):
