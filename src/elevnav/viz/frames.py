@@ -8,7 +8,7 @@ from elevnav.config import WorldConfig
 from elevnav.world.dynamics import WorldState
 from elevnav.world.geometry import robot_walls
 
-__all__ = ["FrameRenderer", "draw_scene"]
+__all__ = ["FrameRenderer", "draw_cabin", "draw_scene"]
 
 
 def _pyplot(interactive: bool):
@@ -23,6 +23,14 @@ def _pyplot(interactive: bool):
     return plt
 
 
+def draw_cabin(ax, cfg: WorldConfig) -> None:
+    """The robot's walls (thick) and the door line (dashed green)."""
+    for (x0, y0), (x1, y1) in robot_walls(cfg):
+        ax.plot([x0, x1], [y0, y1], color="0.2", lw=3, solid_capstyle="butt")
+    hd = cfg.door_width / 2
+    ax.plot([-hd, hd], [0, 0], color="tab:green", lw=1, ls="--")
+
+
 def draw_scene(ax, cfg: WorldConfig, state: WorldState, trail: np.ndarray,
                beeps: np.ndarray) -> None:
     """Draw scene 0 of `state` on `ax`: walls, door, humans (with their goals), the robot, its
@@ -30,10 +38,7 @@ def draw_scene(ax, cfg: WorldConfig, state: WorldState, trail: np.ndarray,
     from matplotlib.patches import Circle
 
     hx = cfg.cabin_width / 2
-    for (ax0, ay0), (ax1, ay1) in robot_walls(cfg):
-        ax.plot([ax0, ax1], [ay0, ay1], color="0.2", lw=3, solid_capstyle="butt")
-    hd = cfg.door_width / 2
-    ax.plot([-hd, hd], [0, 0], color="tab:green", lw=1, ls="--")
+    draw_cabin(ax, cfg)
     for i in np.flatnonzero(state.mask[0]):
         p = state.human_pos[0, i]
         g = state.human_goal[0, i]

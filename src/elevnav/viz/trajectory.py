@@ -15,17 +15,13 @@ import numpy as np
 
 from elevnav.config import WorldConfig
 from elevnav.rollout import Episode
-from elevnav.viz.frames import _pyplot
-from elevnav.world.geometry import robot_walls
+from elevnav.viz.frames import _pyplot, draw_cabin
 
 __all__ = ["draw_cases", "animate"]
 
 
 def _cabin(ax, cfg: WorldConfig, ymin: float) -> None:
-    for (x0, y0), (x1, y1) in robot_walls(cfg):
-        ax.plot([x0, x1], [y0, y1], color="0.2", lw=3, solid_capstyle="butt")
-    hd = cfg.door_width / 2
-    ax.plot([-hd, hd], [0, 0], color="tab:green", lw=1, ls="--")
+    draw_cabin(ax, cfg)
     hx = cfg.cabin_width / 2
     ax.set_xlim(-hx - 0.5, hx + 0.5)
     ax.set_ylim(ymin, cfg.cabin_depth + 0.3)
