@@ -378,6 +378,31 @@ def _obstacle_neighbors(
 
 
 @nb.njit(**_KERNEL)
+def _cutoff_circle_line(vx, vy, cx, cy, rad_th, lines, n):
+    """Obstacle line n: the velocity projected on the cut-off circle around (cx, cy)."""
+    wx = vx - cx
+    wy = vy - cy
+    inv = ONE / np.sqrt(wx * wx + wy * wy)
+    ux = wx * inv
+    uy = wy * inv
+    lines[n, 2] = uy
+    lines[n, 3] = -ux
+    lines[n, 0] = cx + rad_th * ux
+    lines[n, 1] = cy + rad_th * uy
+
+
+@nb.njit(**_KERNEL)
+def _cutoff_push(wx, wy, w_len, reach):
+    """Agent line on a cut-off circle: its direction and the push u out of the obstacle,
+    for w (length w_len) from the circle's centre and the circle's radius `reach`."""
+    inv = ONE / w_len
+    ux = wx * inv
+    uy = wy * inv
+    s = reach - w_len
+    return uy, -ux, s * ux, s * uy
+
+
+@nb.njit(**_KERNEL)
 def _obstacle_lines(
     px, py, vx, vy, radius, inv_th_obst, n_obst_nb, nb_edge, opoint, odir, onext, oprev, oconvex,
     lines,
@@ -500,27 +525,11 @@ def _obstacle_lines(
         t_right = (vx - rcx) * rlx + (vy - rcy) * rly
         rad_th = radius * inv_th_obst
         if (t < ZERO and t_left < ZERO) or (same and t_left < ZERO and t_right < ZERO):
-            wx = vx - lcx
-            wy = vy - lcy
-            inv = ONE / np.sqrt(wx * wx + wy * wy)
-            ux = wx * inv
-            uy = wy * inv
-            lines[n, 2] = uy
-            lines[n, 3] = -ux
-            lines[n, 0] = lcx + rad_th * ux
-            lines[n, 1] = lcy + rad_th * uy
+            _cutoff_circle_line(vx, vy, lcx, lcy, rad_th, lines, n)
             n += 1
             continue
         if t > ONE and t_right < ZERO:
-            wx = vx - rcx
-            wy = vy - rcy
-            inv = ONE / np.sqrt(wx * wx + wy * wy)
-            ux = wx * inv
-            uy = wy * inv
-            lines[n, 2] = uy
-            lines[n, 3] = -ux
-            lines[n, 0] = rcx + rad_th * ux
-            lines[n, 1] = rcy + rad_th * uy
+            _cutoff_circle_line(vx, vy, rcx, rcy, rad_th, lines, n)
             n += 1
             continue
         if t < ZERO or t > ONE or same:
@@ -671,15 +680,7 @@ def solve_scene(
                 w_len_sq = wx * wx + wy * wy
                 dot = wx * rpx + wy * rpy
                 if dot < ZERO and dot * dot > comb_sq * w_len_sq:
-                    w_len = np.sqrt(w_len_sq)
-                    inv = ONE / w_len
-                    ux = wx * inv
-                    uy = wy * inv
-                    dx = uy
-                    dy = -ux
-                    s = comb * inv_th - w_len
-                    ux = s * ux
-                    uy = s * uy
+                    dx, dy, ux, uy = _cutoff_push(wx, wy, np.sqrt(w_len_sq), comb * inv_th)
                 else:
                     leg = np.sqrt(dist_sq - comb_sq)
                     inv = ONE / dist_sq
@@ -695,15 +696,8 @@ def solve_scene(
             else:
                 wx = rvx - inv_step * rpx
                 wy = rvy - inv_step * rpy
-                w_len = np.sqrt(wx * wx + wy * wy)
-                inv = ONE / w_len
-                ux = wx * inv
-                uy = wy * inv
-                dx = uy
-                dy = -ux
-                s = comb * inv_step - w_len
-                ux = s * ux
-                uy = s * uy
+                dx, dy, ux, uy = _cutoff_push(wx, wy, np.sqrt(wx * wx + wy * wy),
+                                              comb * inv_step)
             lines[n, 0] = vx + HALF * ux
             lines[n, 1] = vy + HALF * uy
             lines[n, 2] = dx
