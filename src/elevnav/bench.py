@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from elevnav.config import WorldConfig, preset
-from elevnav.orca import OrcaParams, build_obstacles, compute_velocities
+from elevnav.orca import build_obstacles, compute_velocities
 from elevnav.world.dynamics import World
 from elevnav.world.geometry import human_walls
 from elevnav.world.scenarios import random_scenario
@@ -62,11 +62,9 @@ class _ReferenceStep:
         from elevnav.orca_reference import PyrvoScenes
 
         self.cfg = cfg
-        params = OrcaParams(cfg.time_step, cfg.neighbor_dist, cfg.max_neighbors,
-                            cfg.time_horizon, cfg.time_horizon_obst)
         radii = np.full((n_scenes, n_humans), cfg.human_radius + cfg.safety_space / 2)
         speeds = np.full((n_scenes, n_humans), cfg.human_max_speed)
-        self.sims = PyrvoScenes(n_scenes, n_humans, human_walls(cfg), params, radii, speeds)
+        self.sims = PyrvoScenes(n_scenes, n_humans, human_walls(cfg), cfg.orca, radii, speeds)
 
     def __call__(self, hp, hv, hg, rp, v):
         cfg = self.cfg
@@ -116,8 +114,7 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
     # ORCA: 9 agents (8 humans and a visible robot) in the cabin.
     walls = human_walls(cfg)
     obst = build_obstacles(walls)
-    params = OrcaParams(cfg.time_step, cfg.neighbor_dist, cfg.max_neighbors, cfg.time_horizon,
-                        cfg.time_horizon_obst)
+    params = cfg.orca
     rng = np.random.default_rng(seed)
     n_agents = 9
     for b in (1, 64, 1024):

@@ -15,6 +15,8 @@ import typing
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+from elevnav.orca import OrcaParams
+
 __all__ = [
     "ConfigError",
     "WorldConfig",
@@ -148,6 +150,12 @@ class WorldConfig:
     def max_steps(self) -> int:
         """Steps in a full episode: time_limit / time_step."""
         return int(round(self.time_limit / self.time_step))
+
+    @property
+    def orca(self) -> OrcaParams:
+        """The ORCA parameters every agent (human or ORCA robot) uses."""
+        return OrcaParams(self.time_step, self.neighbor_dist, self.max_neighbors,
+                          self.time_horizon, self.time_horizon_obst)
 
     @property
     def discount(self) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from elevnav.orca import OrcaParams, build_obstacles, compute_velocities
+from elevnav.orca import build_obstacles, compute_velocities
 from elevnav.policies.base import Decision
 from elevnav.world.dynamics import STILL, World, WorldState
 
@@ -38,10 +38,8 @@ class OrcaPolicy:
         speeds = np.full((b, n + 1), cfg.human_max_speed)
         speeds[:, 0] = cfg.robot_v_pref
         mask = np.concatenate([np.ones((b, 1), bool), state.mask], 1)
-        params = OrcaParams(cfg.time_step, cfg.neighbor_dist, cfg.max_neighbors,
-                            cfg.time_horizon, cfg.time_horizon_obst)
         walls = build_obstacles(world.robot_walls)
-        return compute_velocities(pos, vel, pref, radii, speeds, mask, walls, params)[:, 0]
+        return compute_velocities(pos, vel, pref, radii, speeds, mask, walls, cfg.orca)[:, 0]
 
     def act(self, world: World, state: WorldState,
             rngs: list[np.random.Generator] | None = None) -> Decision:
