@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset, to_dict
-from elevnav.world.scenarios import load_scenarios, random_scenario
+from elevnav.world.scenarios import load_scenarios, parse_scenario, random_scenario
 
 
 def test_presets_are_valid_and_placeable():
@@ -59,6 +59,9 @@ def test_scenario_files(tmp_path):
     path.write_text('[{"humans": [[0, 3]]}, {"preset": "paper", "humans": [], "robot": [1, -2]}]')
     scs = load_scenarios(path, cfg, "paper")
     assert len(scs) == 2 and scs[1].robot.tolist() == [1.0, -2.0]
+    again = parse_scenario(scs[1].to_json(), cfg, "paper")
+    assert again.to_json() == scs[1].to_json() == {"preset": "paper", "humans": [],
+                                                   "robot": [1.0, -2.0]}
     path.write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON"):
         load_scenarios(path, cfg)

@@ -88,4 +88,6 @@ def test_reaction_delay(make_state):
 def test_registry_refuses_duplicates():
     assert {"none", "lateral", "radial"} <= set(RESPONSES)
     with pytest.raises(ValueError, match="already registered"):
-        register_response("lateral", 99, "again")
+        register_response("lateral", 99)
+    with pytest.raises(ValueError, match="already taken"):
+        register_response("shout", RESPONSES["radial"])

@@ -26,17 +26,15 @@ __all__ = ["RESPONSES", "register_response", "response_code"]
 
 RESPONSES: dict[str, int] = {}
 """Registered response models: name -> code used by the compiled step."""
-_DOCS: dict[str, str] = {}
 
 
-def register_response(name: str, code: int, doc: str) -> None:
+def register_response(name: str, code: int) -> None:
     """Register a response model under `name`; names and codes must be new."""
     if name in RESPONSES:
         raise ValueError(f"response model {name!r} is already registered")
     if code in RESPONSES.values():
         raise ValueError(f"response code {code} is already taken")
     RESPONSES[name] = code
-    _DOCS[name] = doc
 
 
 def response_code(name: str) -> int:
@@ -48,9 +46,9 @@ def response_code(name: str) -> int:
 
 
 NONE, LATERAL, RADIAL = 0, 1, 2
-register_response("none", NONE, "beeps do nothing")
-register_response("lateral", LATERAL, "step sideways out of the robot's corridor (default)")
-register_response("radial", RADIAL, "a one-step unit push away from the robot (L2B)")
+register_response("none", NONE)
+register_response("lateral", LATERAL)
+register_response("radial", RADIAL)
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
@@ -92,10 +90,4 @@ def beep_response(model, hx, hy, radius, rx, ry, robot_radius, ux, uy, hearing, 
     target[0] = min(bounds[1], max(bounds[0], hx + step * nx))
     target[1] = min(bounds[3], max(bounds[2], hy + step * ny))
     return True
-
-
-def describe_responses() -> dict[str, str]:
-    """Name -> one-line description of each registered response model."""
-    return dict(_DOCS)
-
 
