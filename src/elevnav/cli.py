@@ -32,7 +32,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from elevnav.config import WorldConfig, from_dict
+    from elevnav.config import from_dict
     from elevnav.train import TrainConfig, load_train_config, train
 
     if args.resume:
@@ -41,8 +41,7 @@ def _train(args: argparse.Namespace) -> int:
             data = json.loads((run / "config.json").read_text())
         except OSError:
             raise ValueError(f"{run} is not a run folder (no config.json)") from None
-        data["world"] = from_dict(WorldConfig, data["world"], where="world")
-        cfg = from_dict(TrainConfig, data, where="config.json")
+        cfg = from_dict(TrainConfig, data, where="config.json")  # it holds every field
     elif args.config is None:
         raise ValueError("give a CONFIG (a .toml file or a variant name) or --resume RUN")
     else:
