@@ -126,8 +126,7 @@ def run_episodes(
             ep.beeps += int(out.beeped[j])
             ep.min_gap = min(ep.min_gap, float(out.d_t[j]))
             ep.path_length += float(np.hypot(*(nxt.robot_pos[j] - sub.robot_pos[j])))
-            for arr, new in zip(state, nxt):
-                arr[i] = new[j]
+            state.put(i, nxt, j)
             if out.event[j] != RUNNING:
                 ep.event = EVENTS[int(out.event[j])]
                 m = nxt.mask[j]
@@ -141,6 +140,5 @@ def run_episodes(
                 slots[i] = None
                 if queue:
                     slots[i], fresh = start(queue.pop(0))
-                    for arr, new in zip(state, fresh):
-                        arr[i] = new[0]
+                    state.put(i, fresh, 0)
     return [r for r in results if r is not None]

@@ -309,8 +309,7 @@ class ElevatorEntryVectorEnv(VectorEnv):
         if self.state is None:
             self.state = fresh
         else:
-            for old, new in zip(self.state, fresh):
-                old[index] = new
+            self.state.put(index, fresh)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
         if seed is None:

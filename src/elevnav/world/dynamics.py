@@ -85,6 +85,11 @@ class WorldState(NamedTuple):
         """The scenes at `index` (a new state)."""
         return WorldState(*(np.ascontiguousarray(a[index]) for a in self))
 
+    def put(self, index, other: WorldState, source=slice(None)) -> None:
+        """Overwrite the scenes at `index` with `other`'s scenes at `source`, in place."""
+        for mine, theirs in zip(self, other):
+            mine[index] = theirs[source]
+
 
 class StepOutcome(NamedTuple):
     """Per scene: reward, event code (see EVENTS), reward terms (B, 7), d_t, whether it beeped."""
