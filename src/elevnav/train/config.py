@@ -14,6 +14,9 @@ __all__ = ["TrainConfig", "load_train_config", "VARIANTS"]
 VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
 
 
+SGD_KINDS = ("fused", "fused-fp32", "autograd")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Everything a training run reads; a run folder keeps the resolved copy."""
@@ -51,6 +54,11 @@ class TrainConfig:
     grad_clip: float = 0.0
     """Clip each SGD step's gradient norm to this (0: no clipping, as CrowdNav). NavFormer's
     configs set 10: under the paper's SGD (lr 0.01, momentum 0.9) it diverges without it."""
+    sgd: str = "fused"
+    """How an SGD step runs: `fused` (forward, backward and update in one compiled call,
+    the per-human matrix products in bfloat16 with float32 weights; `elevnav.train.fused`),
+    `fused-fp32` (the same, every product float32) or `autograd` (eager PyTorch, float32:
+    the reference, 3-5x slower here)."""
     sgd_steps_per_episode: int = 100
     """SGD batches after each RL episode (CrowdNav's train_batches)."""
     capacity: int = 100000
@@ -94,6 +102,8 @@ class TrainConfig:
                      "epsilon_switch", "epsilon_decay"):
             if getattr(self, name) < 0:
                 raise bad(name, "must be >= 0")
+        if self.sgd not in SGD_KINDS:
+            raise bad("sgd", f"must be one of {', '.join(SGD_KINDS)}")
         if self.grad_clip < 0:
             raise bad("grad_clip", "must be >= 0")
         for name in ("il_lr", "rl_lr"):

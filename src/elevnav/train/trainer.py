@@ -35,9 +35,10 @@ from elevnav.nets import make_network
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.train.config import TrainConfig
+from elevnav.train.fused import FusedSGD
 from elevnav.world.dynamics import World
 
-__all__ = ["ReplayMemory", "train", "fit_batches"]
+__all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer"]
 
 ENV_NAME = "ElevatorEntry-v0"
 
@@ -85,10 +86,24 @@ class ReplayMemory:
         self.next = int(state["next"])
 
 
-def fit_batches(net: torch.nn.Module, opt: torch.optim.Optimizer, memory: ReplayMemory,
+Optimizer = torch.optim.SGD | FusedSGD
+
+
+def make_optimizer(kind: str, net: torch.nn.Module, lr: float, momentum: float) -> Optimizer:
+    """SGD with momentum over `net`'s parameters, of a kind TrainConfig.sgd names."""
+    if kind in ("fused", "fused-fp32"):
+        return FusedSGD(net, lr, momentum, bf16=kind == "fused")
+    return torch.optim.SGD(net.parameters(), lr=lr, momentum=momentum)
+
+
+def fit_batches(net: torch.nn.Module, opt: Optimizer, memory: ReplayMemory,
                 batches: torch.Tensor, grad_clip: float = 0.0) -> float:
     """One SGD step (MSE) per row of `batches` (indices into the memory), the gradient's norm
     clipped to `grad_clip` when it is > 0; the mean loss."""
+    if isinstance(opt, FusedSGD):
+        losses = opt.fit(memory.robot, memory.humans, memory.mask, memory.target, batches,
+                         grad_clip)
+        return float(losses.mean()) if len(losses) else 0.0
     total = 0.0
     params = list(net.parameters())
     for idx in batches:
@@ -209,7 +224,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         run_dir.mkdir(parents=True)
         write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
     lr = cfg.il_lr if state["phase"] == "imitation" else cfg.rl_lr
-    opt = torch.optim.SGD(net.parameters(), lr=lr, momentum=cfg.momentum)
+    opt = make_optimizer(cfg.sgd, net, lr, cfg.momentum)
     if "optimizer" in ckpt:
         opt.load_state_dict(ckpt["optimizer"])
     writer = SummaryWriter(str(run_dir))
@@ -255,7 +270,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         state["timings"]["imitation_fit_s"] = time.time() - t1
         state["phase"] = "rl"
         target.load_state_dict(net.state_dict())
-        opt = torch.optim.SGD(net.parameters(), lr=cfg.rl_lr, momentum=cfg.momentum)
+        opt = make_optimizer(cfg.sgd, net, cfg.rl_lr, cfg.momentum)
         checkpoint()
 
     # 2. Reinforcement learning. The policies keep their traced networks across batches

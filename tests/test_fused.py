@@ -1,0 +1,90 @@
+"""The fused SGD step against PyTorch's autograd and torch.optim.SGD."""
+
+import numpy as np
+import pytest
+import torch
+
+from elevnav.nets import make_network
+from elevnav.train.fused import FusedSGD
+from elevnav.train.trainer import ReplayMemory, fit_batches
+
+pytestmark = pytest.mark.parametrize("name", ["sarl", "navformer"])
+
+
+def _memory(rows: int = 300) -> ReplayMemory:
+    rng = np.random.default_rng(0)
+    mask = (rng.random((rows, 8)) < 0.7).astype(np.float32)
+    mask[0] = 0.0  # a scene without humans
+    mask[1] = 1.0
+    memory = ReplayMemory(rows, 8)
+    memory.push(rng.normal(size=(rows, 7)), rng.normal(size=(rows, 8, 7)) * mask[..., None],
+                mask, rng.normal(size=rows))
+    return memory
+
+
+def _twins(name: str) -> tuple[torch.nn.Module, torch.nn.Module]:
+    torch.manual_seed(0)
+    a, b = make_network(name), make_network(name)
+    b.load_state_dict(a.state_dict())
+    return a, b
+
+
+def _autograd_grads(net: torch.nn.Module, memory: ReplayMemory, idx: torch.Tensor):
+    value, _ = net(memory.robot[idx], memory.humans[idx], memory.mask[idx])
+    loss = torch.nn.functional.mse_loss(value, memory.target[idx])
+    net.zero_grad()
+    loss.backward()
+    return float(loss.detach()), torch.cat([p.grad.reshape(-1) for p in net.parameters()])
+
+
+def test_float32_gradient_equals_autograd(name):
+    memory = _memory()
+    fused_net, ref = _twins(name)
+    idx = torch.arange(100)
+    loss, grad = _autograd_grads(ref, memory, idx)
+    opt = FusedSGD(fused_net, lr=0.0, momentum=0.9, bf16=False)
+    losses = opt.fit(memory.robot, memory.humans, memory.mask, memory.target, idx[None], 0.0)
+    assert losses[0] == pytest.approx(loss, rel=1e-5)
+    torch.testing.assert_close(opt.grad, grad, rtol=1e-4, atol=1e-6)
+
+
+def test_float32_steps_equal_torch_sgd_with_clipping(name):
+    memory = _memory()
+    fused_net, ref = _twins(name)
+    batches = torch.randint(300, (5, 100), generator=torch.Generator().manual_seed(1))
+    ref_opt = torch.optim.SGD(ref.parameters(), lr=0.01, momentum=0.9)
+    ref_loss = fit_batches(ref, ref_opt, memory, batches, grad_clip=0.5)
+    opt = FusedSGD(fused_net, lr=0.01, momentum=0.9, bf16=False)
+    loss = fit_batches(fused_net, opt, memory, batches, grad_clip=0.5)
+    assert loss == pytest.approx(ref_loss, rel=1e-4)
+    # atol: a few biases have a gradient of exactly zero in theory (a shift that no softmax
+    # sees), so both sides step by rounding noise of ~1e-7 there.
+    for p, q in zip(fused_net.parameters(), ref.parameters()):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-4)
+
+
+def test_bfloat16_step_is_close(name):
+    memory = _memory()
+    fused_net, ref = _twins(name)
+    idx = torch.arange(100, 200)
+    loss, grad = _autograd_grads(ref, memory, idx)
+    opt = FusedSGD(fused_net, lr=0.0, momentum=0.9)
+    losses = opt.fit(memory.robot, memory.humans, memory.mask, memory.target, idx[None], 0.0)
+    assert losses[0] == pytest.approx(loss, rel=1e-3)
+    cosine = float(opt.grad @ grad / (opt.grad.norm() * grad.norm()))
+    assert cosine > 0.99
+
+
+def test_state_dict_round_trip_continues_identically(name):
+    memory = _memory()
+    a, b = _twins(name)
+    batches = torch.randint(300, (6, 100), generator=torch.Generator().manual_seed(2))
+    opt_a = FusedSGD(a, lr=0.01, momentum=0.9)
+    fit_batches(a, opt_a, memory, batches[:3])
+    opt_b = FusedSGD(b, lr=0.5, momentum=0.0)
+    b.load_state_dict(a.state_dict())
+    opt_b.load_state_dict(opt_a.state_dict())
+    fit_batches(a, opt_a, memory, batches[3:])
+    fit_batches(b, opt_b, memory, batches[3:])
+    for p, q in zip(a.parameters(), b.parameters()):
+        assert torch.equal(p, q)
