@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from elevnav.nets import make_network
-from elevnav.train.fused import FusedSGD
+from elevnav.nets.fused import FusedSGD, FusedValue
 from elevnav.train.trainer import ReplayMemory, fit_batches
 
 pytestmark = pytest.mark.parametrize("name", ["sarl", "navformer"])
@@ -88,3 +88,22 @@ def test_state_dict_round_trip_continues_identically(name):
     fit_batches(b, opt_b, memory, batches[3:])
     for p, q in zip(a.parameters(), b.parameters()):
         assert torch.equal(p, q)
+
+
+def test_fused_values_follow_the_network_through_training(name):
+    memory = _memory()
+    net, _ = _twins(name)
+    values = FusedValue(net)
+    robot, humans, mask = (t[:50].numpy() for t in (memory.robot, memory.humans, memory.mask))
+
+    def reference() -> np.ndarray:
+        with torch.no_grad():
+            return net(*(torch.from_numpy(a) for a in (robot, humans, mask)))[0][:, 0].numpy()
+
+    np.testing.assert_allclose(values(robot, humans, mask), reference(), rtol=1e-5, atol=1e-6)
+    before = values(robot, humans, mask)
+    opt = FusedSGD(net, lr=0.01, momentum=0.9)  # rebinds the parameters
+    fit_batches(net, opt, memory, torch.arange(200).view(2, 100))
+    after = values(robot, humans, mask)
+    assert not np.allclose(after, before)
+    np.testing.assert_allclose(after, reference(), rtol=1e-5, atol=1e-6)

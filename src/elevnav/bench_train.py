@@ -2,9 +2,10 @@
 
 For each network: RL episodes per second (the epsilon-greedy value policy, `num_envs`
 episodes at a time, lookahead and network included), SGD steps per second at batch 100 with
-8 humans, the achieved GFLOP/s of that step (matrix FLOPs counted by PyTorch's FlopCounterMode,
-forward and backward), one greedy decision's latency (34 actions, 8 humans, one scene, one
-thread), and the projected wall-clock of the paper's whole schedule.
+8 humans for each step kind (fused bfloat16, fused float32, autograd) and their GFLOP/s
+(matrix FLOPs counted by PyTorch's FlopCounterMode, forward and backward), one greedy
+decision's latency (34 actions, 8 humans, one scene, one thread), and the projected
+wall-clock of the paper's RL schedule with the fused step.
 """
 
 from __future__ import annotations
@@ -20,31 +21,44 @@ from elevnav.config import preset
 from elevnav.nets import make_network
 from elevnav.policies import ValuePolicy
 from elevnav.rollout import run_episodes
-from elevnav.train.trainer import ReplayMemory, fit_batches
+from elevnav.train.config import SGD_KINDS
+from elevnav.train.trainer import ReplayMemory, fit_batches, make_optimizer
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import random_scenario
 
 __all__ = ["run_train_bench", "format_train_bench"]
 
 
-def _sgd(net: torch.nn.Module, threads: int, steps: int, seed: int) -> tuple[float, float]:
+def _sgd(name: str, threads: int, steps: int, seed: int) -> dict[str, float]:
+    """SGD steps per second of every step kind (TrainConfig.sgd) at batch 100 with all 8
+    humans present, and GFLOP/s: the matrix FLOPs of the autograd step on the same batch
+    (PyTorch's FlopCounterMode, forward and backward) over each kind's time."""
     torch.set_num_threads(threads)
     g = torch.Generator().manual_seed(seed)
     memory = ReplayMemory(10000, 8)
     rng = np.random.default_rng(seed)
-    mask = (rng.random((10000, 8)) < 0.8).astype(np.float32)
-    memory.push(rng.normal(size=(10000, 7)), rng.normal(size=(10000, 8, 7)) * mask[..., None],
-                mask, rng.normal(size=10000))
-    opt = torch.optim.SGD(net.parameters(), lr=1e-3, momentum=0.9)
+    memory.push(rng.normal(size=(10000, 7)), rng.normal(size=(10000, 8, 7)),
+                np.ones((10000, 8), np.float32), rng.normal(size=10000))
     batches = torch.randint(10000, (steps, 100), generator=g)
-    fit_batches(net, opt, memory, batches[:10])
+    torch.manual_seed(seed)
+    net = make_network(name).train()
+    opt = make_optimizer("autograd", net, 1e-3, 0.9)
     with FlopCounterMode(display=False) as counter:
         fit_batches(net, opt, memory, batches[:1])
     flops = counter.get_total_flops()
-    t0 = time.perf_counter()
-    fit_batches(net, opt, memory, batches)
-    rate = steps / (time.perf_counter() - t0)
-    return rate, flops * rate / 1e9
+    out: dict[str, float] = {"sgd_gflop_per_step": flops / 1e9}
+    for kind in SGD_KINDS:
+        torch.manual_seed(seed)
+        net = make_network(name).train()
+        opt = make_optimizer(kind, net, 1e-3, 0.9)
+        n = steps if kind != "autograd" else max(20, steps // 4)
+        fit_batches(net, opt, memory, batches[:10])
+        t0 = time.perf_counter()
+        fit_batches(net, opt, memory, batches[:n])
+        rate = n / (time.perf_counter() - t0)
+        out[f"sgd_steps_per_s[{kind}]"] = rate
+        out[f"sgd_gflops[{kind}]"] = flops * rate / 1e9
+    return out
 
 
 def _decision_ms(net: torch.nn.Module, repeats: int = 300) -> float:
@@ -80,13 +94,13 @@ def run_train_bench(networks: tuple[str, ...] = ("sarl", "navformer"), episodes:
         eps = run_episodes(world, policy, range(episodes), seed, "train", (5, 8), 8, num_envs)
         ep_rate = episodes / (time.perf_counter() - t0)
         steps = sum(e.steps for e in eps)
-        sgd_rate, gflops = _sgd(net.train(), threads, sgd_steps, seed)
+        sgd = _sgd(name, threads, sgd_steps, seed)
         decision = _decision_ms(net)
-        schedule_min = (10000 * 100 / sgd_rate + 10000 / ep_rate) / 60
+        schedule_min = (10000 * 100 / sgd["sgd_steps_per_s[fused]"] + 10000 / ep_rate) / 60
         results.append({
             "network": name, "rl_episodes_per_s": ep_rate, "rl_steps_per_s": steps / (
-                episodes / ep_rate), "sgd_steps_per_s": sgd_rate, "sgd_gflops": gflops,
-            "decision_ms": decision, "projected_rl_minutes": schedule_min,
+                episodes / ep_rate), **sgd, "decision_ms": decision,
+            "projected_rl_minutes": schedule_min,
         })
     return {"threads": threads, "num_envs": num_envs, "seed": seed, "results": results}
 
@@ -94,12 +108,18 @@ def run_train_bench(networks: tuple[str, ...] = ("sarl", "navformer"), episodes:
 def format_train_bench(report: dict[str, Any]) -> str:
     """The training bench as a text table."""
     lines = [f"threads {report['threads']}, {report['num_envs']} parallel episodes, 34 "
-             f"actions, 5-8 humans, batch 100, seed {report['seed']}",
-             f"{'network':10s} {'RL eps/s':>9s} {'RL steps/s':>10s} {'SGD steps/s':>11s} "
-             f"{'SGD GFLOP/s':>11s} {'decision ms':>11s} {'RL schedule min':>15s}"]
+             f"actions, 5-8 humans (SGD: all 8), batch 100, seed {report['seed']}",
+             f"{'network':10s} {'RL eps/s':>9s} {'RL steps/s':>10s} {'decision ms':>11s} "
+             f"{'RL schedule min':>15s}"]
     for r in report["results"]:
         lines.append(f"{r['network']:10s} {r['rl_episodes_per_s']:9.1f} "
-                     f"{r['rl_steps_per_s']:10.0f} {r['sgd_steps_per_s']:11.0f} "
-                     f"{r['sgd_gflops']:11.1f} {r['decision_ms']:11.3f} "
+                     f"{r['rl_steps_per_s']:10.0f} {r['decision_ms']:11.3f} "
                      f"{r['projected_rl_minutes']:15.1f}")
+    lines.append(f"{'SGD step':20s} {'GFLOP/step':>10s} {'steps/s':>8s} {'ms/step':>8s} "
+                 f"{'GFLOP/s':>8s}")
+    for r in report["results"]:
+        for kind in SGD_KINDS:
+            rate = r[f"sgd_steps_per_s[{kind}]"]
+            lines.append(f"{r['network'] + ' ' + kind:20s} {r['sgd_gflop_per_step']:10.3f} "
+                         f"{rate:8.0f} {1e3 / rate:8.2f} {r[f'sgd_gflops[{kind}]']:8.1f}")
     return "\n".join(lines)

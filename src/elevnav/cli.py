@@ -15,7 +15,8 @@ def _bench(args: argparse.Namespace) -> int:
         from elevnav.bench_train import format_train_bench, run_train_bench
 
         report = run_train_bench(seed=args.seed, sgd_steps=max(20, 100 * args.repeats),
-                                 episodes=max(16, int(64 * args.min_time / 0.3)))
+                                 episodes=max(16, int(64 * args.min_time / 0.3)),
+                                 threads=args.threads)
         print(format_train_bench(report))
     else:
         from elevnav.bench import format_bench, run_bench
@@ -122,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--train", action="store_true",
                        help="measure training instead: RL episodes/s, SGD steps/s and GFLOP/s, "
                             "decision latency, projected schedule")
+    bench.add_argument("--threads", type=int, default=2,
+                       help="PyTorch/MKL threads of the --train figures (a training run's "
+                            "`threads`)")
     bench.set_defaults(run=_bench)
     tr = sub.add_parser("train", help="train a value policy (imitation from ORCA, then RL)")
     tr.add_argument("config", nargs="?",

@@ -7,6 +7,7 @@ import warnings
 import numpy as np
 import torch
 
+from elevnav.nets.fused import FusedValue
 from elevnav.policies.base import Decision
 from elevnav.world.dynamics import RUNNING, Lookahead, World, WorldState
 
@@ -27,32 +28,36 @@ class ValuePolicy:
         self.discount = discount
         self.epsilon = epsilon
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
+        self._fused = FusedValue(net) if FusedValue.supports(net) else None
 
-    def _value(self, robot: torch.Tensor, humans: torch.Tensor,
-               mask: torch.Tensor) -> torch.Tensor:
-        """V of a batch through the network traced for this input shape (traced modules
-        share the network's weights and give bit-identical values, at a third less
-        per-operation overhead, which dominates at these sizes)."""
+    def _value(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """V (B,) of a batch: through the network's fused float32 forward where it has one
+        (`elevnav.nets.fused.FusedValue`: the same values to ~1e-7, 2-3x faster than
+        PyTorch at these sizes), else the network traced for this input shape (traced
+        modules share the network's weights and give bit-identical values)."""
+        if self._fused is not None:
+            return self._fused(robot, humans, mask)
         key = tuple(humans.shape)
         fn = self._traced.get(key)
         if fn is None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", torch.jit.TracerWarning)
-                fn = torch.jit.trace(self.net, (robot, humans, mask), check_trace=False)
+                fn = torch.jit.trace(self.net, (torch.from_numpy(robot),
+                                                torch.from_numpy(humans),
+                                                torch.from_numpy(mask)), check_trace=False)
             self._traced[key] = fn
-        return fn(robot, humans, mask)[0]
+        value = fn(torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask))
+        return value[0].numpy()[:, 0]
 
     @torch.no_grad()
     def action_values(self, look: Lookahead) -> np.ndarray:
         """reward + discount * V(next) (B, A) of a lookahead."""
         b, a = look.reward.shape
         n = look.mask.shape[-1]
-        value = self._value(
-            torch.from_numpy(look.robot.reshape(b * a, -1)),
-            torch.from_numpy(look.humans.reshape(b * a, n, -1)),
-            torch.from_numpy(look.mask.reshape(b * a, n)),
-        )
-        v = value.numpy().reshape(b, a).astype(np.float64)
+        value = self._value(np.ascontiguousarray(look.robot.reshape(b * a, -1)),
+                            np.ascontiguousarray(look.humans.reshape(b * a, n, -1)),
+                            np.ascontiguousarray(look.mask.reshape(b * a, n)))
+        v = value.reshape(b, a).astype(np.float64)
         return look.reward + self.discount * np.where(look.event == RUNNING, v, 0.0)
 
     def act(self, world: World, state: WorldState,

@@ -56,7 +56,7 @@ class TrainConfig:
     configs set 10: under the paper's SGD (lr 0.01, momentum 0.9) it diverges without it."""
     sgd: str = "fused"
     """How an SGD step runs: `fused` (forward, backward and update in one compiled call,
-    the per-human matrix products in bfloat16 with float32 weights; `elevnav.train.fused`),
+    the per-human matrix products in bfloat16 with float32 weights; `elevnav.nets.fused`),
     `fused-fp32` (the same, every product float32) or `autograd` (eager PyTorch, float32:
     the reference, 3-5x slower here)."""
     sgd_steps_per_episode: int = 100

@@ -32,10 +32,10 @@ from elevnav.config import to_dict
 from elevnav.io import write_bytes_atomic, write_text_atomic
 from elevnav.models import save_model
 from elevnav.nets import make_network
+from elevnav.nets.fused import FusedSGD
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.train.config import TrainConfig
-from elevnav.train.fused import FusedSGD
 from elevnav.world.dynamics import World
 
 __all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer"]
