@@ -1,7 +1,7 @@
 """Write docs/results.md: Tables I and II for the baselines and the shipped models, beside
 the paper's numbers, with the uniform and the door placement.
 
-Run: python benchmarks/results.py            (evaluates everything: about 15 minutes here)
+Run: python benchmarks/results.py            (evaluates everything: about 20 minutes here)
      python benchmarks/results.py --reuse     (re-renders from docs/results/*.json)
 Every JSON comes from `elevnav evaluate POLICY [--set placement=door] --json OUT` (seed 0,
 1000 test cases per crowd size 5-8).
@@ -20,6 +20,9 @@ OUT = ROOT / "docs" / "results"
 POLICIES = {"ORCA": "orca", "ORCA + rule-based beep": "orca-beep",
             "SARL": "models/sarl.zip", "SARL (w/ beep)": "models/sarl-beep.zip",
             "NavFormer": "models/navformer.zip", "NavFormer (w/ beep)": "models/navformer-beep.zip"}
+# The same variants trained with 10 instead of 100 SGD batches per RL episode.
+POLICIES.update({f"{label}, 10 SGD/episode": f"models/reduced/{Path(path).stem}-10sgd.zip"
+                 for label, path in list(POLICIES.items())[2:]})
 # The paper's Tables I and II (6, 7, 8 humans): success, timeout, time, collision, reward.
 PAPER = {
     "ORCA": [(0.58, 0.42, 6.24, 0.00, 2.9195), (0.37, 0.63, 6.78, 0.00, 1.4607),

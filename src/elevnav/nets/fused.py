@@ -1,5 +1,6 @@
-"""The fused SGD step: forward, backward, gradient clipping and SGD with momentum of a whole
-batch of the value network in one compiled call, for SARL and NavFormer.
+"""SARL and NavFormer compiled: `FusedSGD` runs forward, backward, gradient clipping and SGD
+with momentum of whole batches in one call; `FusedValue` runs the float32 forward pass (the
+value policy's every decision). The same numba forward functions serve both.
 
 Why: a training step is ~40 matrix products of a few MFLOP each plus ~100 small elementwise
 operations; eager PyTorch pays 10-20 us of dispatch per operation and its float32 products
@@ -8,11 +9,13 @@ preallocated arrays, and the matrix products call MKL (the copy inside PyTorch's
 directly: `cblas_gemm_bf16bf16f32` (bfloat16 inputs, float32 accumulation and output, the
 AMX units where the CPU has them) for the per-human layers, float32 `sgemm` for the thin ones
 (7 inputs or 1 output). Weights, gradients and momentum stay float32 (mixed precision, as in
-GPU training); only the matrix inputs are rounded to bfloat16.
+GPU training); only the matrix inputs are rounded to bfloat16. `bf16=False` (the config's
+`sgd = "fused-fp32"`) makes every product float32.
 
 Humans that are absent (mask 0) are dropped before the first layer: their rows contribute
 nothing to the value or the gradient in the reference network, so the step is the same
-function with less work. `tests/test_fused.py` checks loss and gradients against autograd.
+function with less work. `tests/test_fused.py` checks loss, gradients, SGD steps and values
+against PyTorch.
 """
 
 from __future__ import annotations
@@ -97,14 +100,20 @@ def _mm_f32(ta: bool, tb: bool, a: np.ndarray, b: np.ndarray, c: np.ndarray,
 
 
 @numba.njit(**_JIT)
+def _bf16_bits(u: np.uint32) -> np.uint16:
+    """The bfloat16 nearest (ties to even) to the float32 whose bits are u, as PyTorch's
+    `.to(bfloat16)` rounds."""
+    return np.uint16((u + np.uint32(0x7FFF) + ((u >> np.uint32(16)) & np.uint32(1)))
+                     >> np.uint32(16))
+
+
+@numba.njit(**_JIT)
 def _to_bf16(src: np.ndarray, dst: np.ndarray) -> None:
-    """Round float32 to bfloat16 (nearest, ties to even), as PyTorch's `.to(bfloat16)`."""
+    """dst = src rounded to bfloat16 (stored as uint16)."""
     s = src.ravel().view(np.uint32)
     d = dst.ravel()
     for i in range(s.size):
-        u = s[i]
-        d[i] = np.uint16((u + np.uint32(0x7FFF) + ((u >> np.uint32(16)) & np.uint32(1)))
-                         >> np.uint32(16))
+        d[i] = _bf16_bits(s[i])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -166,11 +175,8 @@ def _bias_relu(z: np.ndarray, bias: np.ndarray, zb: np.ndarray) -> None:
             i = r * n + j
             v = zf[i] + (bias[j] if bias.size else np.float32(0.0))
             zf[i] = max(v, np.float32(0.0))
-            if not copy:
-                continue
-            u = zu[i]
-            zbf[i] = np.uint16((u + np.uint32(0x7FFF) + ((u >> np.uint32(16)) & np.uint32(1)))
-                               >> np.uint32(16))
+            if copy:
+                zbf[i] = _bf16_bits(zu[i])
 
 
 @numba.njit(**_JIT)
