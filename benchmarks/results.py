@@ -20,8 +20,9 @@ OUT = ROOT / "docs" / "results"
 POLICIES = {"ORCA": "orca", "ORCA + rule-based beep": "orca-beep",
             "SARL": "models/sarl.zip", "SARL (w/ beep)": "models/sarl-beep.zip",
             "NavFormer": "models/navformer.zip", "NavFormer (w/ beep)": "models/navformer-beep.zip"}
-# The same variants trained with 10 instead of 100 SGD batches per RL episode.
-POLICIES.update({f"{label}, 10 SGD/episode": f"models/reduced/{Path(path).stem}-10sgd.zip"
+# The same variants trained with the paper's full schedule (100 SGD batches per RL episode,
+# not 10): worse here, see models/README.md.
+POLICIES.update({f"{label}, full schedule": f"models/full/{Path(path).name}"
                  for label, path in list(POLICIES.items())[2:]})
 # The paper's Tables I and II (6, 7, 8 humans): success, timeout, time, collision, reward.
 PAPER = {
@@ -35,7 +36,8 @@ PAPER = {
 
 
 def _json(policy: str, placement: str) -> Path:
-    return OUT / f"{Path(policy).stem}-{placement}.json"
+    full = "-full" if Path(policy).parent.name == "full" else ""
+    return OUT / f"{Path(policy).stem}{full}-{placement}.json"
 
 
 def evaluate_all() -> None:
