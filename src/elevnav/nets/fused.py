@@ -32,7 +32,7 @@ import torch
 from numba import types
 from torch import nn
 
-__all__ = ["FusedSGD", "FusedValue", "fused_available"]
+__all__ = ["FusedSGD", "FusedValue"]
 
 _LIB = Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"
 _BF16_GEMM = "cblas_gemm_bf16bf16f32"
@@ -51,11 +51,6 @@ def _has_mkl() -> bool:
 
 
 _MKL = _has_mkl()
-
-
-def fused_available() -> bool:
-    """Whether PyTorch's MKL exposes the two products the fused step calls."""
-    return _MKL
 
 
 # Pointers are passed as 64-bit integers (the same registers in the x86-64 ABI).
@@ -346,19 +341,49 @@ SarlPass = namedtuple("SarlPass", "z0 z0b e eb h1 h1b hf q qb q2 q2b p inv mean 
 
 
 @numba.njit(**_JIT)
+def _split_dense_relu(xs: np.ndarray, xsb: np.ndarray, ks: int, xr: np.ndarray,
+                      xrb: np.ndarray, kr: int, scene: np.ndarray, ws: Any, wbs: Any, bs: Any,
+                      low: bool) -> tuple[np.ndarray, np.ndarray]:
+    """relu(W [row, its scene's vector] + b) per row, the layer written as its two halves:
+    dense layer kr on the rows xr, dense layer ks once per scene on xs, added; the result
+    and its bfloat16 copy."""
+    ys = np.empty((xs.shape[0], ws[ks].shape[0]), np.float32)
+    _dense(xs, xsb, ws[ks], wbs[ks], bs[ks], ys, low)
+    z, zb = _pair(xr.shape[0], ws[kr].shape[0])
+    _dense(xr, xrb, ws[kr], wbs[kr], bs[kr], z, low)
+    _spread(ys, scene, z)
+    _bias_relu(z, bs[kr][:0], zb)
+    return z, zb
+
+
+@numba.njit(**_JIT)
+def _split_dense_relu_back(dz: np.ndarray, z: np.ndarray, xs: np.ndarray, xsb: np.ndarray,
+                           ks: int, xr: np.ndarray, xrb: np.ndarray, kr: int,
+                           scene: np.ndarray, ws: Any, wbs: Any, dws: Any, dbs: Any, low: bool,
+                           want_dx: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Backward of `_split_dense_relu` from dz (wrt its output z): accumulates both layers'
+    gradients; returns (d xs, d xr), filled when `want_dx`."""
+    da = np.empty(z.shape, np.float32)
+    dab = np.empty(z.shape if low else (0, 0), np.uint16)
+    _relu_back(dz, z, da, dab)
+    dxr = np.empty(xr.shape, np.float32)
+    _dense_back(da, dab, xr, xrb, ws[kr], wbs[kr], dws[kr], dbs[kr], dxr, want_dx, low)
+    das, dasb = _pair(xs.shape[0], da.shape[1])
+    _pool(da, scene, np.ones(da.shape[0], np.float32), das)
+    _to_bf16(das, dasb)
+    dxs = np.empty(xs.shape, np.float32)
+    _dense_back(das, dasb, xs, xsb, ws[ks], wbs[ks], dws[ks], dbs[ks], dxs, want_dx, low)
+    return dxs, dxr
+
+
+@numba.njit(**_JIT)
 def _embed(ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray, scene: np.ndarray,
            low: bool) -> tuple[np.ndarray, ...]:
     """The per-human joint MLP both networks open with (layers 0-2: its first layer split
     into a robot part computed once per scene and a human part): z0, e and their copies."""
-    n = hum.shape[0]
     nob = np.empty((0, 0), np.uint16)
-    ar = np.empty((rob.shape[0], ws[0].shape[0]), np.float32)
-    _dense(rob, nob, ws[0], wbs[0], bs[0], ar, False)
-    z0, z0b = _pair(n, ws[1].shape[0])
-    _dense(hum, nob, ws[1], wbs[1], bs[1], z0, False)
-    _spread(ar, scene, z0)
-    _bias_relu(z0, bs[1], z0b)
-    e, eb = _pair(n, ws[2].shape[0])
+    z0, z0b = _split_dense_relu(rob, nob, 0, hum, nob, 1, scene, ws, wbs, bs, False)
+    e, eb = _pair(hum.shape[0], ws[2].shape[0])
     _dense_relu(z0, z0b, ws[2], wbs[2], bs[2], e, eb, low)
     return z0, z0b, e, eb
 
@@ -379,12 +404,7 @@ def _sarl_forward(ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray,
     mean, meanb = _pair(nb, e.shape[1])
     _pool(e, scene, inv, mean)
     _to_bf16(mean, meanb)
-    am = np.empty((nb, ws[6].shape[0]), np.float32)
-    _dense(mean, meanb, ws[6], wbs[6], bs[6], am, low)
-    q, qb = _pair(n, ws[5].shape[0])
-    _dense(e, eb, ws[5], wbs[5], bs[5], q, low)
-    _spread(am, scene, q)
-    _bias_relu(q, bs[6], qb)
+    q, qb = _split_dense_relu(mean, meanb, 6, e, eb, 5, scene, ws, wbs, bs, low)
     q2, q2b = _pair(n, ws[7].shape[0])
     _dense_relu(q, qb, ws[7], wbs[7], bs[7], q2, q2b, low)
     s = np.empty((n, 1), np.float32)
@@ -406,7 +426,6 @@ def _sarl_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: 
     """Accumulate every layer's gradient of the loss whose gradient wrt the value is dv."""
     nb, n = rob.shape[0], hum.shape[0]
     nob = np.empty((0, 0), np.uint16)
-    ones = np.ones(n, np.float32)
     dx3 = _head_back(f.x3, ws, 9, f.head, dws, dbs, dv)
     dh = f.hf.shape[1]
     dhf, dhfb = _pair(n, dh)
@@ -430,15 +449,8 @@ def _sarl_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: 
     _relu_back(dq2, f.q2, da4, da4b)
     dq = np.empty(f.q.shape, np.float32)
     _dense_back(da4, da4b, f.q, f.qb, ws[7], wbs[7], dws[7], dbs[7], dq, True, low)
-    da3, da3b = _pair(n, dq.shape[1])
-    _relu_back(dq, f.q, da3, da3b)
-    de = np.empty(f.e.shape, np.float32)
-    _dense_back(da3, da3b, f.e, f.eb, ws[5], wbs[5], dws[5], dbs[5], de, True, low)
-    dam, damb = _pair(nb, da3.shape[1])
-    _pool(da3, scene, ones, dam)
-    _to_bf16(dam, damb)
-    dmean = np.empty(f.mean.shape, np.float32)
-    _dense_back(dam, damb, f.mean, f.meanb, ws[6], wbs[6], dws[6], dbs[6], dmean, True, low)
+    dmean, de = _split_dense_relu_back(dq, f.q, f.mean, f.meanb, 6, f.e, f.eb, 5, scene, ws,
+                                       wbs, dws, dbs, low, True)
     for r in range(n):
         for j in range(de.shape[1]):
             de[r, j] += f.inv[r] * dmean[scene[r], j]
@@ -463,12 +475,8 @@ def _embed_back(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: np.
     _relu_back(de, e, da1, da1b)
     dz0 = np.empty(z0.shape, np.float32)
     _dense_back(da1, da1b, z0, z0b, ws[2], wbs[2], dws[2], dbs[2], dz0, True, low)
-    da0 = np.empty(z0.shape, np.float32)
-    _relu_back(dz0, z0, da0, nob)
-    _dense_back(da0, nob, hum, nob, ws[1], wbs[1], dws[1], dbs[1], dz0, False, False)
-    dar = np.empty((rob.shape[0], z0.shape[1]), np.float32)
-    _pool(da0, scene, np.ones(z0.shape[0], np.float32), dar)
-    _dense_back(dar, nob, rob, nob, ws[0], wbs[0], dws[0], dbs[0], dar, False, False)
+    _split_dense_relu_back(dz0, z0, rob, nob, 0, hum, nob, 1, scene, ws, wbs, dws, dbs, False,
+                           False)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -769,9 +777,8 @@ def _navformer_fit(theta: np.ndarray, theta_b: np.ndarray, grad: np.ndarray, mom
 def _sarl_values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray,
                  humans: np.ndarray, mask: np.ndarray, heads: int) -> np.ndarray:
     """V (B,) of SARL in float32."""
-    idx = np.arange(robot.shape[0])
     rob, hum, scene, first, _ = _gather(robot, humans, mask, np.zeros((robot.shape[0], 1)),
-                                        idx)
+                                        np.arange(robot.shape[0]))
     return _sarl_forward(ws, wbs, bs, rob, hum, scene, first, False).head[3][:, 0]
 
 
@@ -779,9 +786,8 @@ def _sarl_values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray,
 def _navformer_values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray,
                       humans: np.ndarray, mask: np.ndarray, heads: int) -> np.ndarray:
     """V (B,) of NavFormer in float32."""
-    idx = np.arange(robot.shape[0])
     rob, hum, scene, first, _ = _gather(robot, humans, mask, np.zeros((robot.shape[0], 1)),
-                                        idx)
+                                        np.arange(robot.shape[0]))
     return _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads,
                               False).head[3][:, 0]
 
