@@ -48,6 +48,18 @@ def test_float32_gradient_equals_autograd(name):
     torch.testing.assert_close(opt.grad, grad, rtol=1e-4, atol=1e-6)
 
 
+def test_a_batch_split_over_threads_has_the_same_gradient(name):
+    memory = _memory()
+    a, b = _twins(name)
+    idx = torch.arange(100)[None]
+    whole = FusedSGD(a, lr=0.0, momentum=0.9, bf16=False)
+    split = FusedSGD(b, lr=0.0, momentum=0.9, bf16=False, threads=2)
+    loss = whole.fit(memory.robot, memory.humans, memory.mask, memory.target, idx, 0.0)
+    assert split.fit(memory.robot, memory.humans, memory.mask, memory.target, idx, 0.0)[0] == \
+        pytest.approx(loss[0], rel=1e-6)
+    torch.testing.assert_close(split.grad, whole.grad, rtol=1e-5, atol=1e-7)
+
+
 def test_float32_steps_equal_torch_sgd_with_clipping(name):
     memory = _memory()
     fused_net, ref = _twins(name)

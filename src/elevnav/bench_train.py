@@ -50,7 +50,7 @@ def _sgd(name: str, threads: int, steps: int, seed: int) -> dict[str, float]:
     for kind in SGD_KINDS:
         torch.manual_seed(seed)
         net = make_network(name).train()
-        opt = make_optimizer(kind, net, 1e-3, 0.9)
+        opt = make_optimizer(kind, net, 1e-3, 0.9, threads)
         n = steps if kind != "autograd" else max(20, steps // 4)
         fit_batches(net, opt, memory, batches[:10])
         t0 = time.perf_counter()

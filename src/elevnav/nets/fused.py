@@ -29,7 +29,8 @@ import llvmlite.binding as llvm
 import numba
 import numpy as np
 import torch
-from numba import types
+from numba import prange, types
+from numba.typed import List
 from torch import nn
 
 __all__ = ["FusedSGD", "FusedValue"]
@@ -37,12 +38,13 @@ __all__ = ["FusedSGD", "FusedValue"]
 _LIB = Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"
 _BF16_GEMM = "cblas_gemm_bf16bf16f32"
 _F32_GEMM = "sgemm_"
+_MKL_THREADS_LOCAL = "MKL_Set_Num_Threads_Local"
 
 
 def _has_mkl() -> bool:
     try:
         lib = ctypes.CDLL(str(_LIB))
-        getattr(lib, _BF16_GEMM), getattr(lib, _F32_GEMM)
+        getattr(lib, _BF16_GEMM), getattr(lib, _F32_GEMM), getattr(lib, _MKL_THREADS_LOCAL)
     except (OSError, AttributeError):
         return False
     # Compiled code finds the symbols by name (so numba can cache it to disk).
@@ -58,6 +60,7 @@ _i32, _f32, _ptr = types.int32, types.float32, types.int64
 _gemm_bf16_c = types.ExternalFunction(_BF16_GEMM, types.void(
     _i32, _i32, _i32, _i32, _i32, _i32, _f32, _ptr, _i32, _ptr, _i32, _f32, _ptr, _i32))
 _sgemm_c = types.ExternalFunction(_F32_GEMM, types.void(*[_ptr] * 13))
+_mkl_threads_local = types.ExternalFunction(_MKL_THREADS_LOCAL, _i32(_i32))
 
 _ROW_MAJOR, _NO_TRANS, _TRANS = 101, 111, 112
 _N, _T = 78, 84  # 'N', 'T'
@@ -274,16 +277,16 @@ def _head_back(x: np.ndarray, ws: Any, lay0: int, acts: tuple[np.ndarray, ...], 
 
 
 @numba.njit(**_JIT)
-def _mse(v: np.ndarray, tgt: np.ndarray) -> tuple[float, np.ndarray]:
-    """Mean squared error of v (B, 1) against tgt (B,) and its gradient."""
-    nb = v.shape[0]
-    dv = np.empty((nb, 1), np.float32)
-    loss = 0.0
-    for b in range(nb):
+def _squared_error(v: np.ndarray, tgt: np.ndarray, total: int) -> tuple[float, np.ndarray]:
+    """Summed squared error of v (B, 1) against tgt (B,), and the gradient wrt v of the mean
+    squared error over `total` rows of which these are a part."""
+    dv = np.empty((v.shape[0], 1), np.float32)
+    sq = 0.0
+    for b in range(v.shape[0]):
         d = v[b, 0] - tgt[b]
-        loss += d * d
-        dv[b, 0] = 2.0 * d / nb
-    return loss / nb, dv
+        sq += d * d
+        dv[b, 0] = 2.0 * d / total
+    return sq, dv
 
 
 @numba.njit(**_JIT)
@@ -732,62 +735,87 @@ def _navformer_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, norms: Any, dnorm
 
 
 # ----------------------------------------------------------------------------------------------
-# the compiled loops: one call per batch of SGD steps, one per batch of values
+# the compiled entry points: a batch of SGD steps, a batch of values. Parameter tables are typed
+# lists of arrays (weights (out, in), biases, LayerNorm weights and biases), views of flat
+# vectors in training.
 
 @numba.njit(**_JIT)
-def _sarl_fit(theta: np.ndarray, theta_b: np.ndarray, grad: np.ndarray, mom: np.ndarray,
-              ws: Any, wbs: Any, bs: Any, dws: Any, dbs: Any, norms: Any, dnorms: Any,
-              robot: np.ndarray, humans: np.ndarray, mask: np.ndarray, target: np.ndarray,
-              batches: np.ndarray, lr: float, momentum: float, started: bool, clip: float,
-              low: bool, heads: int) -> np.ndarray:
-    """One SGD step of SARL per row of `batches` (memory indices); the losses."""
-    losses = np.empty(batches.shape[0], np.float64)
-    for step in range(batches.shape[0]):
-        _to_bf16(theta, theta_b)
-        rob, hum, scene, first, tgt = _gather(robot, humans, mask, target, batches[step])
+def _matrices(flat: np.ndarray, layout: np.ndarray) -> List:
+    """Views of `flat`: matrix k is flat[o:o + r c] as (r, c), with (o, r, c) = layout[k]."""
+    out = List()
+    for k in range(layout.shape[0]):
+        o, r, c = layout[k, 0], layout[k, 1], layout[k, 2]
+        out.append(flat[o:o + r * c].reshape(r, c))
+    return out
+
+
+@numba.njit(**_JIT)
+def _vectors(flat: np.ndarray, layout: np.ndarray) -> List:
+    """Views of `flat`: vector k is flat[o:o + n], with (o, n) = layout[k]."""
+    out = List()
+    for k in range(layout.shape[0]):
+        out.append(flat[layout[k, 0]:layout[k, 0] + layout[k, 1]])
+    return out
+
+
+@numba.njit(**_JIT)
+def _loss_and_grad(ws: Any, wbs: Any, bs: Any, dws: Any, dbs: Any, norms: Any, dnorms: Any,
+                   rob: np.ndarray, hum: np.ndarray, scene: np.ndarray, first: np.ndarray,
+                   tgt: np.ndarray, total: int, heads: int, low: bool) -> float:
+    """Forward pass of SARL (heads = 0) or NavFormer on packed rows, then the backward pass
+    of the mean squared error over `total` rows (these rows are a part of them), accumulated
+    into the gradient tables; the summed squared error of these rows."""
+    if heads == 0:
         f = _sarl_forward(ws, wbs, bs, rob, hum, scene, first, low)
-        losses[step], dv = _mse(f.head[3], tgt)
-        grad[:] = 0.0
+        sq, dv = _squared_error(f.head[3], tgt, total)
         _sarl_backward(ws, wbs, dws, dbs, rob, hum, scene, first, low, f, dv)
-        _clip_and_step(theta, grad, mom, lr, momentum, started or step > 0, clip)
-    return losses
+    else:
+        g = _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads, low)
+        sq, dv = _squared_error(g.head[3], tgt, total)
+        _navformer_backward(ws, wbs, dws, dbs, norms, dnorms, rob, hum, scene, first, heads,
+                            low, g, dv)
+    return sq
 
 
-@numba.njit(**_JIT)
-def _navformer_fit(theta: np.ndarray, theta_b: np.ndarray, grad: np.ndarray, mom: np.ndarray,
-                   ws: Any, wbs: Any, bs: Any, dws: Any, dbs: Any, norms: Any, dnorms: Any,
-                   robot: np.ndarray, humans: np.ndarray, mask: np.ndarray,
-                   target: np.ndarray, batches: np.ndarray, lr: float, momentum: float,
-                   started: bool, clip: float, low: bool, heads: int) -> np.ndarray:
-    """One SGD step of NavFormer per row of `batches` (memory indices); the losses."""
+@numba.njit(parallel=True, **_JIT)
+def _fit(theta: np.ndarray, theta_b: np.ndarray, grads: np.ndarray, mom: np.ndarray,
+         layout_w: np.ndarray, layout_b: np.ndarray, layout_n: np.ndarray,
+         robot: np.ndarray, humans: np.ndarray, mask: np.ndarray, target: np.ndarray,
+         batches: np.ndarray, lr: float, momentum: float, started: bool, clip: float,
+         low: bool, heads: int) -> np.ndarray:
+    """One SGD step per row of `batches` (memory indices); the losses. Each batch is split
+    into len(grads) parts whose gradients are computed in parallel, then summed in order."""
+    parts, nb = grads.shape[0], batches.shape[1]
     losses = np.empty(batches.shape[0], np.float64)
     for step in range(batches.shape[0]):
         _to_bf16(theta, theta_b)
-        rob, hum, scene, first, tgt = _gather(robot, humans, mask, target, batches[step])
-        f = _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads, low)
-        losses[step], dv = _mse(f.head[3], tgt)
-        grad[:] = 0.0
-        _navformer_backward(ws, wbs, dws, dbs, norms, dnorms, rob, hum, scene, first, heads,
-                            low, f, dv)
-        _clip_and_step(theta, grad, mom, lr, momentum, started or step > 0, clip)
+        sq = np.zeros(parts)
+        for p in prange(parts):
+            before = _mkl_threads_local(1)  # MKL inside these threads runs on its caller
+            grads[p] = 0.0
+            idx = batches[step, p * nb // parts:(p + 1) * nb // parts]
+            rob, hum, scene, first, tgt = _gather(robot, humans, mask, target, idx)
+            sq[p] = _loss_and_grad(
+                _matrices(theta, layout_w), _matrices(theta_b, layout_w),
+                _vectors(theta, layout_b), _matrices(grads[p], layout_w),
+                _vectors(grads[p], layout_b), _vectors(theta, layout_n),
+                _vectors(grads[p], layout_n), rob, hum, scene, first, tgt, nb, heads, low)
+            _mkl_threads_local(before)
+        for p in range(1, parts):
+            grads[0] += grads[p]
+        losses[step] = sq.sum() / nb
+        _clip_and_step(theta, grads[0], mom, lr, momentum, started or step > 0, clip)
     return losses
 
 
 @numba.njit(**_JIT)
-def _sarl_values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray,
-                 humans: np.ndarray, mask: np.ndarray, heads: int) -> np.ndarray:
-    """V (B,) of SARL in float32."""
+def _values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray, humans: np.ndarray,
+            mask: np.ndarray, heads: int) -> np.ndarray:
+    """V (B,) of SARL (heads = 0) or NavFormer in float32."""
     rob, hum, scene, first, _ = _gather(robot, humans, mask, np.zeros((robot.shape[0], 1)),
                                         np.arange(robot.shape[0]))
-    return _sarl_forward(ws, wbs, bs, rob, hum, scene, first, False).head[3][:, 0]
-
-
-@numba.njit(**_JIT)
-def _navformer_values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray,
-                      humans: np.ndarray, mask: np.ndarray, heads: int) -> np.ndarray:
-    """V (B,) of NavFormer in float32."""
-    rob, hum, scene, first, _ = _gather(robot, humans, mask, np.zeros((robot.shape[0], 1)),
-                                        np.arange(robot.shape[0]))
+    if heads == 0:
+        return _sarl_forward(ws, wbs, bs, rob, hum, scene, first, False).head[3][:, 0]
     return _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads,
                               False).head[3][:, 0]
 
@@ -795,76 +823,75 @@ def _navformer_values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray,
 # ----------------------------------------------------------------------------------------------
 # the optimizer
 
-_KINDS = {"SARL": (_sarl_fit, _sarl_values), "NavFormer": (_navformer_fit, _navformer_values)}
-
-
-def _kind(net: nn.Module) -> str:
+def _heads(net: nn.Module) -> int:
+    """NavFormer's attention heads; 0 for SARL. Raises for a network without a fused pass."""
     kind = type(net).__name__
     if not _MKL:
         raise RuntimeError("this PyTorch has no MKL bfloat16 product: use sgd = \"autograd\"")
-    if kind not in _KINDS:
+    if kind not in ("SARL", "NavFormer"):
         raise ValueError(f"no fused step for {kind}; use sgd = \"autograd\"")
-    if kind == "NavFormer" and len(net.encoder) != 1:
+    if kind == "SARL":
+        return 0
+    if len(net.encoder) != 1:
         raise ValueError("the fused NavFormer has one encoder layer; use sgd = \"autograd\"")
-    return kind
+    return net.encoder[0].heads
 
 
-def _tables(net: nn.Module, view: Any) -> tuple[Any, ...]:
-    """(weights, biases, LayerNorm parameters) of `net` as tuples of arrays, each made by
-    `view(parameter)`; an absent bias is an empty array."""
-    empty = np.zeros(0, np.float32)
+def _parameters(net: nn.Module) -> tuple[list[nn.Parameter], list[nn.Parameter | None],
+                                         list[nn.Parameter]]:
+    """The Linear weights, the Linear biases (None where absent) and the LayerNorm
+    parameters, in module order."""
     linears = [m for m in net.modules() if isinstance(m, nn.Linear)]
     norms = [p for m in net.modules() if isinstance(m, nn.LayerNorm) for p in (m.weight, m.bias)]
-    return (tuple(view(m.weight) for m in linears),
-            tuple(view(m.bias) if m.bias is not None else empty for m in linears),
-            tuple(view(p) for p in norms) or (empty,))
-
-
-def _heads(net: nn.Module) -> int:
-    return net.encoder[0].heads if type(net).__name__ == "NavFormer" else 0
+    return [m.weight for m in linears], [m.bias for m in linears], norms
 
 
 class FusedSGD:
     """SGD with momentum (torch.optim.SGD's rule) whose steps run `fit` in one compiled call.
 
     The network's parameters are rebound as views of one flat float32 vector (the network
-    is used as before: rollouts and checkpoints read it); gradients and momentum live in two
-    more flat vectors. `state_dict` / `load_state_dict` carry the momentum and the lr.
+    is used as before: rollouts and checkpoints read it); gradients and momentum live in
+    flat vectors too. `state_dict` / `load_state_dict` carry the momentum and the lr.
     With `bf16=False` every product is float32: the same function as autograd's step.
+    With `threads` > 1 each batch is split into that many parts, computed in parallel and
+    their gradients summed: the result depends on `threads` (rounding), never on timing.
     """
 
-    def __init__(self, net: nn.Module, lr: float, momentum: float, bf16: bool = True):
-        self._fit = _KINDS[_kind(net)][0]
+    def __init__(self, net: nn.Module, lr: float, momentum: float, bf16: bool = True,
+                 threads: int = 1):
+        if threads < 1:
+            raise ValueError(f"threads must be >= 1, got {threads}")
         self._heads = _heads(net)
         self.lr, self.momentum, self.started, self.bf16 = lr, momentum, False, bf16
+        self.threads = threads
         params = list(net.parameters())
         total = sum(p.numel() for p in params)
-        self.theta, self.grad, self.mom = torch.zeros(total), torch.zeros(total), torch.zeros(total)
+        self.theta, self.mom = torch.zeros(total), torch.zeros(total)
+        self._grads = torch.zeros(threads, total)
+        self.grad = self._grads[0]  # the summed gradient of the last step
         self.theta_b = np.zeros(total, np.uint16)
-        where: dict[int, slice] = {}
-        offset = 0
+        offset, start = {}, 0
         with torch.no_grad():
             for p in params:
-                where[id(p)] = slice(offset, offset + p.numel())
-                self.theta[where[id(p)]] = p.reshape(-1)
-                p.data = self.theta[where[id(p)]].view_as(p)
-                offset += p.numel()
-
-        def of(flat: np.ndarray) -> Any:
-            return lambda p: flat[where[id(p)]].reshape(p.shape)
-
-        ws, bs, norms = _tables(net, of(self.theta.numpy()))
-        dws, dbs, dnorms = _tables(net, of(self.grad.numpy()))
-        wbs, _, _ = _tables(net, of(self.theta_b))
-        self._tables = (ws, wbs, bs, dws, dbs, norms, dnorms)
+                offset[id(p)] = start
+                self.theta[start:start + p.numel()] = p.reshape(-1)
+                p.data = self.theta[start:start + p.numel()].view_as(p)
+                start += p.numel()
+        weights, biases, norms = _parameters(net)
+        self._layouts = (
+            np.array([(offset[id(w)], *w.shape) for w in weights], np.int64),
+            np.array([(offset[id(b)], b.numel()) if b is not None else (0, 0) for b in biases],
+                     np.int64),
+            np.array([(offset[id(p)], p.numel()) for p in norms] or [(0, 0)], np.int64))
 
     def fit(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor,
             target: torch.Tensor, batches: torch.Tensor, clip: float) -> np.ndarray:
         """One step per row of `batches` (indices into the memory rows); the losses."""
-        losses = self._fit(self.theta.numpy(), self.theta_b, self.grad.numpy(),
-                           self.mom.numpy(), *self._tables, robot.numpy(), humans.numpy(),
-                           mask.numpy(), target.numpy(), batches.numpy().astype(np.int64),
-                           self.lr, self.momentum, self.started, clip, self.bf16, self._heads)
+        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        losses = _fit(self.theta.numpy(), self.theta_b, self._grads.numpy(), self.mom.numpy(),
+                      *self._layouts, robot.numpy(), humans.numpy(), mask.numpy(),
+                      target.numpy(), batches.numpy().astype(np.int64), self.lr,
+                      self.momentum, self.started, clip, self.bf16, self._heads)
         self.started = self.started or len(batches) > 0
         return losses
 
@@ -888,7 +915,6 @@ class FusedValue:
     training; `supports(net)` says whether a network has one."""
 
     def __init__(self, net: nn.Module):
-        self._values = _KINDS[_kind(net)][1]
         self._heads = _heads(net)
         self.net = net
         self._key: tuple[int, ...] = ()
@@ -897,7 +923,7 @@ class FusedValue:
     def supports(net: nn.Module) -> bool:
         """Whether `net` has a fused forward here."""
         try:
-            _kind(net)
+            _heads(net)
         except (RuntimeError, ValueError):
             return False
         return True
@@ -906,7 +932,11 @@ class FusedValue:
         """V (B,) of float32 robot (B, 7), humans (B, N, 7), mask (B, N)."""
         key = tuple(p.data_ptr() for p in self.net.parameters())
         if key != self._key:  # parameters rebound (a new FusedSGD, load_state_dict is in place)
-            ws, bs, norms = _tables(self.net, lambda p: p.detach().numpy())
-            self._args = (ws, tuple(np.zeros((0, 0), np.uint16) for _ in ws), bs, norms)
+            weights, biases, norms = _parameters(self.net)
+            empty = np.zeros(0, np.float32)
+            self._args = (List([w.detach().numpy() for w in weights]),
+                          List([np.zeros((0, 0), np.uint16) for _ in weights]),
+                          List([b.detach().numpy() if b is not None else empty for b in biases]),
+                          List([p.detach().numpy() for p in norms] or [empty]))
             self._key = key
-        return self._values(*self._args, robot, humans, mask, self._heads)
+        return _values(*self._args, robot, humans, mask, self._heads)

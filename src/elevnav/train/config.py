@@ -86,7 +86,8 @@ class TrainConfig:
     checkpoint_every: int = 500
     """RL episodes between checkpoints (also at every validation)."""
     threads: int = 2
-    """PyTorch threads."""
+    """PyTorch threads, and the parts a fused SGD step splits each batch into (computed in
+    parallel; the model depends on this number, not on timing)."""
 
     def __post_init__(self) -> None:
         def bad(name: str, why: str) -> ConfigError:

@@ -89,10 +89,12 @@ class ReplayMemory:
 Optimizer = torch.optim.SGD | FusedSGD
 
 
-def make_optimizer(kind: str, net: torch.nn.Module, lr: float, momentum: float) -> Optimizer:
-    """SGD with momentum over `net`'s parameters, of a kind TrainConfig.sgd names."""
+def make_optimizer(kind: str, net: torch.nn.Module, lr: float, momentum: float,
+                   threads: int = 1) -> Optimizer:
+    """SGD with momentum over `net`'s parameters, of a kind TrainConfig.sgd names; a fused
+    step splits each batch over `threads`."""
     if kind in ("fused", "fused-fp32"):
-        return FusedSGD(net, lr, momentum, bf16=kind == "fused")
+        return FusedSGD(net, lr, momentum, bf16=kind == "fused", threads=threads)
     return torch.optim.SGD(net.parameters(), lr=lr, momentum=momentum)
 
 
@@ -224,7 +226,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         run_dir.mkdir(parents=True)
         write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
     lr = cfg.il_lr if state["phase"] == "imitation" else cfg.rl_lr
-    opt = make_optimizer(cfg.sgd, net, lr, cfg.momentum)
+    opt = make_optimizer(cfg.sgd, net, lr, cfg.momentum, cfg.threads)
     if "optimizer" in ckpt:
         opt.load_state_dict(ckpt["optimizer"])
     writer = SummaryWriter(str(run_dir))
@@ -270,7 +272,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         state["timings"]["imitation_fit_s"] = time.time() - t1
         state["phase"] = "rl"
         target.load_state_dict(net.state_dict())
-        opt = make_optimizer(cfg.sgd, net, cfg.rl_lr, cfg.momentum)
+        opt = make_optimizer(cfg.sgd, net, cfg.rl_lr, cfg.momentum, cfg.threads)
         checkpoint()
 
     # 2. Reinforcement learning. The policies keep their traced networks across batches
