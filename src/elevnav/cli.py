@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import sys
 from pathlib import Path
@@ -174,9 +175,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _keep_freed_memory() -> None:
+    """Make glibc keep freed memory for reuse. The compiled kernels allocate their work
+    arrays on every call (megabytes per SGD step or simulated batch); by default glibc
+    returns blocks over 128 KB to the OS when they are freed, so each call page-faults them
+    in again (`elevnav bench --train`: simulation up to 1.8x faster with this). A no-op
+    where the C library is not glibc."""
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+    except (OSError, AttributeError):
+        return
+    trim_threshold, mmap_threshold = -1, -3  # malloc.h's M_TRIM_THRESHOLD, M_MMAP_THRESHOLD
+    mallopt(mmap_threshold, 32 << 20)  # glibc's largest
+    mallopt(trim_threshold, 1 << 30)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     args = build_parser().parse_args(argv)
+    _keep_freed_memory()
     try:
         return args.run(args)
     except (ValueError, ImportError, OSError, RuntimeError) as err:

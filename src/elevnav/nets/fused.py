@@ -114,6 +114,31 @@ def _to_bf16(src: np.ndarray, dst: np.ndarray) -> None:
         d[i] = _bf16_bits(s[i])
 
 
+@numba.njit(**_JIT)
+def _exp_nonpositive(x: np.ndarray) -> None:
+    """x = exp(x) in place for x <= 0 (a softmax's shifted scores; below -87 it gives
+    exp(-87) ~ 1e-38, nothing beside the 1 of the maximum). Written to vectorise, unlike a
+    call of libm's expf per element: exp(x) = 2^k p(x - k ln 2), p Cephes' expf
+    polynomial, 2^k added into the exponent bits; within 2 float32 ulp of expf."""
+    n = x.size
+    k = np.empty(n, np.int32)
+    for i in range(n):
+        v = max(x[i], np.float32(-87.0))
+        kf = np.floor(v * np.float32(1.4426950408889634) + np.float32(0.5))
+        r = v - kf * np.float32(0.693145751953125) - kf * np.float32(1.428606765330187e-06)
+        q = np.float32(1.9875691500e-4)
+        q = q * r + np.float32(1.3981999507e-3)
+        q = q * r + np.float32(8.3334519073e-3)
+        q = q * r + np.float32(4.1665795894e-2)
+        q = q * r + np.float32(1.6666665459e-1)
+        q = q * r + np.float32(5.0000001201e-1)
+        x[i] = q * r * r + r + np.float32(1.0)
+        k[i] = np.int32(kf) << 23
+    bits = x.view(np.int32)
+    for i in range(n):
+        bits[i] += k[i]
+
+
 # ----------------------------------------------------------------------------------------------
 # layers. A dense layer is (W (out, in), its bfloat16 copy, bias (out,) or empty).
 
@@ -295,15 +320,16 @@ def _scene_softmax(s: np.ndarray, first: np.ndarray) -> np.ndarray:
     p = np.empty(s.size, np.float32)
     for b in range(first.size - 1):
         lo, hi = first[b], first[b + 1]
-        if hi == lo:
-            continue
-        top = s[lo:hi].max()
-        tot = np.float32(0.0)
+        if hi > lo:
+            top = s[lo:hi].max()
+            for r in range(lo, hi):
+                p[r] = s[r] - top
+    _exp_nonpositive(p)
+    for b in range(first.size - 1):
+        lo, hi = first[b], first[b + 1]
+        inv = np.float32(1.0) / p[lo:hi].sum()
         for r in range(lo, hi):
-            p[r] = np.exp(s[r] - top)
-            tot += p[r]
-        for r in range(lo, hi):
-            p[r] /= tot
+            p[r] *= inv
     return p
 
 
@@ -540,28 +566,32 @@ def _attend(qkv: np.ndarray, scene: np.ndarray, first: np.ndarray, heads: int,
     dh = d // heads
     scale = np.float32(1.0 / np.sqrt(dh))
     mixed[:] = 0.0
+    attn[:] = 0.0
     for r in range(qkv.shape[0]):
         lo, hi = first[scene[r]], first[scene[r] + 1]
         q = qkv[r, :d]
-        out = mixed[r]
         for h in range(heads):
             qh = q[h * dh:(h + 1) * dh]
             a = attn[h, r]
-            top = np.float32(-np.inf)
             for c in range(hi - lo):
                 kh = qkv[lo + c, d + h * dh:d + (h + 1) * dh]
                 acc = np.float32(0.0)
                 for j in range(dh):
                     acc += qh[j] * kh[j]
                 a[c] = acc * scale
-                top = max(top, a[c])
-            tot = np.float32(0.0)
+            top = a[:hi - lo].max()
             for c in range(hi - lo):
-                a[c] = np.exp(a[c] - top)
-                tot += a[c]
+                a[c] -= top
+    _exp_nonpositive(attn.ravel())
+    for r in range(qkv.shape[0]):
+        lo, hi = first[scene[r]], first[scene[r] + 1]
+        out = mixed[r]
+        for h in range(heads):
+            a = attn[h, r]
+            inv = np.float32(1.0) / a[:hi - lo].sum()
             oh = out[h * dh:(h + 1) * dh]
             for c in range(hi - lo):
-                a[c] /= tot
+                a[c] *= inv
                 vh = qkv[lo + c, 2 * d + h * dh:2 * d + (h + 1) * dh]
                 for j in range(dh):
                     oh[j] += a[c] * vh[j]
@@ -620,14 +650,19 @@ def _channel_pool(c: np.ndarray, e: np.ndarray, first: np.ndarray, w: np.ndarray
         for r in range(lo + 1, hi):
             for j in range(d):
                 top[j] = max(top[j], c[r, j])
+        for r in range(lo, hi):
+            for j in range(d):
+                w[r, j] = c[r, j] - top[j]
+        _exp_nonpositive(w[lo:hi].ravel())
         tot[:] = 0.0
         for r in range(lo, hi):
             for j in range(d):
-                w[r, j] = np.exp(c[r, j] - top[j])
                 tot[j] += w[r, j]
+        for j in range(d):
+            tot[j] = np.float32(1.0) / tot[j]
         for r in range(lo, hi):
             for j in range(d):
-                w[r, j] /= tot[j]
+                w[r, j] *= tot[j]
                 crowd[b, j] += w[r, j] * e[r, j]
 
 
