@@ -5,10 +5,10 @@ import pytest
 import torch
 
 from elevnav.nets import make_network
-from elevnav.nets.fused import FusedSGD, FusedValue
+from elevnav.nets.fused import FusedSGD, FusedValue, _exp_nonpositive
 from elevnav.train.trainer import ReplayMemory, fit_batches
 
-pytestmark = pytest.mark.parametrize("name", ["sarl", "navformer"])
+networks = pytest.mark.parametrize("name", ["sarl", "navformer"])
 
 
 def _memory(rows: int = 300) -> ReplayMemory:
@@ -37,6 +37,7 @@ def _autograd_grads(net: torch.nn.Module, memory: ReplayMemory, idx: torch.Tenso
     return float(loss.detach()), torch.cat([p.grad.reshape(-1) for p in net.parameters()])
 
 
+@networks
 def test_float32_gradient_equals_autograd(name):
     memory = _memory()
     fused_net, ref = _twins(name)
@@ -48,6 +49,7 @@ def test_float32_gradient_equals_autograd(name):
     torch.testing.assert_close(opt.grad, grad, rtol=1e-4, atol=1e-6)
 
 
+@networks
 def test_a_batch_split_over_threads_has_the_same_gradient(name):
     memory = _memory()
     a, b = _twins(name)
@@ -60,6 +62,7 @@ def test_a_batch_split_over_threads_has_the_same_gradient(name):
     torch.testing.assert_close(split.grad, whole.grad, rtol=1e-5, atol=1e-7)
 
 
+@networks
 def test_float32_steps_equal_torch_sgd_with_clipping(name):
     memory = _memory()
     fused_net, ref = _twins(name)
@@ -75,6 +78,7 @@ def test_float32_steps_equal_torch_sgd_with_clipping(name):
         torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-4)
 
 
+@networks
 def test_bfloat16_step_is_close(name):
     memory = _memory()
     fused_net, ref = _twins(name)
@@ -87,6 +91,7 @@ def test_bfloat16_step_is_close(name):
     assert cosine > 0.99
 
 
+@networks
 def test_state_dict_round_trip_continues_identically(name):
     memory = _memory()
     a, b = _twins(name)
@@ -102,6 +107,7 @@ def test_state_dict_round_trip_continues_identically(name):
         assert torch.equal(p, q)
 
 
+@networks
 def test_fused_values_follow_the_network_through_training(name):
     memory = _memory()
     net, _ = _twins(name)
@@ -119,3 +125,10 @@ def test_fused_values_follow_the_network_through_training(name):
     after = values(robot, humans, mask)
     assert not np.allclose(after, before)
     np.testing.assert_allclose(after, reference(), rtol=1e-5, atol=1e-6)
+
+
+def test_vectorised_exp_matches_numpy():
+    x = np.concatenate([np.linspace(-87.0, 0.0, 100001), [-1e-30, -0.0]]).astype(np.float32)
+    y = x.copy()
+    _exp_nonpositive(y)
+    np.testing.assert_allclose(y, np.exp(x.astype(np.float64)), rtol=4e-7, atol=0)

@@ -14,8 +14,11 @@ GPU training); only the matrix inputs are rounded to bfloat16. `bf16=False` (the
 
 Humans that are absent (mask 0) are dropped before the first layer: their rows contribute
 nothing to the value or the gradient in the reference network, so the step is the same
-function with less work. `tests/test_fused.py` checks loss, gradients, SGD steps and values
-against PyTorch.
+function with less work. With `threads` > 1 a batch is split into that many parts whose
+forward and backward passes run in parallel (numba's prange; a step has no room for finer
+threading: MKL's own threads gain nothing on these small products), their gradients summed
+in a fixed order, so the result depends on the number of parts and never on timing.
+`tests/test_fused.py` checks loss, gradients, SGD steps and values against PyTorch.
 """
 
 from __future__ import annotations
@@ -119,7 +122,8 @@ def _exp_nonpositive(x: np.ndarray) -> None:
     """x = exp(x) in place for x <= 0 (a softmax's shifted scores; below -87 it gives
     exp(-87) ~ 1e-38, nothing beside the 1 of the maximum). Written to vectorise, unlike a
     call of libm's expf per element: exp(x) = 2^k p(x - k ln 2), p Cephes' expf
-    polynomial, 2^k added into the exponent bits; within 2 float32 ulp of expf."""
+    polynomial, 2^k added into the exponent bits. Relative error < 4e-7 (tested; numpy's
+    float32 exp: 2e-7)."""
     n = x.size
     k = np.empty(n, np.int32)
     for i in range(n):
