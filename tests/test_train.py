@@ -17,7 +17,7 @@ from elevnav.config import ConfigError
 from elevnav.models import ModelFileError, load_model, load_policy
 from elevnav.rollout import Episode
 from elevnav.train import load_train_config, train
-from elevnav.train.config import VARIANTS
+from elevnav.train.config import CONFIGS, VARIANTS
 from elevnav.world.scenarios import Scenario
 
 TINY = ["il_episodes=12", "il_epochs=2", "rl_episodes=16", "sgd_steps_per_episode=3",
@@ -52,6 +52,9 @@ def test_configs_load_and_validate():
         load_train_config("sarl", ["batch_size=0"])
     with pytest.raises(ConfigError, match="door_width"):
         load_train_config("sarl", ["world.door_width=-2"])
+    assert load_train_config("cadrl").network == "cadrl"
+    with pytest.raises(ConfigError, match="sgd = 'fused' has no fused step for cadrl"):
+        load_train_config("cadrl", ["sgd=fused"])
 
 
 def test_resume_equals_an_uninterrupted_run(tmp_path):
@@ -95,7 +98,7 @@ def test_malicious_model_file_is_refused(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("variant", CONFIGS)
 def test_train_each_config_end_to_end(tmp_path, variant):
     args = [a for kv in TINY for a in ("--set", kv)]
     proc = subprocess.run(

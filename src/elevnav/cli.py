@@ -130,7 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(run=_bench)
     tr = sub.add_parser("train", help="train a value policy (imitation from ORCA, then RL)")
     tr.add_argument("config", nargs="?",
-                    help="a .toml config or a variant: sarl, sarl-beep, navformer, navformer-beep")
+                    help="a .toml config or a shipped one: sarl, sarl-beep, navformer, "
+                         "navformer-beep (the paper's runs), cadrl")
     tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config field (world.FIELD for the world); repeatable")
     tr.add_argument("--runs", default="runs", help="folder that receives the run folder")

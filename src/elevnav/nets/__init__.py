@@ -9,13 +9,15 @@ from typing import Any
 
 import torch
 
+from elevnav.nets.cadrl import CADRL
 from elevnav.nets.common import HUMAN_IN, ROBOT_IN
 from elevnav.nets.navformer import NavFormer
 from elevnav.nets.sarl import SARL
 
-__all__ = ["NETWORKS", "make_network", "SARL", "NavFormer", "ROBOT_IN", "HUMAN_IN"]
+__all__ = ["NETWORKS", "make_network", "CADRL", "SARL", "NavFormer", "ROBOT_IN", "HUMAN_IN"]
 
-NETWORKS: dict[str, type[torch.nn.Module]] = {"sarl": SARL, "navformer": NavFormer}
+NETWORKS: dict[str, type[torch.nn.Module]] = {"cadrl": CADRL, "sarl": SARL,
+                                               "navformer": NavFormer}
 
 
 def make_network(name: str, **kwargs: Any) -> torch.nn.Module:

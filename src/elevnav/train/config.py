@@ -9,9 +9,12 @@ from pathlib import Path
 
 from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset
 
-__all__ = ["TrainConfig", "load_train_config", "VARIANTS"]
+__all__ = ["TrainConfig", "load_train_config", "VARIANTS", "CONFIGS"]
 
 VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
+"""The paper's four runs."""
+CONFIGS = (*VARIANTS, "cadrl")
+"""Every shipped config: the paper's runs and the CADRL baseline."""
 
 
 SGD_KINDS = ("fused", "fused-fp32", "autograd")
@@ -24,7 +27,7 @@ class TrainConfig:
     name: str = "navformer-beep"
     """Experiment name (part of the run folder's name)."""
     network: str = "navformer"
-    """Value network: `sarl` or `navformer`."""
+    """Value network: `sarl`, `navformer` or `cadrl`."""
     beep: bool = True
     """34 actions (with the beep) or 17."""
     seed: int = 0
@@ -93,8 +96,8 @@ class TrainConfig:
         def bad(name: str, why: str) -> ConfigError:
             return ConfigError(f"TrainConfig.{name} = {getattr(self, name)!r} {why}")
 
-        if self.network not in ("sarl", "navformer"):
-            raise bad("network", "must be 'sarl' or 'navformer'")
+        if self.network not in ("sarl", "navformer", "cadrl"):
+            raise bad("network", "must be 'sarl', 'navformer' or 'cadrl'")
         for name in ("batch_size", "capacity", "num_envs", "threads", "val_episodes",
                      "target_update", "validate_every", "checkpoint_every"):
             if getattr(self, name) < 1:
@@ -105,6 +108,8 @@ class TrainConfig:
                 raise bad(name, "must be >= 0")
         if self.sgd not in SGD_KINDS:
             raise bad("sgd", f"must be one of {', '.join(SGD_KINDS)}")
+        if self.network == "cadrl" and self.sgd != "autograd":
+            raise bad("sgd", "has no fused step for cadrl: use 'autograd'")
         if self.grad_clip < 0:
             raise bad("grad_clip", "must be >= 0")
         for name in ("il_lr", "rl_lr"):
@@ -135,9 +140,9 @@ def _config_path(name_or_path: str) -> Path:
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         return path
-    if name_or_path in VARIANTS:
+    if name_or_path in CONFIGS:
         return Path(str(resources.files("elevnav.configs") / f"{name_or_path}.toml"))
-    raise ConfigError(f"no config {name_or_path!r}: give a .toml file or one of {VARIANTS}")
+    raise ConfigError(f"no config {name_or_path!r}: give a .toml file or one of {CONFIGS}")
 
 
 def load_train_config(name_or_path: str, overrides: list[str] | None = None) -> TrainConfig:
