@@ -21,7 +21,7 @@ POLICIES = {"ORCA": "orca", "ORCA + rule-based beep": "orca-beep",
             "SARL": "models/sarl.zip", "SARL (w/ beep)": "models/sarl-beep.zip",
             "NavFormer": "models/navformer.zip", "NavFormer (w/ beep)": "models/navformer-beep.zip"}
 # The same variants trained with the paper's full schedule (100 SGD batches per RL episode,
-# not 10): worse here, see models/README.md.
+# not 10): lower here, within the seed spread; see models/README.md.
 POLICIES.update({f"{label}, full schedule": f"models/full/{Path(path).name}"
                  for label, path in list(POLICIES.items())[2:]})
 # The paper's Tables I and II (6, 7, 8 humans): success, timeout, time, collision, reward.
