@@ -18,6 +18,7 @@ from elevnav.models import ModelFileError, load_model, load_policy
 from elevnav.rollout import Episode
 from elevnav.train import load_train_config, train
 from elevnav.train.config import CONFIGS, VARIANTS
+from elevnav.train.trainer import _rl_targets, _stack
 from elevnav.world.scenarios import Scenario
 
 TINY = ["il_episodes=12", "il_epochs=2", "rl_episodes=16", "sgd_steps_per_episode=3",
@@ -37,6 +38,21 @@ def test_imitation_targets_are_discounted_returns():
     ]
     np.testing.assert_allclose(ep.returns(g), expected, rtol=0, atol=1e-12)
     assert ep.discounted_return(g) == pytest.approx(expected[0], abs=1e-12)
+
+
+def test_rl_targets_bootstrap_and_a_timeout_is_not_terminal():
+    class Two(torch.nn.Module):
+        def forward(self, robot, humans, mask):
+            return torch.full((len(robot), 1), 2.0), mask
+
+    ep = Episode(index=0, scenario=Scenario(np.zeros((0, 2)), np.zeros(2)), event="success",
+                 rewards=[-0.01, 0.0, 10.0], robot=[np.zeros(7, np.float32)] * 3,
+                 humans=[np.zeros((1, 7), np.float32)] * 3, mask=[np.ones(1, np.float32)] * 3)
+    np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9), [-0.01 + 1.8, 1.8, 10.0])
+    ep.event = "timeout"  # truncated: the last step has no next state to bootstrap from
+    np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9), [-0.01 + 1.8, 1.8])
+    robot, _, _, target = _stack([ep], [_rl_targets(Two(), ep, 0.9)])
+    assert robot.shape == (2, 7) and target.shape == (2,)
 
 
 def test_configs_load_and_validate():

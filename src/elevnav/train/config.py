@@ -77,7 +77,9 @@ class TrainConfig:
     epsilon_decay: int = 0
     """If > 0: episodes over which epsilon falls linearly (CrowdNav: 4000)."""
     store_timeouts: bool = False
-    """Whether episodes that time out go into the memory (CrowdNav drops them)."""
+    """Whether episodes that time out go into the memory (CrowdNav drops them). In RL their
+    last step is dropped (the time limit truncates, it does not end the task, and the next
+    state is not kept); demonstrations keep their truncated discounted returns."""
     validate_every: int = 1000
     """RL episodes between validations."""
     val_episodes: int = 100

@@ -121,10 +121,12 @@ def fit_batches(net: torch.nn.Module, opt: Optimizer, memory: ReplayMemory,
 
 
 def _stack(episodes: list[Episode], targets: list[np.ndarray]):
-    robot = np.concatenate([np.array(e.robot) for e in episodes])
-    humans = np.concatenate([np.array(e.humans) for e in episodes])
-    mask = np.concatenate([np.array(e.mask) for e in episodes])
-    return robot, humans, mask, np.concatenate(targets)
+    """Memory rows: each episode's first len(target) states with their targets."""
+    pairs = [(e, t) for e, t in zip(episodes, targets) if len(t)]
+    robot = np.concatenate([np.array(e.robot[:len(t)]) for e, t in pairs])
+    humans = np.concatenate([np.array(e.humans[:len(t)]) for e, t in pairs])
+    mask = np.concatenate([np.array(e.mask[:len(t)]) for e, t in pairs])
+    return robot, humans, mask, np.concatenate([t for _, t in pairs])
 
 
 def _keep(cfg: TrainConfig, ep: Episode) -> bool:
@@ -133,7 +135,9 @@ def _keep(cfg: TrainConfig, ep: Episode) -> bool:
 
 @torch.no_grad()
 def _rl_targets(target_net: torch.nn.Module, ep: Episode, discount: float) -> np.ndarray:
-    """r_i + discount * V_target(s_{i+1}), and r at the last step."""
+    """r_i + discount * V_target(s_{i+1}), and r at the last step when the episode ended
+    there (success, collision). A timeout only truncates the episode and its last state
+    after the action is not kept, so that step gets no target (it is not stored)."""
     rewards = np.asarray(ep.rewards)
     if ep.steps > 1:
         value, _ = target_net(
@@ -142,7 +146,7 @@ def _rl_targets(target_net: torch.nn.Module, ep: Episode, discount: float) -> np
             torch.from_numpy(np.array(ep.mask[1:])),
         )
         rewards[:-1] += discount * value.numpy()[:, 0].astype(np.float64)
-    return rewards
+    return rewards[:-1] if ep.event == "timeout" else rewards
 
 
 class _Progress:
