@@ -647,7 +647,6 @@ def _channel_pool(c: np.ndarray, e: np.ndarray, first: np.ndarray, w: np.ndarray
     tot = np.empty(d, np.float32)
     for b in range(crowd.shape[0]):
         lo, hi = first[b], first[b + 1]
-        crowd[b] = 0.0
         if hi == lo:
             continue
         top[:] = c[lo]
@@ -657,7 +656,10 @@ def _channel_pool(c: np.ndarray, e: np.ndarray, first: np.ndarray, w: np.ndarray
         for r in range(lo, hi):
             for j in range(d):
                 w[r, j] = c[r, j] - top[j]
-        _exp_nonpositive(w[lo:hi].ravel())
+    _exp_nonpositive(w.ravel())
+    for b in range(crowd.shape[0]):
+        lo, hi = first[b], first[b + 1]
+        crowd[b] = 0.0
         tot[:] = 0.0
         for r in range(lo, hi):
             for j in range(d):
