@@ -12,10 +12,8 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from elevnav.evaluation import load_policy_or_baseline, summarize
+from elevnav.evaluation import load_policy_or_baseline, run_validation_cases, summarize
 from elevnav.io import write_text_atomic
-from elevnav.rollout import run_episodes
-from elevnav.world.dynamics import World
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ["orca", "orca-beep",
@@ -37,8 +35,7 @@ def main() -> None:
     for name in POLICIES:
         policy, cfg, _ = load_policy_or_baseline(str(ROOT / name) if name.endswith(".zip")
                                                  else name)
-        eps = run_episodes(World(cfg), policy, range(args.episodes), args.seed, "validation",
-                           (args.humans, args.humans), args.humans, 32)
+        eps = run_validation_cases(policy, cfg, args.humans, args.episodes, args.seed)
         r = summarize(args.humans, eps, cfg)
         rows[name] = asdict(r)
         print(f"| {name} | {r.success:.3f} | {r.collision:.3f} | {r.timeout:.3f} | "

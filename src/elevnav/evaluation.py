@@ -24,7 +24,8 @@ from elevnav.rollout import Episode, run_episodes
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import Scenario
 
-__all__ = ["CrowdResult", "evaluate", "run_test_cases", "load_policy_or_baseline",
+__all__ = ["CrowdResult", "evaluate", "run_test_cases", "run_validation_cases",
+           "load_policy_or_baseline",
            "tables_markdown", "results_json", "results_csv", "summarize"]
 
 
@@ -110,6 +111,15 @@ def run_test_cases(policy: Policy, cfg: WorldConfig, humans: int, episodes: int,
     return run_episodes(World(cfg), policy, range(start, start + episodes), seed, "test",
                         (humans, humans), n_max or max(humans, 1), num_envs, record=record,
                         on_episode=on_episode)
+
+
+def run_validation_cases(policy: Policy, cfg: WorldConfig, humans: int, episodes: int,
+                         seed: int, num_envs: int = 32, n_max: int | None = None
+                         ) -> list[Episode]:
+    """Validation cases 0..`episodes` - 1 with `humans` humans: a training run validates on
+    the first `val_episodes` of them."""
+    return run_episodes(World(cfg), policy, range(episodes), seed, "validation",
+                        (humans, humans), n_max or max(humans, 1), num_envs)
 
 
 def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:

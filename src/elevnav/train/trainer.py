@@ -29,6 +29,7 @@ import numpy as np
 import torch
 
 from elevnav.config import to_dict
+from elevnav.evaluation import run_validation_cases, summarize
 from elevnav.io import write_bytes_atomic, write_text_atomic
 from elevnav.models import save_model
 from elevnav.nets import make_network
@@ -178,16 +179,12 @@ def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
     return path
 
 
-def _validate(world: World, policy: ValuePolicy, cfg: TrainConfig) -> dict[str, float]:
-    eps = run_episodes(world, policy, range(cfg.val_episodes), cfg.seed, "validation",
-                       (cfg.val_humans, cfg.val_humans), cfg.humans_max, cfg.num_envs)
-    events = [e.event for e in eps]
-    return {
-        "success": events.count("success") / len(eps),
-        "collision": events.count("collision") / len(eps),
-        "timeout": events.count("timeout") / len(eps),
-        "reward": float(np.mean([e.discounted_return(cfg.world.discount) for e in eps])),
-    }
+def _validate(policy: ValuePolicy, cfg: TrainConfig) -> dict[str, float]:
+    r = summarize(cfg.val_humans, run_validation_cases(
+        policy, cfg.world, cfg.val_humans, cfg.val_episodes, cfg.seed, cfg.num_envs,
+        cfg.humans_max), cfg.world)
+    return {"success": r.success, "collision": r.collision, "timeout": r.timeout,
+            "reward": r.reward}
 
 
 def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path | None = None,
@@ -323,7 +320,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
             target.load_state_dict(net.state_dict())
         if ep % cfg.validate_every == 0 or ep == cfg.rl_episodes:
             net.eval()
-            val = _validate(world, greedy, cfg)
+            val = _validate(greedy, cfg)
             minutes = (time.time() - t_start) / 60
             for key, value in val.items():
                 writer.add_scalar(f"eval/{key}", value, ep)
