@@ -36,7 +36,10 @@ from numba import prange, types
 from numba.typed import List
 from torch import nn
 
-__all__ = ["FusedSGD", "FusedValue"]
+__all__ = ["FusedSGD", "FusedValue", "FUSED_NETWORKS"]
+
+FUSED_NETWORKS = ("SARL", "NavFormer")
+"""The network classes with a fused pass."""
 
 _LIB = Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"
 _BF16_GEMM = "cblas_gemm_bf16bf16f32"
@@ -869,7 +872,7 @@ def _heads(net: nn.Module) -> int:
     kind = type(net).__name__
     if not _MKL:
         raise RuntimeError("this PyTorch has no MKL bfloat16 product: use sgd = \"autograd\"")
-    if kind not in ("SARL", "NavFormer"):
+    if kind not in FUSED_NETWORKS:
         raise ValueError(f"no fused step for {kind}; use sgd = \"autograd\"")
     if kind == "SARL":
         return 0

@@ -8,6 +8,8 @@ from importlib import resources
 from pathlib import Path
 
 from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset
+from elevnav.nets import NETWORKS
+from elevnav.nets.fused import FUSED_NETWORKS
 
 __all__ = ["TrainConfig", "load_train_config", "VARIANTS", "CONFIGS"]
 
@@ -98,8 +100,8 @@ class TrainConfig:
         def bad(name: str, why: str) -> ConfigError:
             return ConfigError(f"TrainConfig.{name} = {getattr(self, name)!r} {why}")
 
-        if self.network not in ("sarl", "navformer", "cadrl"):
-            raise bad("network", "must be 'sarl', 'navformer' or 'cadrl'")
+        if self.network not in NETWORKS:
+            raise bad("network", f"must be one of {', '.join(sorted(NETWORKS))}")
         for name in ("batch_size", "capacity", "num_envs", "threads", "val_episodes",
                      "target_update", "validate_every", "checkpoint_every"):
             if getattr(self, name) < 1:
@@ -110,8 +112,8 @@ class TrainConfig:
                 raise bad(name, "must be >= 0")
         if self.sgd not in SGD_KINDS:
             raise bad("sgd", f"must be one of {', '.join(SGD_KINDS)}")
-        if self.network == "cadrl" and self.sgd != "autograd":
-            raise bad("sgd", "has no fused step for cadrl: use 'autograd'")
+        if self.sgd != "autograd" and NETWORKS[self.network].__name__ not in FUSED_NETWORKS:
+            raise bad("sgd", f"has no fused step for {self.network}: use 'autograd'")
         if self.grad_clip < 0:
             raise bad("grad_clip", "must be >= 0")
         for name in ("il_lr", "rl_lr"):
