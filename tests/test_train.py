@@ -144,3 +144,46 @@ def test_demo_runs_on_a_trained_model(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Table I" in proc.stdout and "| orca |" in proc.stdout
     assert ("wrote the figure" in proc.stdout) == (tmp_path / "demo" / "beep-case.png").is_file()
+
+
+def test_damaged_checkpoints_and_models_are_refused(tmp_path):
+    from elevnav.io import DamagedFileError
+
+    cfg = load_train_config("sarl", TINY)
+    run = train(cfg, runs_root=tmp_path, progress=False, stop_at=8)
+    ckpt = run / "checkpoint.pt"
+    good = ckpt.read_bytes()
+    flipped = bytearray(good)
+    flipped[len(good) // 2] ^= 0x10
+    for damaged, why in ((b"", "not an elevnav file"), (good[: len(good) // 2], "damaged"),
+                         (bytes(flipped), "damaged")):
+        ckpt.write_bytes(damaged)
+        with pytest.raises(DamagedFileError, match=why):
+            train(cfg, resume=run, progress=False)
+    model = run / "best.zip"
+    raw = bytearray(model.read_bytes())
+    raw[len(raw) // 2] ^= 0x10
+    model.write_bytes(bytes(raw))
+    with pytest.raises(ModelFileError, match="damaged"):
+        load_model(model)
+
+
+def test_a_run_folder_is_locked_while_training(tmp_path):
+    from elevnav.io import FolderLockedError, lock_folder
+
+    cfg = load_train_config("sarl", TINY)
+    run = train(cfg, runs_root=tmp_path, progress=False, stop_at=8)
+    code = ("import sys, time; from pathlib import Path; from elevnav.io import lock_folder\n"
+            "with lock_folder(Path(sys.argv[1])):\n    print('held', flush=True); "
+            "time.sleep(60)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(run)], stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(FolderLockedError, match=f"process {holder.pid}"):
+            train(cfg, resume=run, progress=False)
+    finally:
+        holder.kill()
+        holder.wait()
+    with lock_folder(run):  # the kernel dropped the killed holder's lock
+        pass

@@ -21,7 +21,7 @@ from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, make_policy
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, run_episodes
-from elevnav.world.dynamics import World
+from elevnav.world.dynamics import COLLISION_CAUSES, World
 from elevnav.world.scenarios import Scenario
 
 __all__ = ["CrowdResult", "evaluate", "run_test_cases", "run_validation_cases",
@@ -44,12 +44,22 @@ class CrowdResult:
     human_displacement: float
     closest_approach: float
     path_length: float
+    collision_last_step: float = 0.0
+    """Collisions in the step the time limit ends (a crash chosen over a timeout)."""
+    collision_wall: float = 0.0
+    """Collisions with a wall (other than at the last step)."""
+    collision_robot: float = 0.0
+    """The robot drove into a human standing where the step began."""
+    collision_human: float = 0.0
+    """A human walked into the robot (the robot's move alone would have been clear)."""
 
 
 def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdResult:
     """The paper's metrics (and ours) over finished episodes."""
     events = [e.event for e in episodes]
     n = len(episodes)
+    if n == 0:
+        raise ValueError("no episodes to summarize (zero test cases or an empty scenario list)")
     times = [e.steps * cfg.time_step for e in episodes if e.event == "success"]
     return CrowdResult(
         humans=humans,
@@ -64,18 +74,21 @@ def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdRe
         closest_approach=float(np.mean([e.min_gap for e in episodes if np.isfinite(e.min_gap)]
                                        or [np.nan])),
         path_length=float(np.mean([e.path_length for e in episodes])),
+        **{f"collision_{c}": sum(e.cause == c for e in episodes) / n
+           for c in COLLISION_CAUSES},
     )
 
 
-def load_policy_or_baseline(name: str, world_cfg: WorldConfig | None = None
-                            ) -> tuple[Policy, WorldConfig, str]:
+def load_policy_or_baseline(name: str, world_cfg: WorldConfig | None = None,
+                            shield: bool = True) -> tuple[Policy, WorldConfig, str]:
     """A baseline by name (on `world_cfg` or the paper preset) or a model file (on its own
-    world); returns (policy, world config, display name)."""
+    world, with or without the safety shield); returns (policy, world config, display
+    name)."""
     if name in BASELINES:
         return make_policy(name), world_cfg or preset("paper"), name
     from elevnav.models import load_policy
 
-    policy, cfg = load_policy(name)
+    policy, cfg = load_policy(name, shield=shield)
     return policy, world_cfg or cfg, Path(name).stem
 
 

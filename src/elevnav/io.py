@@ -2,11 +2,26 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["write_bytes_atomic", "write_text_atomic"]
+__all__ = ["write_bytes_atomic", "write_text_atomic", "seal", "unseal", "DamagedFileError",
+           "FolderLockedError", "lock_folder"]
+
+_SEAL = b"elevnav-sha256:"
+
+
+class DamagedFileError(ValueError):
+    """A file's content does not match the hash written with it."""
+
+
+class FolderLockedError(RuntimeError):
+    """Another process holds the folder's lock."""
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
@@ -31,3 +46,42 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
 def write_text_atomic(path: Path, text: str) -> None:
     """Write `text` (UTF-8) to `path` atomically."""
     write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def seal(data: bytes) -> bytes:
+    """`data` behind a header line holding its SHA-256, for `unseal` to check."""
+    return _SEAL + hashlib.sha256(data).hexdigest().encode() + b"\n" + data
+
+
+def unseal(raw: bytes, name: str | Path) -> bytes:
+    """The data of a `seal`ed file, or DamagedFileError naming `name` when it is truncated,
+    edited or not sealed at all."""
+    head, sep, data = raw.partition(b"\n")
+    if not head.startswith(_SEAL) or not sep:
+        raise DamagedFileError(f"{name} is not an elevnav file with a checksum (empty, "
+                               f"truncated or of another kind)")
+    if hashlib.sha256(data).hexdigest().encode() != head[len(_SEAL):]:
+        raise DamagedFileError(f"{name} is damaged: its content does not match its SHA-256 "
+                               f"(truncated or edited)")
+    return data
+
+
+@contextlib.contextmanager
+def lock_folder(folder: Path, what: str = "run") -> Iterator[None]:
+    """Hold an exclusive lock on `folder` (its file `lock`, holding this process's id) while
+    the block runs; FolderLockedError at once if another process holds it. The lock is the
+    kernel's (flock): it goes with the process however that ends."""
+    path = Path(folder) / "lock"
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            other = Path(path).read_text().strip() or "?"
+            raise FolderLockedError(f"{folder} is in use by another {what} (process {other})") \
+                from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        os.close(fd)

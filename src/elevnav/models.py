@@ -5,10 +5,12 @@
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import pickle
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +19,9 @@ import torch
 from elevnav import __version__
 from elevnav.config import WorldConfig, from_dict, to_dict
 from elevnav.io import write_bytes_atomic
-from elevnav.nets import make_network
+from elevnav.nets import NonFiniteError, first_nonfinite, make_network
 from elevnav.policies.value import ValuePolicy
+from elevnav.world.geometry import N_MOVES
 
 __all__ = ["ModelFileError", "save_model", "load_model", "load_policy", "FORMAT"]
 
@@ -32,7 +35,10 @@ class ModelFileError(ValueError):
 
 def save_model(path: str | Path, net: torch.nn.Module, network: str, network_kwargs: dict,
                n_actions: int, world: WorldConfig, extra: dict[str, Any] | None = None) -> None:
-    """Write a model file atomically."""
+    """Write a model file atomically; a network with a non-finite weight is refused."""
+    bad = first_nonfinite(net)
+    if bad is not None:
+        raise NonFiniteError(f"refusing to write {path}: weight {bad}")
     meta = {
         "format": FORMAT,
         "version": VERSION,
@@ -45,6 +51,7 @@ def save_model(path: str | Path, net: torch.nn.Module, network: str, network_kwa
     }
     weights = io.BytesIO()
     torch.save(net.state_dict(), weights)
+    meta["weights_sha256"] = hashlib.sha256(weights.getvalue()).hexdigest()
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("meta.json", json.dumps(meta, indent=2))
@@ -65,14 +72,22 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
                                      f"(it holds {sorted(names)[:5]})")
             meta = json.loads(zf.read("meta.json"))
             raw = zf.read("weights.pt")
-    except zipfile.BadZipFile:
-        raise ModelFileError(f"{path} is not an elevnav model file (not a zip archive)") from None
+    except zipfile.BadZipFile as err:
+        raise ModelFileError(f"{path} is not an elevnav model file or is damaged ({err})") \
+            from None
+    except (zlib.error, EOFError) as err:
+        raise ModelFileError(f"{path} is damaged: it does not decompress ({err})") from None
     except json.JSONDecodeError as err:
         raise ModelFileError(f"{path}: meta.json is not valid JSON ({err})") from None
+    if not isinstance(meta, dict):
+        raise ModelFileError(f"{path}: meta.json holds a {type(meta).__name__}, not an object")
     if meta.get("format") != FORMAT:
         raise ModelFileError(f"{path}: meta.json format is {meta.get('format')!r}, not {FORMAT!r}")
     if meta.get("version") != VERSION:
         raise ModelFileError(f"{path}: model format version {meta.get('version')} is unsupported")
+    digest = meta.get("weights_sha256")  # files from before it was written have none
+    if digest is not None and digest != hashlib.sha256(raw).hexdigest():
+        raise ModelFileError(f"{path} is damaged: weights.pt does not match its SHA-256")
     try:
         state = torch.load(io.BytesIO(raw), weights_only=True, map_location="cpu")
     except pickle.UnpicklingError as err:
@@ -82,18 +97,34 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
         ) from None
     except Exception as err:  # a truncated or corrupt tensor archive
         raise ModelFileError(f"{path}: weights.pt is unreadable ({err})") from None
-    net = make_network(meta["network"], **meta.get("network_kwargs", {}))
+    missing = [k for k in ("network", "n_actions", "world") if k not in meta]
+    if missing:
+        raise ModelFileError(f"{path}: meta.json lacks {', '.join(missing)}")
+    if meta["n_actions"] not in (N_MOVES, 2 * N_MOVES):
+        raise ModelFileError(f"{path}: meta.json n_actions = {meta['n_actions']!r}, not "
+                             f"{N_MOVES} or {2 * N_MOVES}")
+    kwargs = meta.get("network_kwargs", {})
+    if not isinstance(kwargs, dict):
+        raise ModelFileError(f"{path}: meta.json network_kwargs is not an object")
     try:
+        net = make_network(meta["network"], **kwargs)
         net.load_state_dict(state)
-    except (RuntimeError, TypeError) as err:
+    except (RuntimeError, TypeError, ValueError) as err:
         raise ModelFileError(f"{path}: weights do not fit a {meta['network']} network: {err}") \
             from None
+    bad = first_nonfinite(net)
+    if bad is not None:
+        raise ModelFileError(f"{path}: weight {bad}: refusing a non-finite model")
     net.eval()
     return net, meta
 
 
-def load_policy(path: str | Path) -> tuple[ValuePolicy, WorldConfig]:
-    """The greedy value policy of a model file, and the world it was trained in."""
+def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, WorldConfig]:
+    """The greedy value policy of a model file (with or without the safety shield, see
+    ValuePolicy), and the world it was trained in."""
     net, meta = load_model(path)
-    world = from_dict(WorldConfig, meta["world"])
-    return ValuePolicy(net, int(meta["n_actions"]), world.discount), world
+    try:
+        world = from_dict(WorldConfig, meta["world"], where=f"{Path(path).name} world")
+    except ValueError as err:
+        raise ModelFileError(f"{path}: {err}") from None
+    return ValuePolicy(net, int(meta["n_actions"]), world.discount, shield=shield), world

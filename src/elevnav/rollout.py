@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from elevnav.policies.base import Policy
-from elevnav.world.dynamics import EVENTS, RUNNING, World
+from elevnav.world.dynamics import COLLISION, EVENTS, RUNNING, World
 from elevnav.world.scenarios import Scenario, random_scenario
 
 __all__ = ["PHASES", "Episode", "episode_rng", "run_episodes"]
@@ -35,6 +35,8 @@ class Episode:
     index: int
     scenario: Scenario
     event: str = "running"
+    cause: str | None = None
+    """For a collision, what caused it (`elevnav.world.dynamics.COLLISION_CAUSES`)."""
     rewards: list[float] = field(default_factory=list)
     beeps: int = 0
     min_gap: float = np.inf
@@ -129,6 +131,8 @@ def run_episodes(
             state.put(i, nxt, j)
             if out.event[j] != RUNNING:
                 ep.event = EVENTS[int(out.event[j])]
+                if out.event[j] == COLLISION:
+                    ep.cause = world.collision_cause(sub, j, decision.velocity[j])
                 m = nxt.mask[j]
                 ep.human_displacement = float(np.linalg.norm(
                     nxt.human_pos[j][m] - ep.scenario.humans, axis=1).sum())

@@ -10,11 +10,12 @@ from typing import Any
 import torch
 
 from elevnav.nets.cadrl import CADRL
-from elevnav.nets.common import HUMAN_IN, ROBOT_IN
+from elevnav.nets.common import HUMAN_IN, ROBOT_IN, NonFiniteError, first_nonfinite
 from elevnav.nets.navformer import NavFormer
 from elevnav.nets.sarl import SARL
 
-__all__ = ["NETWORKS", "make_network", "CADRL", "SARL", "NavFormer", "ROBOT_IN", "HUMAN_IN"]
+__all__ = ["NETWORKS", "make_network", "CADRL", "SARL", "NavFormer", "ROBOT_IN", "HUMAN_IN",
+           "NonFiniteError", "first_nonfinite"]
 
 NETWORKS: dict[str, type[torch.nn.Module]] = {"cadrl": CADRL, "sarl": SARL,
                                                "navformer": NavFormer}

@@ -41,3 +41,22 @@ def masked_softmax(scores: torch.Tensor, mask: torch.Tensor, dim: int) -> torch.
     """Softmax of `scores` over `dim` ignoring entries where `mask` is 0; all-zero where a
     scene has no humans at all (the fill is finite, so nothing becomes NaN)."""
     return torch.softmax(scores.masked_fill(mask == 0, -1e9), dim=dim) * mask
+
+
+class NonFiniteError(RuntimeError):
+    """A loss, gradient, weight or value is NaN or infinite; the message names where."""
+
+
+def first_nonfinite(net: nn.Module, grads: bool = False) -> str | None:
+    """`name = value` of the first parameter (or, with `grads`, gradient) of `net` holding a
+    NaN or an infinity, or None when all are finite."""
+    for name, p in net.named_parameters():
+        t = p.grad if grads else p.detach()
+        if t is None:
+            continue
+        bad = ~torch.isfinite(t)
+        if bool(bad.any()):
+            value = float(t[bad][0])
+            return f"{'the gradient of ' if grads else ''}{name} = {value} " \
+                   f"({int(bad.sum())} of {t.numel()} entries non-finite)"
+    return None

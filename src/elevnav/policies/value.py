@@ -7,9 +7,11 @@ import warnings
 import numpy as np
 import torch
 
+from elevnav.nets.common import NonFiniteError
 from elevnav.nets.fused import FusedValue
 from elevnav.policies.base import Decision
-from elevnav.world.dynamics import RUNNING, Lookahead, World, WorldState
+from elevnav.world.dynamics import COLLISION, RUNNING, Lookahead, World, WorldState
+from elevnav.world.geometry import N_MOVES
 
 
 class ValuePolicy:
@@ -17,16 +19,23 @@ class ValuePolicy:
     observation and reward; the action maximising reward + discount * V(next) is taken (the
     reward alone where the step ends the episode). `epsilon` > 0 explores: each scene takes a
     uniformly random action with that probability, drawn from the scene's own generator.
-    All actions of all scenes go through the simulator and the network in one call each."""
+    All actions of all scenes go through the simulator and the network in one call each.
+
+    With `shield` (the default) the policy never takes an action whose lookahead predicts a
+    collision (with a human or a wall) while one without exists, exploring or not; where
+    every action collides it picks among all, as without the shield. `shield=False` is the
+    paper's unshielded policy. A non-finite value from the network raises NonFiniteError:
+    the policy refuses to act on it."""
 
     name = "value"
 
     def __init__(self, net: torch.nn.Module, n_actions: int, discount: float,
-                 epsilon: float = 0.0):
+                 epsilon: float = 0.0, shield: bool = True):
         self.net = net
         self.n_actions = n_actions
         self.discount = discount
         self.epsilon = epsilon
+        self.shield = shield
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
         self._fused = FusedValue(net) if FusedValue.supports(net) else None
 
@@ -57,17 +66,32 @@ class ValuePolicy:
         value = self._value(np.ascontiguousarray(look.robot.reshape(b * a, -1)),
                             np.ascontiguousarray(look.humans.reshape(b * a, n, -1)),
                             np.ascontiguousarray(look.mask.reshape(b * a, n)))
+        if not np.all(np.isfinite(value)):
+            bad = value[~np.isfinite(value)][0]
+            raise NonFiniteError(f"the value network gave a non-finite value ({bad}): the "
+                                 f"policy refuses to act on it")
         v = value.reshape(b, a).astype(np.float64)
         return look.reward + self.discount * np.where(look.event == RUNNING, v, 0.0)
 
+    def allowed(self, look: Lookahead) -> np.ndarray:
+        """(B, A) the actions the policy may take: under the shield those predicted not to
+        collide (every action in a scene where all collide); every action without it."""
+        if not self.shield:
+            return np.ones(look.event.shape, dtype=np.bool_)
+        safe = look.event != COLLISION
+        return safe | ~safe.any(axis=1, keepdims=True)
+
     def act(self, world: World, state: WorldState,
             rngs: list[np.random.Generator] | None = None) -> Decision:
-        """The best action of every scene (epsilon-greedy when epsilon > 0 and rngs given)."""
-        q = self.action_values(world.lookahead(state, self.n_actions))
-        actions = np.argmax(q, axis=1)
+        """The best allowed action of every scene (epsilon-greedy when epsilon > 0 and rngs
+        given: a uniformly random allowed action with probability epsilon)."""
+        look = world.lookahead(state, self.n_actions)
+        allowed = self.allowed(look)
+        actions = np.argmax(np.where(allowed, self.action_values(look), -np.inf), axis=1)
         if self.epsilon > 0 and rngs is not None:
             for i, rng in enumerate(rngs):
                 if rng.random() < self.epsilon:
-                    actions[i] = rng.integers(self.n_actions)
-        moves = actions % 17
-        return Decision(world.moves[moves], actions >= 17, actions)
+                    choices = np.flatnonzero(allowed[i])
+                    actions[i] = choices[rng.integers(len(choices))]
+        moves = actions % N_MOVES
+        return Decision(world.moves[moves], actions >= N_MOVES, actions)

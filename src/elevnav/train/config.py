@@ -78,14 +78,19 @@ class TrainConfig:
     """With epsilon_decay 0: episodes at epsilon_start before switching to epsilon_end."""
     epsilon_decay: int = 0
     """If > 0: episodes over which epsilon falls linearly (CrowdNav: 4000)."""
+    shield: bool = True
+    """The value policy's safety shield while training and validating: it never takes an
+    action its lookahead predicts to collide while another exists (False: the paper's
+    unshielded policy)."""
     store_timeouts: bool = False
     """Whether episodes that time out go into the memory (CrowdNav drops them). In RL their
     last step is dropped (the time limit truncates, it does not end the task, and the next
     state is not kept); demonstrations keep their truncated discounted returns."""
     validate_every: int = 1000
     """RL episodes between validations."""
-    val_episodes: int = 100
-    """Validation cases (fixed: the validation seeds)."""
+    val_episodes: int = 500
+    """Validation cases (fixed: the validation seeds); 500 give a standard error of about
+    0.02 on a success rate (CrowdNav: 100)."""
     val_humans: int = 8
     """Humans in every validation case."""
     num_envs: int = 16

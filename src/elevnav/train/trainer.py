@@ -30,9 +30,16 @@ import torch
 
 from elevnav.config import to_dict
 from elevnav.evaluation import run_validation_cases, summarize
-from elevnav.io import write_bytes_atomic, write_text_atomic
+from elevnav.io import (
+    DamagedFileError,
+    lock_folder,
+    seal,
+    unseal,
+    write_bytes_atomic,
+    write_text_atomic,
+)
 from elevnav.models import save_model
-from elevnav.nets import make_network
+from elevnav.nets import NonFiniteError, first_nonfinite, make_network
 from elevnav.nets.fused import FusedSGD
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
@@ -42,6 +49,10 @@ from elevnav.world.dynamics import World
 __all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer"]
 
 ENV_NAME = "ElevatorEntry-v0"
+QUALITY_LEVELS = ("0.9", "0.95", "0.97")
+"""Validation success levels whose first minute `summary.json` keeps (minutes_to_success)."""
+VAL_ENVS = 64
+"""Validation episodes run in parallel (the numbers do not depend on it)."""
 
 
 class ReplayMemory:
@@ -100,25 +111,54 @@ def make_optimizer(kind: str, net: torch.nn.Module, lr: float, momentum: float,
 
 
 def fit_batches(net: torch.nn.Module, opt: Optimizer, memory: ReplayMemory,
-                batches: torch.Tensor, grad_clip: float = 0.0) -> float:
+                batches: torch.Tensor, grad_clip: float = 0.0, phase: str = "sgd",
+                first_step: int = 0) -> float:
     """One SGD step (MSE) per row of `batches` (indices into the memory), the gradient's norm
-    clipped to `grad_clip` when it is > 0; the mean loss."""
+    clipped to `grad_clip` when it is > 0; the mean loss. A non-finite loss, gradient or
+    weight raises NonFiniteError naming `phase` and the step (counted from `first_step`)."""
     if isinstance(opt, FusedSGD):
         losses = opt.fit(memory.robot, memory.humans, memory.mask, memory.target, batches,
                          grad_clip)
+        _check_losses(losses, phase, first_step)
+        if len(losses) and not bool(torch.isfinite(opt.grad).all()):
+            raise NonFiniteError(f"{phase}: SGD step {first_step + len(losses) - 1} has a "
+                                 f"non-finite gradient; the run stops and saves nothing new")
+        _check_weights(net, phase, first_step + len(losses) - 1)
         return float(losses.mean()) if len(losses) else 0.0
-    total = 0.0
+    losses = np.zeros(len(batches))
     params = list(net.parameters())
-    for idx in batches:
+    for i, idx in enumerate(batches):
         value, _ = net(memory.robot[idx], memory.humans[idx], memory.mask[idx])
         loss = torch.nn.functional.mse_loss(value, memory.target[idx])
         opt.zero_grad(set_to_none=True)
         loss.backward()
+        losses[i] = float(loss.detach())
+        _check_losses(losses[i : i + 1], phase, first_step + i)
+        bad = first_nonfinite(net, grads=True)
+        if bad is not None:
+            raise NonFiniteError(f"{phase}: SGD step {first_step + i}: {bad}; the run stops "
+                                 f"and saves nothing new")
         if grad_clip > 0:
             torch.nn.utils.clip_grad_norm_(params, grad_clip)
         opt.step()
-        total += float(loss.detach())
-    return total / max(1, len(batches))
+    _check_weights(net, phase, first_step + len(batches) - 1)
+    return float(losses.mean()) if len(losses) else 0.0
+
+
+def _check_losses(losses: np.ndarray, phase: str, first_step: int) -> None:
+    bad = np.flatnonzero(~np.isfinite(losses))
+    if bad.size:
+        raise NonFiniteError(
+            f"{phase}: SGD step {first_step + int(bad[0])} has a non-finite loss "
+            f"({losses[bad[0]]}); the run stops and saves nothing new (lower the learning "
+            f"rate or set grad_clip)")
+
+
+def _check_weights(net: torch.nn.Module, phase: str, step: int) -> None:
+    bad = first_nonfinite(net)
+    if bad is not None:
+        raise NonFiniteError(f"{phase}: after SGD step {step}, weight {bad}; the run stops "
+                             f"and saves nothing new")
 
 
 def _stack(episodes: list[Episode], targets: list[np.ndarray]):
@@ -181,17 +221,57 @@ def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
 
 def _validate(policy: ValuePolicy, cfg: TrainConfig) -> dict[str, float]:
     r = summarize(cfg.val_humans, run_validation_cases(
-        policy, cfg.world, cfg.val_humans, cfg.val_episodes, cfg.seed, cfg.num_envs,
+        policy, cfg.world, cfg.val_humans, cfg.val_episodes, cfg.seed, VAL_ENVS,
         cfg.humans_max), cfg.world)
     return {"success": r.success, "collision": r.collision, "timeout": r.timeout,
-            "reward": r.reward}
+            "reward": r.reward, "beeps": r.beeps,
+            "time": r.time if np.isfinite(r.time) else None}
 
 
 def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path | None = None,
-          progress: bool = True, stop_at: int | None = None) -> Path:
-    """Run (or resume) the whole schedule; returns the run folder. With `stop_at`, stop at
-    the first checkpoint at or after that RL episode, as an interrupted run would, to be
-    continued with `resume`."""
+          progress: bool = True, stop_at: int | None = None,
+          run_dir: str | Path | None = None) -> Path:
+    """Run (or resume) the whole schedule; returns the run folder: a new one under
+    `runs_root`, exactly `run_dir` when given (it must not hold a run yet), or `resume`.
+    With `stop_at`, stop at the first checkpoint at or after that RL episode, as an
+    interrupted run would, to be continued with `resume`. The folder is locked while the
+    run is in it: a second process training in it fails at once."""
+    if resume is not None:
+        folder = Path(resume)
+        if not (folder / "checkpoint.pt").is_file():
+            raise ValueError(f"{folder} has no checkpoint.pt yet (it stopped during imitation "
+                             f"learning): start the run again")
+    elif run_dir is not None:
+        folder = Path(run_dir)
+        if (folder / "config.json").exists():
+            raise ValueError(f"{folder} already holds a run: resume it instead")
+    else:
+        folder = _new_run_dir(cfg, Path(runs_root))
+    folder.mkdir(parents=True, exist_ok=True)
+    with lock_folder(folder):
+        return _train(cfg, folder, resume is not None, progress, stop_at)
+
+
+def _load_checkpoint(path: Path) -> dict[str, Any]:
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise ValueError(f"cannot read {path}: {err.strerror}") from None
+    try:
+        ckpt = torch.load(io.BytesIO(unseal(raw, path)), weights_only=True)
+    except DamagedFileError:
+        raise
+    except Exception as err:  # a sealed file torch cannot read: written by another version
+        raise DamagedFileError(f"{path} is not a readable checkpoint ({err})") from None
+    missing = {"config", "net", "target", "optimizer", "memory", "generator",
+               "state"} - set(ckpt)
+    if missing:
+        raise DamagedFileError(f"{path} lacks {', '.join(sorted(missing))}")
+    return ckpt
+
+
+def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
+           stop_at: int | None) -> Path:
     from torch.utils.tensorboard import SummaryWriter
 
     torch.set_num_threads(cfg.threads)
@@ -206,14 +286,10 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
     gen = torch.Generator().manual_seed(cfg.seed)
     state: dict[str, Any] = {"phase": "imitation", "episode": 0, "sgd_steps": 0,
                              "best": None, "history": [], "elapsed": 0.0,
-                             "time_to": {"0.9": None, "0.95": None}, "timings": {}}
+                             "time_to": dict.fromkeys(QUALITY_LEVELS), "timings": {}}
     ckpt: dict[str, Any] = {}
-    if resume is not None:
-        run_dir = Path(resume)
-        if not (run_dir / "checkpoint.pt").is_file():
-            raise ValueError(f"{run_dir} has no checkpoint.pt yet (it stopped during imitation "
-                             f"learning): start the run again")
-        ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    if resume:
+        ckpt = _load_checkpoint(run_dir / "checkpoint.pt")
         if json.loads(ckpt["config"]) != json.loads(json.dumps(to_dict(cfg))):
             raise ValueError(f"{run_dir} was trained with another config; resume it with its "
                              f"own (config.json)")
@@ -223,8 +299,6 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         gen.set_state(ckpt["generator"])
         state = json.loads(ckpt["state"])
     else:
-        run_dir = _new_run_dir(cfg, Path(runs_root))
-        run_dir.mkdir(parents=True)
         write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
     lr = cfg.il_lr if state["phase"] == "imitation" else cfg.rl_lr
     opt = make_optimizer(cfg.sgd, net, lr, cfg.momentum, cfg.threads)
@@ -241,7 +315,7 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
                     "target": target.state_dict(), "optimizer": opt.state_dict(),
                     "memory": memory.state_dict(), "generator": gen.get_state(),
                     "state": json.dumps(state)}, buf)
-        write_bytes_atomic(run_dir / "checkpoint.pt", buf.getvalue())
+        write_bytes_atomic(run_dir / "checkpoint.pt", seal(buf.getvalue()))
 
     def save(name: str, extra: dict[str, Any]) -> None:
         save_model(run_dir / name, net, cfg.network, net_kwargs, cfg.n_actions, cfg.world,
@@ -263,7 +337,8 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
             order = torch.randperm(memory.size, generator=gen)
             n_full = memory.size // cfg.batch_size
             batches = order[: n_full * cfg.batch_size].view(n_full, cfg.batch_size)
-            loss = fit_batches(net, opt, memory, batches, cfg.grad_clip)
+            loss = fit_batches(net, opt, memory, batches, cfg.grad_clip,
+                               f"imitation (epoch {epoch + 1})", state["sgd_steps"])
             state["sgd_steps"] += n_full
             writer.add_scalar("losses/imitation_loss", loss, epoch)
             bar.show("imitation", epoch + 1, cfg.il_epochs, f"loss {loss:.4f}")
@@ -278,8 +353,8 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
 
     # 2. Reinforcement learning. The policies keep their traced networks across batches
     # (traces share the network's weights).
-    policy = ValuePolicy(net, cfg.n_actions, discount)
-    greedy = ValuePolicy(net, cfg.n_actions, discount)
+    policy = ValuePolicy(net, cfg.n_actions, discount, shield=cfg.shield)
+    greedy = ValuePolicy(net, cfg.n_actions, discount, shield=cfg.shield)
     while state["phase"] == "rl" and state["episode"] < cfg.rl_episodes:
         first = state["episode"]
         last = min(first + cfg.num_envs, cfg.rl_episodes)
@@ -299,7 +374,9 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
         net.train()
         steps = cfg.sgd_steps_per_episode * len(eps) if memory.size else 0
         idx = torch.randint(memory.size or 1, (steps, cfg.batch_size), generator=gen)
-        loss = fit_batches(net, opt, memory, idx, cfg.grad_clip) if steps else float("nan")
+        loss = (fit_batches(net, opt, memory, idx, cfg.grad_clip,
+                            f"rl (episodes {first}-{last - 1})", state["sgd_steps"])
+                if steps else float("nan"))
         t2 = time.time()
         timings = state["timings"]
         timings["rl_sim_s"] = timings.get("rl_sim_s", 0.0) + t1 - t0
@@ -323,10 +400,11 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
             val = _validate(greedy, cfg)
             minutes = (time.time() - t_start) / 60
             for key, value in val.items():
-                writer.add_scalar(f"eval/{key}", value, ep)
+                if value is not None:
+                    writer.add_scalar(f"eval/{key}", value, ep)
             state["history"].append({"episode": ep, "minutes": minutes, **val})
-            for level in ("0.9", "0.95"):
-                if state["time_to"][level] is None and val["success"] >= float(level):
+            for level in QUALITY_LEVELS:
+                if state["time_to"].get(level) is None and val["success"] >= float(level):
                     state["time_to"][level] = minutes
             score = (val["success"], val["reward"])
             if state["best"] is None or score > tuple(state["best"]["score"]):

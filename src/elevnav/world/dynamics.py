@@ -23,6 +23,7 @@ from elevnav.world.geometry import (
     action_velocities,
     human_bounds,
     human_walls,
+    point_segment_distance,
     robot_walls,
     segment_distance,
 )
@@ -30,6 +31,7 @@ from elevnav.world.scenarios import Scenario
 
 __all__ = [
     "EVENTS",
+    "COLLISION_CAUSES",
     "TERMS",
     "ROBOT_FEATURES",
     "HUMAN_FEATURES",
@@ -44,6 +46,9 @@ __all__ = [
 RUNNING, SUCCESS, COLLISION, TIMEOUT = 0, 1, 2, 3
 EVENTS = ("running", "success", "collision", "timeout")
 """Event names by code: what ended the step's episode, or `running`."""
+COLLISION_CAUSES = ("last_step", "wall", "robot", "human")
+"""What `World.collision_cause` can name: in the time limit's step, a wall, the robot drove
+in, a human walked in."""
 TERMS = ("collision", "timeout", "success", "stay", "discomfort", "step", "beep")
 """Reward terms by column of `StepOutcome.terms`; the reward is their sum."""
 ROBOT_FEATURES = ("d_g", "v_x", "v_y", "v_pref", "r", "offset_x", "door_half_width")
@@ -524,6 +529,23 @@ class World:
             *out, *self._scratch(n),
         )
         return new, out
+
+    def collision_cause(self, before: WorldState, index: int, velocity: np.ndarray) -> str:
+        """Why scene `index` collided in the step from `before` with the robot driving at
+        `velocity`: `last_step` (the step the time limit ends), `wall`, `robot` (it drove into
+        a human standing where the step began) or `human` (the human walked into it)."""
+        if before.step[index] + 1 >= self.cfg.max_steps:
+            return "last_step"
+        r = self.cfg.robot_radius
+        p0 = before.robot_pos[index]
+        p1 = p0 + np.asarray(velocity, dtype=np.float64) * self.cfg.time_step
+        if any(segment_distance(p0[0], p0[1], p1[0], p1[1], *w[0], *w[1]) < r
+               for w in self.robot_walls):
+            return "wall"
+        m = before.mask[index]
+        gaps = [point_segment_distance(h[0], h[1], p0[0], p0[1], p1[0], p1[1]) - hr - r
+                for h, hr in zip(before.human_pos[index][m], before.human_radius[index][m])]
+        return "robot" if gaps and min(gaps) < 0.0 else "human"
 
     def observe(self, state: WorldState) -> Observation:
         """Observations (float32, mask int8) of every scene."""
