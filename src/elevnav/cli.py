@@ -54,18 +54,41 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from elevnav.train.sweep import run_sweep
+
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    except ValueError:
+        raise ValueError(f"--seeds must be integers separated by commas, got {args.seeds!r}") \
+            from None
+    out = args.out or f"sweeps/{Path(args.config).stem}"
+    doc = run_sweep(args.config, seeds, args.set, out, args.address, args.cpus_per_trial,
+                    quiet=args.quiet)
+    from elevnav.train.sweep import sweep_markdown
+
+    print(sweep_markdown(doc))
+    print(f"wrote {out}/sweep.json, sweep.md and sweep.png (Ray started in "
+          f"{doc['ray_start_s']:.1f} s; the sweep took {doc['wall_s']:.0f} s)")
+    return 1 if any(t["status"] != "done" for t in doc["trials"]) else 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from elevnav.config import override
     from elevnav.evaluation import evaluate, load_policy_or_baseline, tables_markdown, write_outputs
     from elevnav.world.scenarios import load_scenarios
 
-    policy, cfg, name = load_policy_or_baseline(args.policy)
+    policy, cfg, name = load_policy_or_baseline(args.policy, shield=not args.no_shield)
     cfg = override(cfg, args.set)
     scenarios = load_scenarios(args.scenarios, cfg) if args.scenarios else None
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-    results = evaluate(policy, cfg, args.humans, args.episodes, args.seed, args.num_envs,
-                       scenarios, progress=not args.quiet)
+    if args.num_envs < 1:
+        raise ValueError(f"--num-envs must be >= 1, got {args.num_envs}")
+    distributed = args.workers is not None or args.address is not None
+    results = evaluate(args.policy if distributed else policy, cfg, args.humans, args.episodes,
+                       args.seed, args.num_envs, scenarios, progress=not args.quiet,
+                       workers=args.workers, address=args.address, shield=not args.no_shield)
     print(tables_markdown({name: results}))
     for path in write_outputs(name, args.seed, results, args.json, args.csv):
         print(f"wrote {path}")
@@ -138,6 +161,20 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--resume", metavar="RUN", help="continue an interrupted run folder")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(run=_train)
+    sw = sub.add_parser("sweep", help="train a grid of seeds x settings on Ray (this machine "
+                                      "or a cluster)")
+    sw.add_argument("config", help="a .toml config or a shipped one, as for train")
+    sw.add_argument("--seeds", default="0,1,2", help="training seeds, e.g. 0,1,2 (default)")
+    sw.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2",
+                    help="a setting and its values, e.g. sgd_steps_per_episode=10,100; "
+                         "repeatable (the grid is every combination)")
+    sw.add_argument("--out", help="sweep folder (default sweeps/CONFIG)")
+    sw.add_argument("--address", help="join this Ray cluster (auto or host:port) instead of "
+                                      "starting Ray in this process")
+    sw.add_argument("--cpus-per-trial", type=int, default=1,
+                    help="cores per trial (and its `threads`); default 1: a trial per core")
+    sw.add_argument("--quiet", action="store_true", help="no progress lines")
+    sw.set_defaults(run=_sweep)
     ev = sub.add_parser("evaluate", help="the paper's metrics of a model file or a baseline")
     ev.add_argument("policy", help="a model file (.zip) or a baseline: orca, orca-beep")
     ev.add_argument("--humans", type=int, nargs="+", default=[5, 6, 7, 8],
@@ -148,6 +185,14 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a world field, e.g. placement=door; repeatable")
     ev.add_argument("--num-envs", type=int, default=32, help="episodes run in parallel")
+    ev.add_argument("--no-shield", action="store_true",
+                    help="a model without the safety shield (the paper's policy: it may take "
+                         "an action its lookahead sees collide)")
+    ev.add_argument("--workers", type=int, metavar="N",
+                    help="spread the cases over N Ray workers on this machine (the same "
+                         "numbers, bit for bit)")
+    ev.add_argument("--address", help="spread the cases over this Ray cluster (auto or "
+                                      "host:port)")
     ev.add_argument("--json", metavar="OUT", help="write the results as JSON")
     ev.add_argument("--csv", metavar="OUT", help="write the results as CSV")
     ev.add_argument("--quiet", action="store_true", help="no progress")

@@ -13,6 +13,7 @@ import json
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -92,28 +93,115 @@ def load_policy_or_baseline(name: str, world_cfg: WorldConfig | None = None,
     return policy, world_cfg or cfg, Path(name).stem
 
 
-def evaluate(policy: Policy, cfg: WorldConfig, humans: list[int], episodes: int, seed: int,
-             num_envs: int = 32, scenarios: list[Scenario] | None = None,
-             progress: bool = True) -> list[CrowdResult]:
-    """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row)."""
-    done = [0]
-    total = len(scenarios) if scenarios is not None else episodes * len(humans)
+class _Job(NamedTuple):
+    """A slice of an evaluation: test cases first..first+count-1 with `humans` humans, or
+    (humans = -1) the scenarios first..first+count-1."""
 
-    def tick(_ep: Episode) -> None:
-        done[0] += 1
-        if progress and (done[0] % 50 == 0 or done[0] == total):
+    humans: int
+    first: int
+    count: int
+
+
+def _run_job(policy: Policy, cfg: WorldConfig, job: _Job, seed: int, num_envs: int,
+             n_max: int, scenarios: list[Scenario] | None, on_episode=None) -> list[Episode]:
+    if job.humans < 0:
+        assert scenarios is not None
+        k = range(job.first, job.first + job.count)
+        return run_episodes(World(cfg), policy, k, seed, "test", (0, 0), n_max, num_envs,
+                            scenarios=[scenarios[i] for i in k], on_episode=on_episode)
+    return run_test_cases(policy, cfg, job.humans, job.count, seed, num_envs, n_max,
+                          first=job.first, on_episode=on_episode)
+
+
+def _jobs(humans: list[int], episodes: int, scenarios: list[Scenario] | None,
+          size: int) -> list[_Job]:
+    rows = [(-1, len(scenarios))] if scenarios is not None else [(n, episodes) for n in humans]
+    return [_Job(n, first, min(size, total - first))
+            for n, total in rows for first in range(0, total, size)]
+
+
+def evaluate(policy: Policy | str, cfg: WorldConfig, humans: list[int], episodes: int,
+             seed: int, num_envs: int = 32, scenarios: list[Scenario] | None = None,
+             progress: bool = True, workers: int | None = None, address: str | None = None,
+             shield: bool = True) -> list[CrowdResult]:
+    """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
+
+    With `workers` (Ray on this machine with that many cores) or `address` (a Ray cluster)
+    the cases are split into batches run by Ray tasks; `policy` must then be a baseline's
+    name or a model file's path (loaded by every task, with `shield`). The numbers are the
+    same, bit for bit, as a local run: every case depends only on its seed."""
+    n_max = max([len(s.humans) for s in scenarios] + [1]) if scenarios is not None \
+        else max(humans)
+    total = len(scenarios) if scenarios is not None else episodes * len(humans)
+    if total == 0:
+        raise ValueError("nothing to evaluate: no test cases (an empty scenario list?)")
+    done = [0]
+
+    def tick(count: int = 1) -> None:
+        before, done[0] = done[0], done[0] + count
+        if progress and (done[0] // 50 > before // 50 or done[0] == total):
             sys.stderr.write(f"\revaluate {done[0]}/{total}")
             if done[0] == total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
-    if scenarios is not None:
-        n_max = max([len(s.humans) for s in scenarios] + [1])
-        eps = run_episodes(World(cfg), policy, range(len(scenarios)), seed, "test", (0, 0), n_max,
-                           num_envs, scenarios=scenarios, on_episode=tick)
-        return [summarize(-1, eps, cfg)]
-    return [summarize(n, run_test_cases(policy, cfg, n, episodes, seed, num_envs,
-                                       max(humans), on_episode=tick), cfg) for n in humans]
+    if workers is None and address is None:
+        if isinstance(policy, str):
+            policy, _, _ = load_policy_or_baseline(policy, cfg, shield)
+        jobs = _jobs(humans, episodes, scenarios, max(total, 1))
+        runs = [_run_job(policy, cfg, job, seed, num_envs, n_max, scenarios,
+                         lambda _ep: tick()) for job in jobs]
+    else:
+        if not isinstance(policy, str):
+            raise ValueError("distributed evaluation needs the policy's name or model path")
+        runs, jobs = _run_on_ray(policy, cfg, humans, episodes, seed, num_envs, n_max,
+                                 scenarios, workers, address, shield, tick)
+    by_row: dict[int, list[Episode]] = {}
+    for job, eps in zip(jobs, runs):
+        by_row.setdefault(job.humans, []).extend(eps)
+    return [summarize(n, eps, cfg) for n, eps in by_row.items()]
+
+
+def _run_on_ray(name: str, cfg: WorldConfig, humans: list[int], episodes: int, seed: int,
+                num_envs: int, n_max: int, scenarios: list[Scenario] | None,
+                workers: int | None, address: str | None, shield: bool,
+                tick) -> tuple[list[list[Episode]], list[_Job]]:
+    """The jobs of an evaluation as Ray tasks (a few per core), their episodes in order."""
+    from elevnav.cluster import connect, require_ray
+
+    ray = require_ray()
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {workers}")
+    model = None if name in BASELINES else Path(name).read_bytes()
+    with connect(address, workers):
+        cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        total = len(scenarios) if scenarios is not None else episodes * len(humans)
+        jobs = _jobs(humans, episodes, scenarios, max(num_envs, -(-total // (4 * cpus))))
+        task = ray.remote(num_cpus=1)(_remote_job)
+        shared = ray.put((name, model, shield, cfg, seed, num_envs, n_max, scenarios))
+        pending = {task.remote(shared, job): k for k, job in enumerate(jobs)}
+        runs: list[list[Episode]] = [[] for _ in jobs]
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            k = pending.pop(ready[0])
+            runs[k] = ray.get(ready[0])
+            tick(len(runs[k]))
+    return runs, jobs
+
+
+def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
+    """One job in a Ray worker: the policy rebuilt from its name or model file's bytes."""
+    import tempfile
+
+    name, model, shield, cfg, seed, num_envs, n_max, scenarios = shared
+    if model is None:
+        policy, _, _ = load_policy_or_baseline(name, cfg)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / Path(name).name
+            path.write_bytes(model)
+            policy, _, _ = load_policy_or_baseline(str(path), cfg, shield)
+    return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
 
 
 def run_test_cases(policy: Policy, cfg: WorldConfig, humans: int, episodes: int, seed: int,
