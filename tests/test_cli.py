@@ -30,3 +30,22 @@ def test_bad_command_exits_nonzero():
     proc = subprocess.run([sys.executable, "-m", "elevnav", "fly"], capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode != 0 and "invalid choice" in proc.stderr
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "elevnav", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["evaluate", "orca", "--num-envs", "0"], "--num-envs must be >= 1"),
+    (["evaluate", "orca", "--episodes", "0"], "--episodes must be >= 1"),
+    (["demo", "--episodes", "0"], "--episodes must be >= 1"),
+    (["train", "--resume", "nowhere", "--set", "seed=1"], "drop CONFIG and --set"),
+    (["sweep", "sarl", "--seeds", "0,x"], "--seeds must be integers"),
+    (["sweep", "sarl", "--seeds", "0", "--set", "seed=1,2"], "give seeds with --seeds"),
+])
+def test_bad_input_is_a_named_error(args, message):
+    proc = _cli(*args)
+    assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr

@@ -41,6 +41,8 @@ def test_overrides():
         (["robot_start=[0, 5]"], "robot_start"),
         (["time_limit=9.1"], "whole number of time steps"),
         (["door_width"], "key=value"),
+        (["max_neighbors=0"], "max_neighbors = 0 must be >= 1"),
+        (["door_width=1.5"], "door_width = 1.5 must be wider than the robot"),
     ],
 )
 def test_bad_overrides_are_named(items, message):
@@ -67,3 +69,29 @@ def test_scenario_files(tmp_path):
         load_scenarios(path, cfg)
     with pytest.raises(ValueError, match="cannot read"):
         load_scenarios(tmp_path / "missing.json", cfg)
+
+
+def test_scenarios_that_must_be_refused(tmp_path):
+    cfg = preset("paper")
+    path = tmp_path / "cases.json"
+    path.write_text("[]")
+    with pytest.raises(ValueError, match="holds no scenario"):
+        load_scenarios(path, cfg)
+    path.write_text('{"preset": "metric", "humans": [[0, 1]], "robot": [0, -0.6]}')
+    with pytest.raises(ValueError, match="written for preset 'metric'.*cabin_width = 8.0"):
+        load_scenarios(path, cfg)
+    assert len(load_scenarios(path, preset("metric"))) == 1
+    with pytest.raises(ValueError, match="too close.*safety_space = 0.2"):
+        parse_scenario({"humans": [[0, 3], [2.1, 3]]}, cfg)  # a gap of 0.1
+    assert len(parse_scenario({"humans": [[0, 3], [2.2, 3]]}, cfg).humans) == 2
+
+
+def test_train_config_preset_override_builds_that_world():
+    from elevnav.train import load_train_config
+
+    cfg = load_train_config("sarl", ["preset=metric"])
+    assert cfg.preset == "metric" and cfg.world == preset("metric")
+    cfg = load_train_config("sarl", ["preset=metric", "world.door_width=1.0"])
+    assert cfg.world == preset("metric", door_width=1.0)
+    with pytest.raises(ConfigError, match="batch_size = 100001 must be <= capacity"):
+        load_train_config("sarl", ["batch_size=100001"])

@@ -128,7 +128,7 @@ def test_render_rgb_array():
 @pytest.mark.parametrize(
     "scenario, message",
     [
-        ({"humans": [[0.0, 2.0], [0.5, 2.5]]}, "humans 0 and 1 overlap"),
+        ({"humans": [[0.0, 2.0], [0.5, 2.5]]}, "humans 0 and 1 stand too close"),
         ({"humans": [[3.5, 5.0]]}, "human 0 .* overlaps a wall"),
         ({"humans": [[0.0, 5.0]], "robot": [9.0, -2.0]}, "off the floor"),
         ({"humans": [[0.0, 5.0]], "robot": [0.0, 3.0]}, "past the goal"),
@@ -163,3 +163,35 @@ def test_a_crowd_that_cannot_fit_fails_fast():
     env = gym.make(ENV_ID, humans=40, placement_tries=50)
     with pytest.raises(ScenarioError, match="could not place 40 humans"):
         env.reset(seed=0)
+
+
+def test_env_inputs_that_must_be_refused():
+    with pytest.raises(ValueError, match="beep = 'no' must be True or False"):
+        gym.make("elevnav/ElevatorEntry-v0", beep="no")
+    env = gym.make("elevnav/ElevatorEntry-v0", humans=0)
+    obs, _ = env.reset(seed=0)
+    assert obs["mask"].sum() == 0
+    ended = False
+    while not ended:
+        _, _, terminated, truncated, _ = env.step(4)
+        ended = terminated or truncated
+    with pytest.raises(RuntimeError, match="episode has ended"):
+        env.step(4)
+    env.reset(seed=1)
+    env.step(4)  # a reset starts stepping again
+    with pytest.raises(ValueError, match="num_envs must be an int >= 1"):
+        ElevatorEntryVectorEnv(num_envs=2.5)
+
+
+def test_vector_env_reset_mask():
+    venv = ElevatorEntryVectorEnv(num_envs=3, humans=5)
+    first, _ = venv.reset(seed=0)
+    for _ in range(3):
+        venv.step(np.full(3, 4))
+    with pytest.raises(ValueError, match=r"reset_mask must be a bool array of shape \(3,\)"):
+        venv.reset(options={"reset_mask": np.array([True, False])})
+    moved = venv.world.observe(venv.state).robot.copy()
+    obs, _ = venv.reset(options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_array_equal(obs["robot"][[0, 2]], moved[[0, 2]])
+    assert not np.array_equal(obs["robot"][1], moved[1])
+    np.testing.assert_array_equal(obs["robot"][1, 1:3], [0.0, 0.0])  # at rest again

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from elevnav.nets import make_network
+from elevnav.nets import SARL, NavFormer, make_network
 from elevnav.nets.fused import FusedSGD, FusedValue, _exp_nonpositive
 from elevnav.train.trainer import ReplayMemory, fit_batches
 
@@ -132,3 +132,24 @@ def test_vectorised_exp_matches_numpy():
     y = x.copy()
     _exp_nonpositive(y)
     np.testing.assert_allclose(y, np.exp(x.astype(np.float64)), rtol=4e-7, atol=0)
+
+
+@pytest.mark.parametrize("net", [lambda: SARL(mlp1=(150, 120, 100)), lambda: SARL(mlp3=(150, 100)),
+                                 lambda: NavFormer(embed=(150, 100, 64))],
+                         ids=["sarl-mlp1", "sarl-mlp3", "navformer-embed"])
+def test_other_sizes_fall_back_to_the_module(net):
+    from elevnav.policies import ValuePolicy
+
+    net = net().eval()
+    assert not FusedValue.supports(net)
+    with pytest.raises(ValueError, match="default layer sizes"):
+        FusedSGD(net, 0.01, 0.9)
+    rng = np.random.default_rng(0)
+    robot = rng.normal(size=(6, 7)).astype(np.float32)
+    humans = rng.normal(size=(6, 5, 7)).astype(np.float32)
+    mask = np.ones((6, 5), np.float32)
+    policy = ValuePolicy(net, 17, 0.97)
+    with torch.no_grad():
+        want = net(torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask))[0]
+        got = policy._value(robot, humans, mask)
+    np.testing.assert_allclose(got, want.numpy()[:, 0], rtol=1e-6, atol=1e-6)

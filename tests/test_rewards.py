@@ -93,10 +93,18 @@ def test_stay_beats_discomfort(make_state):
     assert rewards == [0.0]
 
 
-def test_discount_per_step():
-    from elevnav.config import preset
+def test_total_reward_of_a_success_is_the_discounted_return(make_state):
+    from elevnav.rollout import Episode
+    from elevnav.world.scenarios import Scenario
 
-    cfg = preset("paper")
-    assert cfg.discount == 0.9 ** 0.25
-    # Table II's check: a success at 4.64 s is worth about 6.70 at the start.
-    assert 0.9 ** 4.64 * (10 + (9 - 4.64) * 0.15) == pytest.approx(6.70, abs=0.2)
+    world, state = make_state()  # an empty cabin: straight in from (0, -3) takes 16 steps
+    _, rewards, outs = _run(world, state, [UP] * 16)
+    assert EVENTS[outs[-1].event[0]] == "success"
+    t = 16 * 0.25
+    assert rewards == [-0.01] * 15 + [10 + (9 - t) * 0.15]
+    ep = Episode(index=0, scenario=Scenario(np.zeros((0, 2)), np.zeros(2)), rewards=rewards)
+    d = world.cfg.discount
+    assert d == 0.9 ** 0.25
+    assert ep.discounted_return(d) == pytest.approx(
+        -0.01 * sum(d**k for k in range(15)) + 0.9 ** (t - 0.25) * (10 + (9 - t) * 0.15),
+        abs=1e-12)

@@ -134,16 +134,17 @@ def test_train_each_config_end_to_end(tmp_path, variant):
 
 
 @pytest.mark.slow
-def test_demo_runs_on_a_trained_model(tmp_path):
-    run = train(load_train_config("navformer-beep", TINY), runs_root=tmp_path, progress=False)
-    proc = subprocess.run(
-        [sys.executable, "-m", "elevnav", "demo", "--model", str(run / "best.zip"),
-         "--episodes", "12", "--out", str(tmp_path / "demo"), "--quiet"],
+def test_demo_draws_a_beep_case(tmp_path):
+    proc = subprocess.run(  # the shipped model: among 12 cases with 8 humans one needs a beep
+        [sys.executable, "-m", "elevnav", "demo", "--episodes", "12", "--out",
+         str(tmp_path / "demo"), "--quiet"],
         capture_output=True, text=True, timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Table I" in proc.stdout and "| orca |" in proc.stdout
-    assert ("wrote the figure" in proc.stdout) == (tmp_path / "demo" / "beep-case.png").is_file()
+    assert "wrote the figure" in proc.stdout and "wrote the animation" in proc.stdout
+    for name in ("beep-case.png", "beep-case.gif"):
+        assert (tmp_path / "demo" / name).stat().st_size > 10_000
 
 
 def test_damaged_checkpoints_and_models_are_refused(tmp_path):

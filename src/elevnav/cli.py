@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import ctypes
 import json
 import sys
 from pathlib import Path
+
+from elevnav.process import keep_freed_memory
 
 __all__ = ["main"]
 
@@ -38,6 +39,9 @@ def _train(args: argparse.Namespace) -> int:
     from elevnav.train import TrainConfig, load_train_config, train
 
     if args.resume:
+        if args.set or args.config:
+            raise ValueError("--resume continues a run with its own config.json: drop CONFIG "
+                             "and --set (start a new run to change the config)")
         run = Path(args.resume)
         try:
             data = json.loads((run / "config.json").read_text())
@@ -221,25 +225,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _keep_freed_memory() -> None:
-    """Make glibc keep freed memory for reuse. The compiled kernels allocate their work
-    arrays on every call (megabytes per SGD step or simulated batch); by default glibc
-    returns blocks over 128 KB to the OS when they are freed, so each call page-faults them
-    in again (`elevnav bench --train`: simulation up to 1.8x faster with this). A no-op
-    where the C library is not glibc."""
-    try:
-        mallopt = ctypes.CDLL("libc.so.6").mallopt
-    except (OSError, AttributeError):
-        return
-    trim_threshold, mmap_threshold = -1, -3  # malloc.h's M_TRIM_THRESHOLD, M_MMAP_THRESHOLD
-    mallopt(mmap_threshold, 32 << 20)  # glibc's largest
-    mallopt(trim_threshold, 1 << 30)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     args = build_parser().parse_args(argv)
-    _keep_freed_memory()
+    keep_freed_memory()
     try:
         return args.run(args)
     except (ValueError, ImportError, OSError, RuntimeError) as err:

@@ -123,7 +123,10 @@ class WorldConfig:
             _check(self, name, getattr(self, name) >= 0, "must be >= 0")
         _check(self, "door_width", self.door_width <= self.cabin_width,
                f"must be <= cabin_width ({self.cabin_width})")
-        _check(self, "max_neighbors", self.max_neighbors >= 0, "must be >= 0")
+        _check(self, "max_neighbors", self.max_neighbors >= 1,
+               "must be >= 1 (with 0, ORCA lets humans walk through each other)")
+        _check(self, "door_width", self.door_width > 2 * self.robot_radius,
+               f"must be wider than the robot (2 x robot_radius = {2 * self.robot_radius})")
         _check(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
         _check(self, "placement", self.placement in ("uniform", "door"),
                "must be 'uniform' or 'door'")

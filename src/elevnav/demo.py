@@ -26,6 +26,8 @@ def run_demo(model: str | None = None, against: str = "orca", episodes: int = 20
              humans: int = 8, seed: int = 0, out: str | Path = "elevnav-demo",
              progress: bool = True) -> dict[str, Path]:
     """Run the demo; returns the files it wrote."""
+    if episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {episodes}")
     path = Path(model) if model else models_dir() / "navformer-beep.zip"
     if not path.is_file():
         raise FileNotFoundError(

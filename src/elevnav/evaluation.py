@@ -193,6 +193,9 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
     """One job in a Ray worker: the policy rebuilt from its name or model file's bytes."""
     import tempfile
 
+    from elevnav.process import keep_freed_memory
+
+    keep_freed_memory()
     name, model, shield, cfg, seed, num_envs, n_max, scenarios = shared
     if model is None:
         policy, _, _ = load_policy_or_baseline(name, cfg)

@@ -79,9 +79,12 @@ class _Episodes:
         self.cfg = make_world_config(preset_name, config, **overrides)
         self.preset = preset_name if config is None else None
         self.humans = _humans_range(humans)
-        self.n_max = self.humans[1] if n_max is None else int(n_max)
-        if self.n_max < self.humans[1]:
+        # At least one row, so an empty cabin still has a well-formed observation space.
+        self.n_max = max(1, self.humans[1]) if n_max is None else int(n_max)
+        if self.n_max < max(1, self.humans[1]):
             raise ConfigError(f"n_max = {n_max} is below the largest crowd {self.humans[1]}")
+        if not isinstance(beep, (bool, np.bool_)):
+            raise ConfigError(f"beep = {beep!r} must be True or False")
         self.n_actions = 2 * N_MOVES if beep else N_MOVES
         self.world = World(self.cfg)
 
@@ -185,6 +188,7 @@ class ElevatorEntryEnv(gym.Env):
         self.state: WorldState | None = None
         self._trail: list[np.ndarray] = []
         self._beeps: list[np.ndarray] = []
+        self._ended = False
         self._renderer = None
 
     def _obs(self) -> dict[str, np.ndarray]:
@@ -197,6 +201,7 @@ class ElevatorEntryEnv(gym.Env):
         self.state = self.world.initial_state([sc], self._ep.n_max, [self.np_random])
         self._trail = [self.state.robot_pos[0].copy()]
         self._beeps = []
+        self._ended = False
         if self.render_mode == "human":
             self.render()
         return self._obs(), {"scenario": sc}
@@ -204,6 +209,9 @@ class ElevatorEntryEnv(gym.Env):
     def step(self, action):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
+        if self._ended:
+            raise RuntimeError("the episode has ended (terminated or truncated): call reset() "
+                               "before step()")
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
         before = self.state.robot_pos[0].copy()
@@ -212,6 +220,7 @@ class ElevatorEntryEnv(gym.Env):
             self._beeps.append(before)
         self._trail.append(self.state.robot_pos[0].copy())
         terminated, truncated = episode_end(out.event[0])
+        self._ended = bool(terminated or truncated)
         if self.render_mode == "human":
             self.render()
         info = {
@@ -272,8 +281,9 @@ class ElevatorEntryVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **overrides: Any,
     ):
-        if num_envs < 1:
-            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) \
+                or num_envs < 1:
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         self._ep = _Episodes(humans, beep, preset, n_max, config, overrides)
@@ -327,6 +337,11 @@ class ElevatorEntryVectorEnv(VectorEnv):
                 for s in seeds
             ]
         mask = (options or {}).get("reset_mask")
+        if mask is not None:
+            mask = np.asarray(mask)
+            if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
+                raise ValueError(f"reset_mask must be a bool array of shape ({self.num_envs},), "
+                                 f"got {mask.dtype} {mask.shape}")
         index = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
         if self.state is None and index.size != self.num_envs:
             raise ValueError("the first reset must reset every sub-env")

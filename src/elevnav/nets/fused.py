@@ -36,7 +36,7 @@ from numba import prange, types
 from numba.typed import List
 from torch import nn
 
-__all__ = ["FusedSGD", "FusedValue", "FUSED_NETWORKS"]
+__all__ = ["FusedSGD", "FusedValue", "FUSED_NETWORKS", "native_bf16"]
 
 FUSED_NETWORKS = ("SARL", "NavFormer")
 """The network classes with a fused pass."""
@@ -59,6 +59,18 @@ def _has_mkl() -> bool:
 
 
 _MKL = _has_mkl()
+
+
+def native_bf16() -> bool:
+    """Whether this CPU multiplies bfloat16 natively (AMX-BF16 or AVX512-BF16). Without it
+    MKL emulates the products of `sgd = "fused"`: measured on a 2-core Xeon without either,
+    a SARL step took 12.1 ms against 8.2 ms in float32, and 34-36 ms each with two processes
+    at once (float32: 8-11 ms)."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return " amx_bf16" in flags or " avx512_bf16" in flags
 
 
 # Pointers are passed as 64-bit integers (the same registers in the x86-64 ABI).
@@ -874,11 +886,18 @@ def _heads(net: nn.Module) -> int:
         raise RuntimeError("this PyTorch has no MKL bfloat16 product: use sgd = \"autograd\"")
     if kind not in FUSED_NETWORKS:
         raise ValueError(f"no fused step for {kind}; use sgd = \"autograd\"")
-    if kind == "SARL":
-        return 0
-    if len(net.encoder) != 1:
-        raise ValueError("the fused NavFormer has one encoder layer; use sgd = \"autograd\"")
-    return net.encoder[0].heads
+    heads = 0 if kind == "SARL" else net.encoder[0].heads if len(net.encoder) == 1 else -1
+    # The compiled passes walk the default layer table: any other size or layer count is
+    # refused here (FusedValue.supports says no, and the policy traces the network instead).
+    with torch.device("meta"):  # shapes only: no memory, no draw from torch's generator
+        default = (type(net)() if kind == "SARL" else type(net)(heads=heads) if heads > 0
+                   else None)
+    shapes = [(name, tuple(p.shape)) for name, p in net.named_parameters()]
+    if default is None or shapes != [(name, tuple(p.shape))
+                                     for name, p in default.named_parameters()]:
+        raise ValueError(f"the fused {kind} has only the default layer sizes; this one "
+                         f"differs: use sgd = \"autograd\"")
+    return heads
 
 
 def _parameters(net: nn.Module) -> tuple[list[nn.Parameter], list[nn.Parameter | None],

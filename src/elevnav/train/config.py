@@ -8,8 +8,7 @@ from importlib import resources
 from pathlib import Path
 
 from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset
-from elevnav.nets import NETWORKS
-from elevnav.nets.fused import FUSED_NETWORKS
+from elevnav.nets import FUSED, NETWORKS
 
 __all__ = ["TrainConfig", "load_train_config", "VARIANTS", "CONFIGS"]
 
@@ -115,9 +114,12 @@ class TrainConfig:
                      "epsilon_switch", "epsilon_decay"):
             if getattr(self, name) < 0:
                 raise bad(name, "must be >= 0")
+        if self.batch_size > self.capacity:
+            raise bad("batch_size", f"must be <= capacity = {self.capacity} (a batch is drawn "
+                                    f"from the replay memory)")
         if self.sgd not in SGD_KINDS:
             raise bad("sgd", f"must be one of {', '.join(SGD_KINDS)}")
-        if self.sgd != "autograd" and NETWORKS[self.network].__name__ not in FUSED_NETWORKS:
+        if self.sgd != "autograd" and self.network not in FUSED:
             raise bad("sgd", f"has no fused step for {self.network}: use 'autograd'")
         if self.grad_clip < 0:
             raise bad("grad_clip", "must be >= 0")
@@ -165,6 +167,11 @@ def load_train_config(name_or_path: str, overrides: list[str] | None = None) -> 
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path} is not valid TOML: {err}") from None
     world = data.pop("world", {})
+    # A `preset=` override picks the preset the world table (and world.* overrides) apply to.
+    for item in overrides or []:
+        key, _, text = item.partition("=")
+        if key == "preset":
+            data["preset"] = text.strip('"')
     base = preset(data.get("preset", "paper"))
     data["world"] = from_dict(WorldConfig, world, base=base, where="world")
     cfg = from_dict(TrainConfig, data, where=path.name)

@@ -32,6 +32,7 @@ import numpy as np
 
 from elevnav.config import ConfigError, from_dict, to_dict
 from elevnav.io import write_text_atomic
+from elevnav.process import keep_freed_memory
 from elevnav.train.config import TrainConfig, load_train_config
 
 __all__ = ["Trial", "parse_grid", "make_trials", "run_trial", "run_sweep", "aggregate",
@@ -158,8 +159,13 @@ def run_trial(config: dict[str, Any], run: str | Path) -> dict[str, Any]:
 def _tune_trial(params: dict[str, Any], trials: list[dict[str, Any]]) -> None:
     from ray import tune
 
+    keep_freed_memory()  # this worker process is ours, as the CLI's is
     spec = trials[params["index"]]
-    summary = run_trial(spec["config"], spec["run"])
+    try:
+        summary = run_trial(spec["config"], spec["run"])
+    except Exception as err:  # the trial's own error (not a dead worker): retrying repeats it
+        tune.report({"error": f"{type(err).__name__}: {err}"})
+        return
     best = summary.get("best") or {}
     tune.report({k: v for k, v in best.items() if isinstance(v, (int, float))
                  and not isinstance(v, bool)} | {"minutes": summary["minutes"]})
@@ -325,6 +331,10 @@ def _callback(counter: _Counter):
 
         def on_trial_complete(self, iteration, trials, trial, **info):
             t = counter.trials[trial.config["index"]]
+            error = (trial.last_result or {}).get("error")
+            if error:
+                counter.set(trial.config["index"], "failed", f"trial {t.run.name} failed: {error}")
+                return
             best = (t.summary() or {}).get("best") or {}
             counter.set(trial.config["index"], "done",
                         f"trial {t.run.name} done: best validation success "
@@ -351,9 +361,8 @@ def run_sweep(config: str, seeds: list[int], sets: list[str], out: str | Path,
     out = Path(out)
     base, trials = make_trials(config, seeds, sets, out, cpus_per_trial)
     require_ray()
-    # Tune's own console tables and loggers: our progress lines and run folders replace them.
+    # Tune's own console tables: our progress lines replace them.
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
-    os.environ.setdefault("TUNE_DISABLE_AUTO_CALLBACK_LOGGERS", "1")
     from ray import tune
 
     counter = _Counter(trials, out, base, quiet)
@@ -371,6 +380,9 @@ def run_sweep(config: str, seeds: list[int], sets: list[str], out: str | Path,
                 tune.with_resources(tune.with_parameters(_tune_trial, trials=specs),
                                     {"cpu": cpus_per_trial}),
                 param_space={"index": tune.grid_search(todo)},
+                # A worker process trains trial after trial: imports and compiled kernels
+                # load once per worker, not once per trial.
+                tune_config=tune.TuneConfig(reuse_actors=True),
                 run_config=tune.RunConfig(
                     name=f"tune-{time.strftime('%Y%m%d-%H%M%S')}",
                     storage_path=str((out / "ray").resolve()),

@@ -22,6 +22,7 @@ import io
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +41,7 @@ from elevnav.io import (
 )
 from elevnav.models import save_model
 from elevnav.nets import NonFiniteError, first_nonfinite, make_network
-from elevnav.nets.fused import FusedSGD
+from elevnav.nets.fused import FusedSGD, native_bf16
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.train.config import TrainConfig
@@ -275,6 +276,10 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
     from torch.utils.tensorboard import SummaryWriter
 
     torch.set_num_threads(cfg.threads)
+    if cfg.sgd == "fused" and not native_bf16():
+        warnings.warn("this CPU has no native bfloat16 (AMX-BF16 or AVX512-BF16): sgd = "
+                      "'fused' is emulated here and slower than sgd = 'fused-fp32'",
+                      stacklevel=3)
     discount = cfg.world.discount
     world = World(cfg.world)
     net_kwargs: dict[str, Any] = {}
@@ -333,6 +338,10 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
         if kept:
             memory.push(*_stack(kept, [e.returns(discount) for e in kept]))
         t1 = time.time()
+        if cfg.il_episodes and cfg.il_epochs and memory.size < cfg.batch_size:
+            raise ValueError(f"batch_size = {cfg.batch_size} is more than the {memory.size} "
+                             f"rows the demonstrations gave: imitation could not take one SGD "
+                             f"step (lower batch_size or raise il_episodes)")
         for epoch in range(cfg.il_epochs):
             order = torch.randperm(memory.size, generator=gen)
             n_full = memory.size // cfg.batch_size

@@ -112,6 +112,8 @@ def validate_scenario(scenario: Scenario, cfg: WorldConfig, preset: str | None =
         raise ScenarioError(
             f"scenario was written for preset {scenario.preset!r}, the world is {preset!r}"
         )
+    if scenario.preset is not None and preset is None:
+        _check_preset_geometry(scenario.preset, cfg)
     humans = scenario.humans
     r = cfg.human_radius
     x0, x1, y0, y1 = human_bounds(cfg)
@@ -125,9 +127,10 @@ def validate_scenario(scenario: Scenario, cfg: WorldConfig, preset: str | None =
     for i in range(len(humans)):
         for j in range(i + 1, len(humans)):
             d = float(np.hypot(*(humans[i] - humans[j])))
-            if d < 2 * r - tol:
+            if d < 2 * r + cfg.safety_space - tol:
                 raise ScenarioError(
-                    f"humans {i} and {j} overlap: centres {d:.3g} apart, radius {r} each"
+                    f"humans {i} and {j} stand too close: centres {d:.3g} apart, radius {r} "
+                    f"each and a gap of at least safety_space = {cfg.safety_space}"
                 )
     problem = robot_position_problem(cfg, scenario.robot)
     if problem is not None:
@@ -136,6 +139,23 @@ def validate_scenario(scenario: Scenario, cfg: WorldConfig, preset: str | None =
         d = float(np.hypot(*(h - scenario.robot)))
         if d < r + cfg.robot_radius - tol:
             raise ScenarioError(f"robot at {scenario.robot.tolist()} overlaps human {i}")
+
+
+GEOMETRY = ("cabin_width", "cabin_depth", "human_radius", "robot_radius")
+"""The fields a scenario's positions are written in: its preset and the world must agree."""
+
+
+def _check_preset_geometry(name: str, cfg: WorldConfig) -> None:
+    from elevnav.config import PRESETS
+
+    if name not in PRESETS:
+        raise ScenarioError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
+    differ = [f for f in GEOMETRY if getattr(PRESETS[name], f) != getattr(cfg, f)]
+    if differ:
+        raise ScenarioError(
+            f"scenario was written for preset {name!r}, but the world's "
+            + ", ".join(f"{f} = {getattr(cfg, f)} (not {getattr(PRESETS[name], f)})"
+                        for f in differ))
 
 
 def _point(value: Any, what: str) -> np.ndarray:
@@ -188,6 +208,8 @@ def load_scenarios(path: str | Path, cfg: WorldConfig, preset: str | None = None
     except json.JSONDecodeError as err:
         raise ScenarioError(f"{path} is not valid JSON: {err}") from None
     items = data if isinstance(data, list) else [data]
+    if not items:
+        raise ScenarioError(f"{path} holds no scenario (an empty list)")
     return [
         parse_scenario(item, cfg, preset, where=f"{path.name}[{i}]")
         for i, item in enumerate(items)
