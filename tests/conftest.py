@@ -8,7 +8,7 @@ import pytest
 
 matplotlib.use("Agg")
 
-from elevnav.config import preset  # noqa: E402
+from elevnav.world.config import preset  # noqa: E402
 from elevnav.world.dynamics import World  # noqa: E402
 from elevnav.world.scenarios import Scenario  # noqa: E402
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset, to_dict
+from elevnav.config import ConfigError, from_dict, override, to_dict
+from elevnav.world.config import WorldConfig, preset
 from elevnav.world.scenarios import load_scenarios, parse_scenario, random_scenario
 
 

@@ -8,9 +8,9 @@ import sys
 
 import pytest
 
-from elevnav.config import preset
 from elevnav.evaluation import evaluate, results_csv, results_json, tables_markdown
 from elevnav.policies import make_policy
+from elevnav.world.config import preset
 from elevnav.world.scenarios import Scenario
 
 

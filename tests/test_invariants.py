@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elevnav.config import preset
+from elevnav.world.config import preset
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import random_scenario
 

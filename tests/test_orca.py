@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elevnav.config import preset
-from elevnav.orca import OrcaParams, build_obstacles, compute_velocities
+from elevnav.world.config import preset
 from elevnav.world.geometry import human_walls
+from elevnav.world.orca import OrcaParams, build_obstacles, compute_velocities
 
 pytest.importorskip("pyrvo")
-from elevnav.orca_reference import PyrvoScenes  # noqa: E402
+from elevnav.bench.pyrvo import PyrvoScenes  # noqa: E402
 
 CABIN = human_walls(preset("paper"))
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from elevnav.config import preset
 from elevnav.policies import OrcaBeepPolicy, OrcaPolicy, ValuePolicy, make_policy
 from elevnav.rollout import run_episodes
+from elevnav.world.config import preset
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import Scenario
 

@@ -80,7 +80,7 @@ def test_collision_causes(make_state):
 
 
 def test_causes_partition_the_collisions():
-    from elevnav.config import preset
+    from elevnav.world.config import preset
     from elevnav.world.dynamics import World
 
     cfg = preset("paper")
@@ -124,7 +124,8 @@ def _zip(path, meta, state):
 
 
 def test_non_finite_or_inconsistent_model_files_are_refused(tmp_path):
-    from elevnav.config import preset, to_dict
+    from elevnav.config import to_dict
+    from elevnav.world.config import preset
 
     net = make_network("sarl")
     save_model(tmp_path / "ok.zip", net, "sarl", {}, 17, preset("paper"))

@@ -20,10 +20,10 @@ pytest.importorskip("ray")
 
 from test_train import TINY  # noqa: E402
 
-from elevnav.config import preset  # noqa: E402
 from elevnav.evaluation import evaluate  # noqa: E402
 from elevnav.models import load_model  # noqa: E402
 from elevnav.train.sweep import mean_ci95, parse_grid, run_sweep  # noqa: E402
+from elevnav.world.config import preset  # noqa: E402
 
 SETS = [*(kv for kv in TINY if not kv.startswith(("rl_episodes", "threads",
                                                    "sgd_steps_per_episode"))),

@@ -8,10 +8,10 @@ import sys
 import numpy as np
 from PIL import Image
 
-from elevnav.config import preset
 from elevnav.policies import make_policy
 from elevnav.rollout import run_episodes
 from elevnav.viz.trajectory import animate, draw_cases
+from elevnav.world.config import preset
 from elevnav.world.dynamics import World
 
 

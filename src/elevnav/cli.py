@@ -14,14 +14,14 @@ __all__ = ["main"]
 
 def _bench(args: argparse.Namespace) -> int:
     if args.train:
-        from elevnav.bench_train import format_train_bench, run_train_bench
+        from elevnav.bench.train import format_train_bench, run_train_bench
 
         report = run_train_bench(seed=args.seed, sgd_steps=max(20, 100 * args.repeats),
                                  episodes=max(16, int(64 * args.min_time / 0.3)),
                                  threads=args.threads)
         print(format_train_bench(report))
     else:
-        from elevnav.bench import format_bench, run_bench
+        from elevnav.bench.world import format_bench, run_bench
 
         report = run_bench(repeats=args.repeats, min_time=args.min_time,
                            reference=not args.no_reference, seed=args.seed)

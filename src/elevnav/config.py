@@ -1,6 +1,7 @@
-"""Typed configuration: the world's dataclass, its presets, and loading with named errors.
+"""Typed configuration: loading and overriding config dataclasses with named errors.
 
-Every config in elevnav is a frozen dataclass. `from_dict` builds one from plain data (JSON,
+Every config in elevnav is a frozen dataclass (the world's is `elevnav.world.config`, a
+training run's `elevnav.train.TrainConfig`). `from_dict` builds one from plain data (JSON,
 TOML) and `override` applies `key=value` strings (dotted keys reach nested dataclasses); both
 refuse unknown keys and values of the wrong type with an error that names the field.
 """
@@ -12,198 +13,15 @@ import json
 import math
 import types
 import typing
-from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from elevnav.orca import OrcaParams
-
-__all__ = [
-    "ConfigError",
-    "WorldConfig",
-    "PRESETS",
-    "preset",
-    "from_dict",
-    "to_dict",
-    "override",
-]
+__all__ = ["ConfigError", "from_dict", "to_dict", "override", "replace"]
 
 T = TypeVar("T")
 
 
 class ConfigError(ValueError):
     """A configuration value or key is invalid; the message names it."""
-
-
-@dataclass(frozen=True)
-class WorldConfig:
-    """The simulated elevator: cabin, humans, robot, beep response and reward (SPEC.md sec. 1)."""
-
-    cabin_width: float = 8.0
-    """Cabin width; the cabin spans x in [-w/2, w/2]."""
-    cabin_depth: float = 12.0
-    """Cabin depth; the cabin spans y in [0, depth], the door on the front wall y = 0."""
-    door_width: float = 8.0
-    """Door width, centred on x = 0 (the `paper` preset opens the whole front)."""
-    human_radius: float = 1.0
-    """Radius of every human."""
-    human_max_speed: float = 1.0
-    """Humans' ORCA max speed."""
-    safety_space: float = 0.2
-    """Smallest gap between humans (and to the walls) at placement; ORCA keeps it too."""
-    placement: str = "uniform"
-    """Random placement: `uniform` in the cabin, or `door` (half the crowd near the door)."""
-    door_zone: float = 4.0
-    """For `door` placement: that half stands within this distance of the door line."""
-    placement_tries: int = 2000
-    """Attempts per human before placement of a random crowd fails with an error."""
-    time_step: float = 0.25
-    """Simulation time step (s)."""
-    neighbor_dist: float = 10.0
-    """ORCA neighbour distance."""
-    max_neighbors: int = 10
-    """ORCA max neighbours."""
-    time_horizon: float = 5.0
-    """ORCA time horizon for other agents."""
-    time_horizon_obst: float = 5.0
-    """ORCA time horizon for walls."""
-    robot_radius: float = 1.0
-    """Robot radius; the goal is reached when the robot's centre passes y = robot_radius."""
-    robot_v_pref: float = 1.0
-    """Robot preferred speed: every move action drives at this speed."""
-    robot_start: tuple[float, float] = (0.0, -3.0)
-    """Robot start position (at rest)."""
-    hall_depth: float = 6.0
-    """Depth of the landing in front of the door, y in [-hall_depth, 0]: a robot placed by a
-    scenario must stand on the landing (or in the cabin); nothing bounds it during an episode."""
-    robot_visible: bool = False
-    """Whether humans see the robot as an ORCA agent (CrowdNav's invisible setting is False)."""
-    time_limit: float = 9.0
-    """Episode time limit T (s): the episode times out when t reaches T."""
-    response: str = "lateral"
-    """Beep response model: `lateral`, `radial` or `none` (see elevnav.world.crowd)."""
-    hearing_range: float = 4.0
-    """Humans farther than this from the robot do not hear a beep."""
-    clearance: float = 0.2
-    """Extra lateral clearance c a yielding human leaves beside the robot's corridor."""
-    compliance: float = 1.0
-    """Probability that a human heeds beeps (drawn once per human per episode)."""
-    reaction_delay: float = 0.0
-    """Seconds between a beep and the human's response."""
-    reward_collision: float = -0.25
-    """Reward when the robot collides (with a human or a wall)."""
-    reward_timeout: float = -2.0
-    """Reward on timeout."""
-    reward_success: float = 10.0
-    """Reward on success, plus (T - t) * reward_success_time."""
-    reward_success_time: float = 0.15
-    """Success bonus per second left."""
-    discomfort_dist: float = 0.2
-    """Gaps below this are uncomfortable: reward discomfort_base + d_t * discomfort_slope."""
-    discomfort_base: float = -0.1
-    """Discomfort reward at a zero gap."""
-    discomfort_slope: float = 0.5
-    """Discomfort reward slope per unit of gap (0.5 = d_t / 2, the paper's)."""
-    reward_step: float = -0.01
-    """Reward of any other step."""
-    reward_beep: float = -0.1
-    """Added to the reward of every step that beeps."""
-    gamma: float = 0.9
-    """Discount per unit of time x v_pref: each step is discounted by gamma**(dt * v_pref)."""
-
-    def __post_init__(self) -> None:
-        positive = (
-            "cabin_width", "cabin_depth", "door_width", "human_radius", "human_max_speed",
-            "time_step", "neighbor_dist", "time_horizon", "time_horizon_obst", "robot_radius",
-            "robot_v_pref", "time_limit", "hearing_range", "hall_depth",
-        )
-        for name in positive:
-            _check(self, name, getattr(self, name) > 0, "must be > 0")
-        for name in ("safety_space", "door_zone", "clearance", "reaction_delay",
-                     "discomfort_dist"):
-            _check(self, name, getattr(self, name) >= 0, "must be >= 0")
-        _check(self, "door_width", self.door_width <= self.cabin_width,
-               f"must be <= cabin_width ({self.cabin_width})")
-        _check(self, "max_neighbors", self.max_neighbors >= 1,
-               "must be >= 1 (with 0, ORCA lets humans walk through each other)")
-        _check(self, "door_width", self.door_width > 2 * self.robot_radius,
-               f"must be wider than the robot (2 x robot_radius = {2 * self.robot_radius})")
-        _check(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
-        _check(self, "placement", self.placement in ("uniform", "door"),
-               "must be 'uniform' or 'door'")
-        from elevnav.world.crowd import RESPONSES
-
-        _check(self, "response", self.response in RESPONSES,
-               f"must be one of {sorted(RESPONSES)}")
-        _check(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
-        _check(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
-        from elevnav.world.geometry import robot_position_problem
-
-        problem = robot_position_problem(self, self.robot_start)
-        _check(self, "robot_start", problem is None, f"is invalid: {problem}")
-        steps = self.time_limit / self.time_step
-        _check(self, "time_limit", abs(steps - round(steps)) < 1e-9,
-               f"must be a whole number of time steps ({self.time_step})")
-
-    @property
-    def goal_y(self) -> float:
-        """The robot succeeds when its centre reaches y >= goal_y (its body past the door)."""
-        return self.robot_radius
-
-    @property
-    def max_steps(self) -> int:
-        """Steps in a full episode: time_limit / time_step."""
-        return int(round(self.time_limit / self.time_step))
-
-    @property
-    def orca(self) -> OrcaParams:
-        """The ORCA parameters every agent (human or ORCA robot) uses."""
-        return OrcaParams(self.time_step, self.neighbor_dist, self.max_neighbors,
-                          self.time_horizon, self.time_horizon_obst)
-
-    @property
-    def discount(self) -> float:
-        """Per-step discount gamma ** (time_step * robot_v_pref)."""
-        return self.gamma ** (self.time_step * self.robot_v_pref)
-
-
-def _check(cfg: Any, name: str, ok: bool, why: str) -> None:
-    if not ok:
-        raise ConfigError(f"{type(cfg).__name__}.{name} = {getattr(cfg, name)!r} {why}")
-
-
-PRESETS: dict[str, WorldConfig] = {
-    "paper": WorldConfig(),
-    # The paper's real elevator (sec. V-C) in metres: a 1.5 m x 2.0 m cabin with a 0.9 m door,
-    # shoulder-width humans (radius 0.25 m) walking at up to 0.5 m/s, and a TurtleBot3 Waffle Pi
-    # (footprint radius about 0.2 m, top speed 0.26 m/s) starting three radii before the door.
-    "metric": WorldConfig(
-        cabin_width=1.5,
-        cabin_depth=2.0,
-        door_width=0.9,
-        human_radius=0.25,
-        human_max_speed=0.5,
-        safety_space=0.05,
-        door_zone=0.6,
-        neighbor_dist=2.0,
-        time_horizon=2.0,
-        time_horizon_obst=2.0,
-        robot_radius=0.2,
-        robot_v_pref=0.26,
-        robot_start=(0.0, -0.6),
-        hall_depth=1.2,
-        hearing_range=1.5,
-        clearance=0.05,
-        discomfort_dist=0.05,
-        discomfort_slope=2.0,
-    ),
-}
-
-
-def preset(name: str, **overrides: Any) -> WorldConfig:
-    """The named world preset (`paper` or `metric`) with keyword overrides applied."""
-    if name not in PRESETS:
-        raise ConfigError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
-    return replace(PRESETS[name], **overrides)
 
 
 def replace(cfg: T, **changes: Any) -> T:

@@ -17,11 +17,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from elevnav.config import WorldConfig, preset
 from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, make_policy
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, run_episodes
+from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import COLLISION_CAUSES, World
 from elevnav.world.scenarios import Scenario
 

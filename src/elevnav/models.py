@@ -17,10 +17,11 @@ from typing import Any
 import torch
 
 from elevnav import __version__
-from elevnav.config import WorldConfig, from_dict, to_dict
+from elevnav.config import from_dict, to_dict
 from elevnav.io import write_bytes_atomic
 from elevnav.nets import NonFiniteError, first_nonfinite, make_network
 from elevnav.policies.value import ValuePolicy
+from elevnav.world.config import WorldConfig
 from elevnav.world.geometry import N_MOVES
 
 __all__ = ["ModelFileError", "save_model", "load_model", "load_policy", "FORMAT"]

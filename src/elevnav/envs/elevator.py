@@ -11,7 +11,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from elevnav.config import ConfigError, WorldConfig, preset, replace
+from elevnav.config import ConfigError, replace
+from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import (
     EVENTS,
     TERMS,

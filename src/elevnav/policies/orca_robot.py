@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from elevnav.orca import build_obstacles, compute_velocities
 from elevnav.policies.base import Decision
 from elevnav.world.dynamics import STILL, World, WorldState
+from elevnav.world.orca import build_obstacles, compute_velocities
 
 
 def _target(world: World) -> np.ndarray:

@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from elevnav.config import ConfigError, WorldConfig, from_dict, override, preset
+from elevnav.config import ConfigError, from_dict, override
 from elevnav.nets import FUSED, NETWORKS
+from elevnav.world.config import WorldConfig, preset
 
 __all__ = ["TrainConfig", "load_train_config", "VARIANTS", "CONFIGS"]
 

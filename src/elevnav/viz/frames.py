@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from elevnav.config import WorldConfig
+from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import WorldState
 from elevnav.world.geometry import robot_walls
 

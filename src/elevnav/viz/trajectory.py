@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from elevnav.config import WorldConfig
 from elevnav.rollout import Episode
 from elevnav.viz.frames import _pyplot, draw_cabin
+from elevnav.world.config import WorldConfig
 
 __all__ = ["draw_cases", "animate"]
 

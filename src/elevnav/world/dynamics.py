@@ -15,8 +15,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from elevnav.config import WorldConfig
-from elevnav.orca import ObstacleSet, build_obstacles, solve_scene, workspace
+from elevnav.world.config import WorldConfig
 from elevnav.world.crowd import RADIAL, beep_response, response_code
 from elevnav.world.geometry import (
     N_MOVES,
@@ -27,6 +26,7 @@ from elevnav.world.geometry import (
     robot_walls,
     segment_distance,
 )
+from elevnav.world.orca import ObstacleSet, build_obstacles, solve_scene, workspace
 from elevnav.world.scenarios import Scenario
 
 __all__ = [

@@ -8,7 +8,7 @@ import numba as nb
 import numpy as np
 
 if TYPE_CHECKING:
-    from elevnav.config import WorldConfig
+    from elevnav.world.config import WorldConfig
 
 __all__ = [
     "N_MOVES",

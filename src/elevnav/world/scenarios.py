@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from elevnav.config import WorldConfig
+from elevnav.world.config import WorldConfig
 from elevnav.world.geometry import human_bounds, robot_position_problem
 
 __all__ = [
@@ -146,7 +146,7 @@ GEOMETRY = ("cabin_width", "cabin_depth", "human_radius", "robot_radius")
 
 
 def _check_preset_geometry(name: str, cfg: WorldConfig) -> None:
-    from elevnav.config import PRESETS
+    from elevnav.world.config import PRESETS
 
     if name not in PRESETS:
         raise ScenarioError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")

@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from elevnav.config import WorldConfig, preset
-from elevnav.orca import build_obstacles, compute_velocities
+from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import World
 from elevnav.world.geometry import human_walls
+from elevnav.world.orca import build_obstacles, compute_velocities
 from elevnav.world.scenarios import random_scenario
 
 __all__ = ["run_bench", "format_bench"]
@@ -59,7 +59,7 @@ class _ReferenceStep:
     """The same step as World.step, written as a CrowdNav-style Python loop over pyrvo."""
 
     def __init__(self, cfg: WorldConfig, n_scenes: int, n_humans: int):
-        from elevnav.orca_reference import PyrvoScenes
+        from elevnav.bench.pyrvo import PyrvoScenes
 
         self.cfg = cfg
         radii = np.full((n_scenes, n_humans), cfg.human_radius + cfg.safety_space / 2)
@@ -131,7 +131,7 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
         }
         sims = None
         if reference:
-            from elevnav.orca_reference import PyrvoScenes
+            from elevnav.bench.pyrvo import PyrvoScenes
 
             sims = PyrvoScenes(b, n_agents, walls, params, radii, speeds)
         for label, (vel, pref) in workloads.items():

@@ -17,12 +17,12 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from elevnav.config import preset
 from elevnav.nets import make_network
 from elevnav.policies import ValuePolicy
 from elevnav.rollout import run_episodes
 from elevnav.train.config import SGD_KINDS
 from elevnav.train.trainer import ReplayMemory, fit_batches, make_optimizer
+from elevnav.world.config import preset
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import random_scenario
 

@@ -1,6 +1,6 @@
 """The reference ORCA: RVO2's own C++ through pyrvo, driven from Python one scene at a time.
 
-This is what `elevnav.orca.compute_velocities` is checked against (tests) and compared with
+This is what `elevnav.world.orca.compute_velocities` is checked against (tests) and compared with
 (`elevnav bench`). pyrvo is a test-only dependency: `pip install --no-deps pyrvo==0.4.3`.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from elevnav.orca import OrcaParams
+from elevnav.world.orca import OrcaParams
 
 __all__ = ["PyrvoScenes", "import_pyrvo"]
 
