@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elevnav.world.crowd import RESPONSES, register_response
+from elevnav.config import ConfigError
+from elevnav.world.config import preset
+from elevnav.world.crowd import RESPONSES, response_code
 
 UP, STAY, BEEP = 4, 16, 17
 
@@ -85,9 +87,10 @@ def test_reaction_delay(make_state):
     assert s3.human_pos[0, 0, 0] > 0.3
 
 
-def test_registry_refuses_duplicates():
-    assert {"none", "lateral", "radial"} <= set(RESPONSES)
-    with pytest.raises(ValueError, match="already registered"):
-        register_response("lateral", 99)
-    with pytest.raises(ValueError, match="already taken"):
-        register_response("shout", RESPONSES["radial"])
+def test_response_models_are_the_three_the_kernel_knows():
+    assert RESPONSES == ("none", "lateral", "radial")
+    assert [response_code(n) for n in RESPONSES] == [0, 1, 2]
+    with pytest.raises(ValueError, match="unknown response model 'shout'"):
+        response_code("shout")
+    with pytest.raises(ConfigError, match="response = 'shout' must be one of"):
+        preset("paper", response="shout")

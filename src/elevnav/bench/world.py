@@ -56,7 +56,10 @@ def _crowd(cfg: WorldConfig, n_scenes: int, n_humans: int, seed: int) -> np.ndar
 
 
 class _ReferenceStep:
-    """The same step as World.step, written as a CrowdNav-style Python loop over pyrvo."""
+    """Part of World.step as a CrowdNav-style Python loop over pyrvo: ORCA for the humans, the
+    robot's move, its closest approach to each human and the collision, success, discomfort
+    and step rewards. It has no walls for the robot, no time bonus, timeout, stay or beep
+    terms and no beep response, so it undercounts the work of the full step."""
 
     def __init__(self, cfg: WorldConfig, n_scenes: int, n_humans: int):
         from elevnav.bench.pyrvo import PyrvoScenes

@@ -1,1 +1,2 @@
-"""Drawing the elevator: frames for `render()`, and later figures and animations."""
+"""Drawing the elevator: frames for `render()`, trajectory figures (Figs 3-4 style) and
+animations."""

@@ -111,7 +111,7 @@ class WorldConfig:
         _check(self, "placement", self.placement in ("uniform", "door"),
                "must be 'uniform' or 'door'")
         _check(self, "response", self.response in RESPONSES,
-               f"must be one of {sorted(RESPONSES)}")
+               f"must be one of {list(RESPONSES)}")
         _check(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
         _check(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
         problem = robot_position_problem(self, self.robot_start)

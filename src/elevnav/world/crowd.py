@@ -1,8 +1,8 @@
 """Humans: how they respond to the robot's beep, and how ORCA moves them.
 
 A response model answers one question for each human that hears a beep: where does it want to
-go, or which way is it pushed. Models are registered by name with `register_response` and run
-inside the compiled world step, selected by their code:
+go, or which way is it pushed. The models are these three, written into the compiled world
+step and selected by their code (`response_code`); a new model is a new branch there:
 
 - `none`: beeps do nothing.
 - `lateral` (default, SPEC.md): a human ahead of the robot, within hearing range and inside the
@@ -22,33 +22,18 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-__all__ = ["RESPONSES", "register_response", "response_code"]
+__all__ = ["RESPONSES", "response_code", "NONE", "LATERAL", "RADIAL"]
 
-RESPONSES: dict[str, int] = {}
-"""Registered response models: name -> code used by the compiled step."""
-
-
-def register_response(name: str, code: int) -> None:
-    """Register a response model under `name`; names and codes must be new."""
-    if name in RESPONSES:
-        raise ValueError(f"response model {name!r} is already registered")
-    if code in RESPONSES.values():
-        raise ValueError(f"response code {code} is already taken")
-    RESPONSES[name] = code
+RESPONSES = ("none", "lateral", "radial")
+"""The response models by code: `response_code(name)` is the index."""
+NONE, LATERAL, RADIAL = 0, 1, 2
 
 
 def response_code(name: str) -> int:
-    """The compiled-step code of a registered response model."""
-    try:
-        return RESPONSES[name]
-    except KeyError:
-        raise ValueError(f"unknown response model {name!r}; known: {sorted(RESPONSES)}") from None
-
-
-NONE, LATERAL, RADIAL = 0, 1, 2
-register_response("none", NONE)
-register_response("lateral", LATERAL)
-register_response("radial", RADIAL)
+    """The compiled-step code of a response model."""
+    if name not in RESPONSES:
+        raise ValueError(f"unknown response model {name!r}; known: {list(RESPONSES)}")
+    return RESPONSES.index(name)
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
@@ -63,7 +48,7 @@ def beep_response(model, hx, hy, radius, rx, ry, robot_radius, ux, uy, hearing, 
     qx = hx - rx
     qy = hy - ry
     dist = np.sqrt(qx * qx + qy * qy)
-    if model == NONE or dist > hearing:
+    if model not in (LATERAL, RADIAL) or dist > hearing:
         return False
     if model == RADIAL:
         if dist == 0.0:
