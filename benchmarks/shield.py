@@ -30,20 +30,27 @@ def main() -> None:
     args = parser.parse_args()
     rows = []
     print(f"{args.episodes} test cases per crowd size, seed {args.seed}")
-    print("| model | shield | humans | success | collision | at last step | wall | robot drove "
-          "in | human walked in | timeout |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print(
+        "| model | shield | humans | success | collision | at last step | wall | robot drove "
+        "in | human walked in | timeout |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )
     for name in MODELS:
         for shield in (False, True):
             policy, cfg, _ = load_policy_or_baseline(str(ROOT / name), shield=shield)
-            for r in evaluate(policy, cfg, args.humans, args.episodes, args.seed,
-                              progress=False):
+            for r in evaluate(policy, cfg, args.humans, args.episodes, args.seed, progress=False):
                 rows.append({"model": name, "shield": shield, **asdict(r)})
-                print(f"| {name} | {'on' if shield else 'off'} | {r.humans} | {r.success:.3f} "
-                      f"| {r.collision:.3f} | {r.collision_last_step:.3f} | "
-                      f"{r.collision_wall:.3f} | {r.collision_robot:.3f} | "
-                      f"{r.collision_human:.3f} | {r.timeout:.3f} |", flush=True)
-    write_text_atomic(Path(args.json), json.dumps(
-        {"episodes": args.episodes, "seed": args.seed, "results": rows}, indent=2) + "\n")
+                print(
+                    f"| {name} | {'on' if shield else 'off'} | {r.humans} | {r.success:.3f} "
+                    f"| {r.collision:.3f} | {r.collision_last_step:.3f} | "
+                    f"{r.collision_wall:.3f} | {r.collision_robot:.3f} | "
+                    f"{r.collision_human:.3f} | {r.timeout:.3f} |",
+                    flush=True,
+                )
+    write_text_atomic(
+        Path(args.json),
+        json.dumps({"episodes": args.episodes, "seed": args.seed, "results": rows}, indent=2)
+        + "\n",
+    )
     print(f"wrote {args.json}")
 
 

@@ -24,16 +24,24 @@ from pathlib import Path
 from elevnav.io import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-SHORT = ["il_episodes=300", "il_epochs=5", "rl_episodes=640", "sgd_steps_per_episode=10",
-         "validate_every=320", "val_episodes=100", "checkpoint_every=320", "threads=1",
-         "grad_clip=10", "sgd=fused-fp32"]
+SHORT = [
+    "il_episodes=300",
+    "il_epochs=5",
+    "rl_episodes=640",
+    "sgd_steps_per_episode=10",
+    "validate_every=320",
+    "val_episodes=100",
+    "checkpoint_every=320",
+    "threads=1",
+    "grad_clip=10",
+    "sgd=fused-fp32",
+]
 SEEDS = (0, 1, 2, 3)
 
 
 def _run(args: list[str]) -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "elevnav", *args], check=True,
-                   stdout=subprocess.DEVNULL)
+    subprocess.run([sys.executable, "-m", "elevnav", *args], check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
@@ -41,10 +49,18 @@ def _machine() -> str:
     from elevnav.nets.fused import native_bf16
 
     info = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
-    model = next((line.split(":", 1)[1].strip() for line in info.splitlines()
-                  if line.startswith("model name")), "unknown CPU")
-    return (f"{os.cpu_count()} x {model}, native bfloat16: {'yes' if native_bf16() else 'no'}; "
-            f"Python {sys.version.split()[0]}")
+    model = next(
+        (
+            line.split(":", 1)[1].strip()
+            for line in info.splitlines()
+            if line.startswith("model name")
+        ),
+        "unknown CPU",
+    )
+    return (
+        f"{os.cpu_count()} x {model}, native bfloat16: {'yes' if native_bf16() else 'no'}; "
+        f"Python {sys.version.split()[0]}"
+    )
 
 
 def main() -> None:
@@ -56,28 +72,67 @@ def main() -> None:
     out = Path(args.out)
     shutil.rmtree(out, ignore_errors=True)
     sets = [a for kv in SHORT for a in ("--set", kv)]
-    sequential = [_run(["train", args.config, "--runs", str(out / "sequential"), "--quiet",
-                        *sets, "--set", f"seed={s}"]) for s in SEEDS]
-    print(f"sequential: {' + '.join(f'{t:.0f}' for t in sequential)} = "
-          f"{sum(sequential):.0f} s", flush=True)
-    sweep_s = _run(["sweep", args.config, "--seeds", ",".join(map(str, SEEDS)), *sets,
-                    "--out", str(out / "sweep"), "--quiet"])
+    sequential = [
+        _run(
+            [
+                "train",
+                args.config,
+                "--runs",
+                str(out / "sequential"),
+                "--quiet",
+                *sets,
+                "--set",
+                f"seed={s}",
+            ]
+        )
+        for s in SEEDS
+    ]
+    print(
+        f"sequential: {' + '.join(f'{t:.0f}' for t in sequential)} = {sum(sequential):.0f} s",
+        flush=True,
+    )
+    sweep_s = _run(
+        [
+            "sweep",
+            args.config,
+            "--seeds",
+            ",".join(map(str, SEEDS)),
+            *sets,
+            "--out",
+            str(out / "sweep"),
+            "--quiet",
+        ]
+    )
     doc = json.loads((out / "sweep" / "sweep.json").read_text())
     minutes = [t["minutes"] for t in doc["trials"]]
     # Ray's start-up: ray.init in a fresh process, timed the same way the sweep's is.
     probe = subprocess.run(
-        [sys.executable, "-c", "from elevnav.cluster import connect\n"
-         "with connect() as s: print(s)"], capture_output=True, text=True, check=True)
+        [
+            sys.executable,
+            "-c",
+            "from elevnav.cluster import connect\nwith connect() as s: print(s)",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     report = {
         "machine": _machine(),
-        "config": args.config, "overrides": SHORT, "seeds": list(SEEDS),
-        "sequential_s": sequential, "sequential_total_s": sum(sequential),
-        "sweep_s": sweep_s, "speedup": sum(sequential) / sweep_s,
-        "sweep_trial_minutes": minutes, "ray_start_s": float(probe.stdout.split()[-1]),
+        "config": args.config,
+        "overrides": SHORT,
+        "seeds": list(SEEDS),
+        "sequential_s": sequential,
+        "sequential_total_s": sum(sequential),
+        "sweep_s": sweep_s,
+        "speedup": sum(sequential) / sweep_s,
+        "sweep_trial_minutes": minutes,
+        "ray_start_s": float(probe.stdout.split()[-1]),
     }
-    print(f"sweep: {sweep_s:.0f} s (trials {', '.join(f'{m * 60:.0f}' for m in minutes)} s "
-          f"each); speed-up {report['speedup']:.2f}x; Ray start-up "
-          f"{report['ray_start_s']:.1f} s")
+    print(
+        f"sweep: {sweep_s:.0f} s (trials {', '.join(f'{m * 60:.0f}' for m in minutes)} s "
+        f"each); speed-up {report['speedup']:.2f}x; Ray start-up "
+        f"{report['ray_start_s']:.1f} s"
+    )
     write_text_atomic(Path(args.json), json.dumps(report, indent=2) + "\n")
     print(f"wrote {args.json}")
 

@@ -16,10 +16,12 @@ from elevnav.evaluation import load_policy_or_baseline, run_validation_cases, su
 from elevnav.io import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
-POLICIES = ["orca", "orca-beep",
-            *(f"models/{v}.zip" for v in ("sarl", "sarl-beep", "navformer", "navformer-beep")),
-            *(f"models/full/{v}.zip" for v in ("sarl", "sarl-beep", "navformer",
-                                               "navformer-beep"))]
+POLICIES = [
+    "orca",
+    "orca-beep",
+    *(f"models/{v}.zip" for v in ("sarl", "sarl-beep", "navformer", "navformer-beep")),
+    *(f"models/full/{v}.zip" for v in ("sarl", "sarl-beep", "navformer", "navformer-beep")),
+]
 
 
 def main() -> None:
@@ -33,16 +35,24 @@ def main() -> None:
     print(f"{args.episodes} validation cases, {args.humans} humans, seed {args.seed}")
     print("| policy | success | collision | timeout | reward |\n|---|---:|---:|---:|---:|")
     for name in POLICIES:
-        policy, cfg, _ = load_policy_or_baseline(str(ROOT / name) if name.endswith(".zip")
-                                                 else name)
+        policy, cfg, _ = load_policy_or_baseline(
+            str(ROOT / name) if name.endswith(".zip") else name
+        )
         eps = run_validation_cases(policy, cfg, args.humans, args.episodes, args.seed)
         r = summarize(args.humans, eps, cfg)
         rows[name] = asdict(r)
-        print(f"| {name} | {r.success:.3f} | {r.collision:.3f} | {r.timeout:.3f} | "
-              f"{r.reward:.3f} |", flush=True)
-    write_text_atomic(Path(args.json), json.dumps(
-        {"episodes": args.episodes, "humans": args.humans, "seed": args.seed, "results": rows},
-        indent=2) + "\n")
+        print(
+            f"| {name} | {r.success:.3f} | {r.collision:.3f} | {r.timeout:.3f} | {r.reward:.3f} |",
+            flush=True,
+        )
+    write_text_atomic(
+        Path(args.json),
+        json.dumps(
+            {"episodes": args.episodes, "humans": args.humans, "seed": args.seed, "results": rows},
+            indent=2,
+        )
+        + "\n",
+    )
     print(f"wrote {args.json}")
 
 

@@ -13,9 +13,21 @@ import pytest
 def test_bench_prints_and_writes_json(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(
-        [sys.executable, "-m", "elevnav", "bench", "--repeats", "1", "--min-time", "0.02",
-         "--json", str(out)],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "bench",
+            "--repeats",
+            "1",
+            "--min-time",
+            "0.02",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
     assert "lookahead decisions/s" in proc.stdout
@@ -27,24 +39,29 @@ def test_bench_prints_and_writes_json(tmp_path):
 
 
 def test_bad_command_exits_nonzero():
-    proc = subprocess.run([sys.executable, "-m", "elevnav", "fly"], capture_output=True,
-                          text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "elevnav", "fly"], capture_output=True, text=True, timeout=60
+    )
     assert proc.returncode != 0 and "invalid choice" in proc.stderr
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "elevnav", *args], capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "elevnav", *args], capture_output=True, text=True, timeout=300
+    )
 
 
-@pytest.mark.parametrize("args, message", [
-    (["evaluate", "orca", "--num-envs", "0"], "--num-envs must be >= 1"),
-    (["evaluate", "orca", "--episodes", "0"], "--episodes must be >= 1"),
-    (["demo", "--episodes", "0"], "--episodes must be >= 1"),
-    (["train", "--resume", "nowhere", "--set", "seed=1"], "drop CONFIG and --set"),
-    (["sweep", "sarl", "--seeds", "0,x"], "--seeds must be integers"),
-    (["sweep", "sarl", "--seeds", "0", "--set", "seed=1,2"], "give seeds with --seeds"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["evaluate", "orca", "--num-envs", "0"], "--num-envs must be >= 1"),
+        (["evaluate", "orca", "--episodes", "0"], "--episodes must be >= 1"),
+        (["demo", "--episodes", "0"], "--episodes must be >= 1"),
+        (["train", "--resume", "nowhere", "--set", "seed=1"], "drop CONFIG and --set"),
+        (["sweep", "sarl", "--seeds", "0,x"], "--seeds must be integers"),
+        (["sweep", "sarl", "--seeds", "0", "--set", "seed=1,2"], "give seeds with --seeds"),
+    ],
+)
 def test_bad_input_is_a_named_error(args, message):
     proc = _cli(*args)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]

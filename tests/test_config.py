@@ -63,8 +63,11 @@ def test_scenario_files(tmp_path):
     scs = load_scenarios(path, cfg, "paper")
     assert len(scs) == 2 and scs[1].robot.tolist() == [1.0, -2.0]
     again = parse_scenario(scs[1].to_json(), cfg, "paper")
-    assert again.to_json() == scs[1].to_json() == {"preset": "paper", "humans": [],
-                                                   "robot": [1.0, -2.0]}
+    assert (
+        again.to_json()
+        == scs[1].to_json()
+        == {"preset": "paper", "humans": [], "robot": [1.0, -2.0]}
+    )
     path.write_text("{not json")
     with pytest.raises(ValueError, match="not valid JSON"):
         load_scenarios(path, cfg)

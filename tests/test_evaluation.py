@@ -34,8 +34,9 @@ def test_empty_cabin_scenario_row():
     sc = [Scenario(np.zeros((0, 2)), np.array([0.0, -3.0]))]
     (r,) = evaluate(make_policy("orca"), cfg, [], 1, 0, scenarios=sc, progress=False)
     assert r.success == 1.0 and r.time == pytest.approx(4.0) and r.beeps == 0
-    assert r.reward == pytest.approx(sum(-0.01 * cfg.discount**t for t in range(15))
-                                     + 10.75 * cfg.discount**15)
+    assert r.reward == pytest.approx(
+        sum(-0.01 * cfg.discount**t for t in range(15)) + 10.75 * cfg.discount**15
+    )
 
 
 def test_outputs():
@@ -44,8 +45,7 @@ def test_outputs():
     doc = json.loads(results_json("orca", 0, res))
     assert doc["policy"] == "orca" and doc["seed"] == 0
     row = doc["results"][0]
-    for key in ("humans", "episodes", "success", "collision", "timeout", "time", "reward",
-                "beeps"):
+    for key in ("humans", "episodes", "success", "collision", "timeout", "time", "reward", "beeps"):
         assert key in row
     assert results_csv("orca", 0, res).splitlines()[0].startswith("policy,seed,humans")
     md = tables_markdown({"orca": res})
@@ -55,12 +55,32 @@ def test_outputs():
 def test_cli(tmp_path):
     out = tmp_path / "r.json"
     proc = subprocess.run(
-        [sys.executable, "-m", "elevnav", "evaluate", "orca", "--humans", "5", "--episodes",
-         "3", "--json", str(out), "--csv", str(tmp_path / "r.csv"), "--quiet"],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "evaluate",
+            "orca",
+            "--humans",
+            "5",
+            "--episodes",
+            "3",
+            "--json",
+            str(out),
+            "--csv",
+            str(tmp_path / "r.csv"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(out.read_text())["results"][0]["episodes"] == 3
-    bad = subprocess.run([sys.executable, "-m", "elevnav", "evaluate", "nope.zip"],
-                         capture_output=True, text=True, timeout=300)
+    bad = subprocess.run(
+        [sys.executable, "-m", "elevnav", "evaluate", "nope.zip"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert bad.returncode == 2 and "does not exist" in bad.stderr

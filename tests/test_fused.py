@@ -17,8 +17,12 @@ def _memory(rows: int = 300) -> ReplayMemory:
     mask[0] = 0.0  # a scene without humans
     mask[1] = 1.0
     memory = ReplayMemory(rows, 8)
-    memory.push(rng.normal(size=(rows, 7)), rng.normal(size=(rows, 8, 7)) * mask[..., None],
-                mask, rng.normal(size=rows))
+    memory.push(
+        rng.normal(size=(rows, 7)),
+        rng.normal(size=(rows, 8, 7)) * mask[..., None],
+        mask,
+        rng.normal(size=rows),
+    )
     return memory
 
 
@@ -57,8 +61,9 @@ def test_a_batch_split_over_threads_has_the_same_gradient(name):
     whole = FusedSGD(a, lr=0.0, momentum=0.9, bf16=False)
     split = FusedSGD(b, lr=0.0, momentum=0.9, bf16=False, threads=2)
     loss = whole.fit(memory.robot, memory.humans, memory.mask, memory.target, idx, 0.0)
-    assert split.fit(memory.robot, memory.humans, memory.mask, memory.target, idx, 0.0)[0] == \
-        pytest.approx(loss[0], rel=1e-6)
+    assert split.fit(memory.robot, memory.humans, memory.mask, memory.target, idx, 0.0)[
+        0
+    ] == pytest.approx(loss[0], rel=1e-6)
     torch.testing.assert_close(split.grad, whole.grad, rtol=1e-5, atol=1e-7)
 
 
@@ -134,9 +139,15 @@ def test_vectorised_exp_matches_numpy():
     np.testing.assert_allclose(y, np.exp(x.astype(np.float64)), rtol=4e-7, atol=0)
 
 
-@pytest.mark.parametrize("net", [lambda: SARL(mlp1=(150, 120, 100)), lambda: SARL(mlp3=(150, 100)),
-                                 lambda: NavFormer(embed=(150, 100, 64))],
-                         ids=["sarl-mlp1", "sarl-mlp3", "navformer-embed"])
+@pytest.mark.parametrize(
+    "net",
+    [
+        lambda: SARL(mlp1=(150, 120, 100)),
+        lambda: SARL(mlp3=(150, 100)),
+        lambda: NavFormer(embed=(150, 100, 64)),
+    ],
+    ids=["sarl-mlp1", "sarl-mlp3", "navformer-embed"],
+)
 def test_other_sizes_fall_back_to_the_module(net):
     from elevnav.policies import ValuePolicy
 

@@ -10,8 +10,9 @@ from elevnav.world.dynamics import World
 from elevnav.world.scenarios import random_scenario
 
 
-@pytest.mark.parametrize("overrides", [{}, {"placement": "door", "robot_visible": True},
-                                       {"response": "radial"}])
+@pytest.mark.parametrize(
+    "overrides", [{}, {"placement": "door", "robot_visible": True}, {"response": "radial"}]
+)
 def test_random_steps_keep_the_crowd_sane(overrides):
     cfg = preset("paper", **overrides)
     world = World(cfg)

@@ -38,10 +38,12 @@ def test_padding_and_absent_humans_do_not_matter(net):
     garbage[:, 4:] = 1e3
     torch.testing.assert_close(net(robot, garbage, mask)[0], value)
     more = torch.cat([humans, torch.randn(4, 3, 7)], 1)
-    torch.testing.assert_close(net(robot, more, torch.cat([mask, torch.zeros(4, 3)], 1))[0],
-                               value, rtol=1e-5, atol=1e-5)
-    torch.testing.assert_close(net(robot, humans[:, :4], mask[:, :4])[0], value,
-                               rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(
+        net(robot, more, torch.cat([mask, torch.zeros(4, 3)], 1))[0], value, rtol=1e-5, atol=1e-5
+    )
+    torch.testing.assert_close(
+        net(robot, humans[:, :4], mask[:, :4])[0], value, rtol=1e-5, atol=1e-5
+    )
 
 
 def test_permutation_invariance(net):

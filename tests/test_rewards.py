@@ -47,8 +47,9 @@ def test_collision_with_a_human(make_state):
 
 def test_collision_is_checked_during_the_step(make_state):
     # The robot passes the human sideways: the closest approach lies inside the step.
-    world, state = make_state(humans=[[0.0, 3.0]], robot=[-2.0, 0.95], time_step=4.0,
-                              time_limit=36.0)
+    world, state = make_state(
+        humans=[[0.0, 3.0]], robot=[-2.0, 0.95], time_step=4.0, time_limit=36.0
+    )
     state, out = world.step(state, np.array([0]))  # heading 0: +x, 4 units in one step
     assert out.d_t[0] == pytest.approx(3.0 - 0.95 - 2.0, abs=1e-12)
     assert EVENTS[out.event[0]] == "running"
@@ -104,7 +105,7 @@ def test_total_reward_of_a_success_is_the_discounted_return(make_state):
     assert rewards == [-0.01] * 15 + [10 + (9 - t) * 0.15]
     ep = Episode(index=0, scenario=Scenario(np.zeros((0, 2)), np.zeros(2)), rewards=rewards)
     d = world.cfg.discount
-    assert d == 0.9 ** 0.25
+    assert d == 0.9**0.25
     assert ep.discounted_return(d) == pytest.approx(
-        -0.01 * sum(d**k for k in range(15)) + 0.9 ** (t - 0.25) * (10 + (9 - t) * 0.15),
-        abs=1e-12)
+        -0.01 * sum(d**k for k in range(15)) + 0.9 ** (t - 0.25) * (10 + (9 - t) * 0.15), abs=1e-12
+    )

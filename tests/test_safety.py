@@ -60,9 +60,12 @@ def test_the_last_step_crash_is_gone_under_the_shield(make_state):
         policy = ValuePolicy(_Constant(5.0), 17, world.cfg.discount, shield=shield)
         decision = policy.act(world, state)
         _, out = world.step_velocity(state, decision.velocity, decision.beep)
-        got = ("last_step" if out.event[0] == COLLISION and
-               world.collision_cause(state, 0, decision.velocity[0]) == "last_step"
-               else ("timeout" if out.event[0] == 3 else "other"))
+        got = (
+            "last_step"
+            if out.event[0] == COLLISION
+            and world.collision_cause(state, 0, decision.velocity[0]) == "last_step"
+            else ("timeout" if out.event[0] == 3 else "other")
+        )
         assert got == want
 
 
@@ -85,15 +88,23 @@ def test_causes_partition_the_collisions():
 
     cfg = preset("paper")
     world = World(cfg)
-    eps = run_episodes(world, ValuePolicy(_TowardGoal(), 17, cfg.discount, shield=False),
-                       range(12), 0, "test", (8, 8), 8, 12)
+    eps = run_episodes(
+        world,
+        ValuePolicy(_TowardGoal(), 17, cfg.discount, shield=False),
+        range(12),
+        0,
+        "test",
+        (8, 8),
+        8,
+        12,
+    )
     r = summarize(8, eps, cfg)
     assert r.collision > 0
-    assert sum(getattr(r, f"collision_{c}") for c in COLLISION_CAUSES) == pytest.approx(
-        r.collision)
+    assert sum(getattr(r, f"collision_{c}") for c in COLLISION_CAUSES) == pytest.approx(r.collision)
     assert all(e.cause in COLLISION_CAUSES for e in eps if e.event == "collision")
-    shielded = run_episodes(world, ValuePolicy(_TowardGoal(), 17, cfg.discount),
-                            range(12), 0, "test", (8, 8), 8, 12)
+    shielded = run_episodes(
+        world, ValuePolicy(_TowardGoal(), 17, cfg.discount), range(12), 0, "test", (8, 8), 8, 12
+    )
     assert summarize(8, shielded, cfg).collision < r.collision
 
 

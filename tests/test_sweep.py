@@ -25,9 +25,11 @@ from elevnav.models import load_model  # noqa: E402
 from elevnav.train.sweep import mean_ci95, parse_grid, run_sweep  # noqa: E402
 from elevnav.world.config import preset  # noqa: E402
 
-SETS = [*(kv for kv in TINY if not kv.startswith(("rl_episodes", "threads",
-                                                   "sgd_steps_per_episode"))),
-        "rl_episodes=32", "sgd_steps_per_episode=3,5"]
+SETS = [
+    *(kv for kv in TINY if not kv.startswith(("rl_episodes", "threads", "sgd_steps_per_episode"))),
+    "rl_episodes=32",
+    "sgd_steps_per_episode=3,5",
+]
 SEEDS = [0, 1]
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,12 +37,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_grid_parsing():
     fixed, settings = parse_grid(["a=1", "b=2,3", "world.robot_start=[0,-3],[1,-3]"])
     assert fixed == ["a=1"]
-    assert settings == [{"b": 2, "world.robot_start": [0, -3]},
-                        {"b": 2, "world.robot_start": [1, -3]},
-                        {"b": 3, "world.robot_start": [0, -3]},
-                        {"b": 3, "world.robot_start": [1, -3]}]
+    assert settings == [
+        {"b": 2, "world.robot_start": [0, -3]},
+        {"b": 2, "world.robot_start": [1, -3]},
+        {"b": 3, "world.robot_start": [0, -3]},
+        {"b": 3, "world.robot_start": [1, -3]},
+    ]
     mean, (lo, hi) = mean_ci95([0.5, 0.7, 0.6])
-    assert mean == pytest.approx(0.6) and hi - mean == pytest.approx(4.303 * 0.1 / 3 ** 0.5)
+    assert mean == pytest.approx(0.6) and hi - mean == pytest.approx(4.303 * 0.1 / 3**0.5)
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +57,11 @@ def local_sweep(tmp_path_factory):
 def test_sweep_in_process_aggregates_its_trials_and_reruns_nothing(local_sweep):
     out, doc = local_sweep
     assert len(doc["trials"]) == 4 and all(t["status"] == "done" for t in doc["trials"])
-    assert doc == {**json.loads((out / "sweep.json").read_text()),
-                   "ray_start_s": doc["ray_start_s"], "wall_s": doc["wall_s"]}
+    assert doc == {
+        **json.loads((out / "sweep.json").read_text()),
+        "ray_start_s": doc["ray_start_s"],
+        "wall_s": doc["wall_s"],
+    }
     assert (out / "sweep.md").is_file() and (out / "sweep.png").stat().st_size > 0
     for group in doc["groups"]:
         runs = [Path(t["run"]) for t in doc["trials"] if t["overrides"] == group["overrides"]]
@@ -65,13 +72,13 @@ def test_sweep_in_process_aggregates_its_trials_and_reruns_nothing(local_sweep):
         config = json.loads((runs[0] / "config.json").read_text())
         assert config["sgd_steps_per_episode"] == group["overrides"]["sgd_steps_per_episode"]
         assert config["threads"] == 1
-    stamps = {t["run"]: os.stat(Path(t["run"]) / "summary.json").st_mtime_ns
-              for t in doc["trials"]}
+    stamps = {t["run"]: os.stat(Path(t["run"]) / "summary.json").st_mtime_ns for t in doc["trials"]}
     again = run_sweep("sarl", SEEDS, SETS, out, quiet=True)
     assert again["ray_start_s"] == 0.0  # nothing to run: Ray is not even started
     assert again["groups"] == doc["groups"]
-    assert stamps == {t["run"]: os.stat(Path(t["run"]) / "summary.json").st_mtime_ns
-                      for t in again["trials"]}
+    assert stamps == {
+        t["run"]: os.stat(Path(t["run"]) / "summary.json").st_mtime_ns for t in again["trials"]
+    }
 
 
 def _free_port() -> int:
@@ -87,15 +94,29 @@ def cluster(tmp_path):
     port = _free_port()
     ray_bin = Path(sys.executable).with_name("ray")
     head = subprocess.Popen(
-        [str(ray_bin), "start", "--head", f"--port={port}", "--num-cpus=2",
-         "--include-dashboard=false", "--block"],
-        stdout=open(tmp_path / "ray-head.log", "w"), stderr=subprocess.STDOUT)
+        [
+            str(ray_bin),
+            "start",
+            "--head",
+            f"--port={port}",
+            "--num-cpus=2",
+            "--include-dashboard=false",
+            "--block",
+        ],
+        stdout=open(tmp_path / "ray-head.log", "w"),
+        stderr=subprocess.STDOUT,
+    )
     address = f"127.0.0.1:{port}"
     deadline = time.time() + 120
-    while subprocess.run([str(ray_bin), "status", f"--address={address}"],
-                         capture_output=True).returncode != 0:
-        assert head.poll() is None and time.time() < deadline, \
-            (tmp_path / "ray-head.log").read_text()[-2000:]
+    while (
+        subprocess.run(
+            [str(ray_bin), "status", f"--address={address}"], capture_output=True
+        ).returncode
+        != 0
+    ):
+        assert head.poll() is None and time.time() < deadline, (
+            tmp_path / "ray-head.log"
+        ).read_text()[-2000:]
         time.sleep(1)
     yield address
     head.send_signal(signal.SIGTERM)
@@ -106,9 +127,24 @@ def cluster(tmp_path):
 def test_sweep_on_a_cluster_survives_a_killed_worker(local_sweep, cluster, tmp_path):
     out = tmp_path / "sweep-cluster"
     sweep = subprocess.Popen(
-        [sys.executable, "-m", "elevnav", "sweep", "sarl", "--seeds", "0,1",
-         *(a for kv in SETS for a in ("--set", kv)), "--out", str(out), "--address", cluster],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "sweep",
+            "sarl",
+            "--seeds",
+            "0,1",
+            *(a for kv in SETS for a in ("--set", kv)),
+            "--out",
+            str(out),
+            "--address",
+            cluster,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     victim = out / "trials" / "sarl__seed0__sgd_steps_per_episode=3"
     deadline = time.time() + 600
     while not (victim / "checkpoint.pt").is_file():

@@ -21,15 +21,29 @@ from elevnav.train.config import CONFIGS, VARIANTS
 from elevnav.train.trainer import _rl_targets, _stack
 from elevnav.world.scenarios import Scenario
 
-TINY = ["il_episodes=12", "il_epochs=2", "rl_episodes=16", "sgd_steps_per_episode=3",
-        "validate_every=8", "val_episodes=4", "checkpoint_every=8", "target_update=4",
-        "num_envs=4", "batch_size=16", "threads=1", "capacity=2000"]
+TINY = [
+    "il_episodes=12",
+    "il_epochs=2",
+    "rl_episodes=16",
+    "sgd_steps_per_episode=3",
+    "validate_every=8",
+    "val_episodes=4",
+    "checkpoint_every=8",
+    "target_update=4",
+    "num_envs=4",
+    "batch_size=16",
+    "threads=1",
+    "capacity=2000",
+]
 
 
 def test_imitation_targets_are_discounted_returns():
-    ep = Episode(index=0, scenario=Scenario(np.zeros((0, 2)), np.zeros(2)),
-                 rewards=[-0.01, 0.0, -0.01, 10.75])
-    g = 0.9 ** 0.25
+    ep = Episode(
+        index=0,
+        scenario=Scenario(np.zeros((0, 2)), np.zeros(2)),
+        rewards=[-0.01, 0.0, -0.01, 10.75],
+    )
+    g = 0.9**0.25
     expected = [
         -0.01 + g * 0.0 + g**2 * -0.01 + g**3 * 10.75,
         0.0 + g * -0.01 + g**2 * 10.75,
@@ -45,9 +59,15 @@ def test_rl_targets_bootstrap_and_a_timeout_is_not_terminal():
         def forward(self, robot, humans, mask):
             return torch.full((len(robot), 1), 2.0), mask
 
-    ep = Episode(index=0, scenario=Scenario(np.zeros((0, 2)), np.zeros(2)), event="success",
-                 rewards=[-0.01, 0.0, 10.0], robot=[np.zeros(7, np.float32)] * 3,
-                 humans=[np.zeros((1, 7), np.float32)] * 3, mask=[np.ones(1, np.float32)] * 3)
+    ep = Episode(
+        index=0,
+        scenario=Scenario(np.zeros((0, 2)), np.zeros(2)),
+        event="success",
+        rewards=[-0.01, 0.0, 10.0],
+        robot=[np.zeros(7, np.float32)] * 3,
+        humans=[np.zeros((1, 7), np.float32)] * 3,
+        mask=[np.ones(1, np.float32)] * 3,
+    )
     np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9), [-0.01 + 1.8, 1.8, 10.0])
     ep.event = "timeout"  # truncated: the last step has no next state to bootstrap from
     np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9), [-0.01 + 1.8, 1.8])
@@ -95,8 +115,12 @@ def test_malicious_model_file_is_refused(tmp_path):
 
     path = tmp_path / "evil.zip"
     with zipfile.ZipFile(path, "w") as zf:
-        zf.writestr("meta.json", json.dumps({"format": "elevnav-model", "version": 1,
-                                             "network": "sarl", "n_actions": 17}))
+        zf.writestr(
+            "meta.json",
+            json.dumps(
+                {"format": "elevnav-model", "version": 1, "network": "sarl", "n_actions": 17}
+            ),
+        )
         zf.writestr("weights.pt", pickle.dumps(Evil()))
     with pytest.raises(ModelFileError, match="refused"):
         load_model(path)
@@ -118,9 +142,20 @@ def test_malicious_model_file_is_refused(tmp_path):
 def test_train_each_config_end_to_end(tmp_path, variant):
     args = [a for kv in TINY for a in ("--set", kv)]
     proc = subprocess.run(
-        [sys.executable, "-m", "elevnav", "train", variant, "--runs", str(tmp_path), "--quiet",
-         *args],
-        capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "train",
+            variant,
+            "--runs",
+            str(tmp_path),
+            "--quiet",
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     (run,) = list(tmp_path.iterdir())
@@ -136,9 +171,20 @@ def test_train_each_config_end_to_end(tmp_path, variant):
 @pytest.mark.slow
 def test_demo_draws_a_beep_case(tmp_path):
     proc = subprocess.run(  # the shipped model: among 12 cases with 8 humans one needs a beep
-        [sys.executable, "-m", "elevnav", "demo", "--episodes", "12", "--out",
-         str(tmp_path / "demo"), "--quiet"],
-        capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "demo",
+            "--episodes",
+            "12",
+            "--out",
+            str(tmp_path / "demo"),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Table I" in proc.stdout and "| orca |" in proc.stdout
@@ -156,8 +202,11 @@ def test_damaged_checkpoints_and_models_are_refused(tmp_path):
     good = ckpt.read_bytes()
     flipped = bytearray(good)
     flipped[len(good) // 2] ^= 0x10
-    for damaged, why in ((b"", "not an elevnav file"), (good[: len(good) // 2], "damaged"),
-                         (bytes(flipped), "damaged")):
+    for damaged, why in (
+        (b"", "not an elevnav file"),
+        (good[: len(good) // 2], "damaged"),
+        (bytes(flipped), "damaged"),
+    ):
         ckpt.write_bytes(damaged)
         with pytest.raises(DamagedFileError, match=why):
             train(cfg, resume=run, progress=False)
@@ -174,11 +223,14 @@ def test_a_run_folder_is_locked_while_training(tmp_path):
 
     cfg = load_train_config("sarl", TINY)
     run = train(cfg, runs_root=tmp_path, progress=False, stop_at=8)
-    code = ("import sys, time; from pathlib import Path; from elevnav.io import lock_folder\n"
-            "with lock_folder(Path(sys.argv[1])):\n    print('held', flush=True); "
-            "time.sleep(60)\n")
-    holder = subprocess.Popen([sys.executable, "-c", code, str(run)], stdout=subprocess.PIPE,
-                              text=True)
+    code = (
+        "import sys, time; from pathlib import Path; from elevnav.io import lock_folder\n"
+        "with lock_folder(Path(sys.argv[1])):\n    print('held', flush=True); "
+        "time.sleep(60)\n"
+    )
+    holder = subprocess.Popen(
+        [sys.executable, "-c", code, str(run)], stdout=subprocess.PIPE, text=True
+    )
     try:
         assert holder.stdout.readline().strip() == "held"
         with pytest.raises(FolderLockedError, match=f"process {holder.pid}"):

@@ -37,8 +37,24 @@ def test_trajectory_png_and_gif(tmp_path):
 
 def test_render_cli(tmp_path):
     out = tmp_path / "fig"
-    proc = subprocess.run([sys.executable, "-m", "elevnav", "render", "orca", "--seed", "1",
-                           "--humans", "5", "--out", str(out), "--no-animation"],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "render",
+            "orca",
+            "--seed",
+            "1",
+            "--humans",
+            "5",
+            "--out",
+            str(out),
+            "--no-animation",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "fig.png").is_file()

@@ -16,15 +16,22 @@ def _bench(args: argparse.Namespace) -> int:
     if args.train:
         from elevnav.bench.train import format_train_bench, run_train_bench
 
-        report = run_train_bench(seed=args.seed, sgd_steps=max(20, 100 * args.repeats),
-                                 episodes=max(16, int(64 * args.min_time / 0.3)),
-                                 threads=args.threads)
+        report = run_train_bench(
+            seed=args.seed,
+            sgd_steps=max(20, 100 * args.repeats),
+            episodes=max(16, int(64 * args.min_time / 0.3)),
+            threads=args.threads,
+        )
         print(format_train_bench(report))
     else:
         from elevnav.bench.world import format_bench, run_bench
 
-        report = run_bench(repeats=args.repeats, min_time=args.min_time,
-                           reference=not args.no_reference, seed=args.seed)
+        report = run_bench(
+            repeats=args.repeats,
+            min_time=args.min_time,
+            reference=not args.no_reference,
+            seed=args.seed,
+        )
         print(format_bench(report))
     if args.json:
         from elevnav.io import write_text_atomic
@@ -40,8 +47,10 @@ def _train(args: argparse.Namespace) -> int:
 
     if args.resume:
         if args.set or args.config:
-            raise ValueError("--resume continues a run with its own config.json: drop CONFIG "
-                             "and --set (start a new run to change the config)")
+            raise ValueError(
+                "--resume continues a run with its own config.json: drop CONFIG "
+                "and --set (start a new run to change the config)"
+            )
         run = Path(args.resume)
         try:
             data = json.loads((run / "config.json").read_text())
@@ -64,16 +73,20 @@ def _sweep(args: argparse.Namespace) -> int:
     try:
         seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     except ValueError:
-        raise ValueError(f"--seeds must be integers separated by commas, got {args.seeds!r}") \
-            from None
+        raise ValueError(
+            f"--seeds must be integers separated by commas, got {args.seeds!r}"
+        ) from None
     out = args.out or f"sweeps/{Path(args.config).stem}"
-    doc = run_sweep(args.config, seeds, args.set, out, args.address, args.cpus_per_trial,
-                    quiet=args.quiet)
+    doc = run_sweep(
+        args.config, seeds, args.set, out, args.address, args.cpus_per_trial, quiet=args.quiet
+    )
     from elevnav.train.sweep import sweep_markdown
 
     print(sweep_markdown(doc))
-    print(f"wrote {out}/sweep.json, sweep.md and sweep.png (Ray started in "
-          f"{doc['ray_start_s']:.1f} s; the sweep took {doc['wall_s']:.0f} s)")
+    print(
+        f"wrote {out}/sweep.json, sweep.md and sweep.png (Ray started in "
+        f"{doc['ray_start_s']:.1f} s; the sweep took {doc['wall_s']:.0f} s)"
+    )
     return 1 if any(t["status"] != "done" for t in doc["trials"]) else 0
 
 
@@ -90,9 +103,19 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.num_envs < 1:
         raise ValueError(f"--num-envs must be >= 1, got {args.num_envs}")
     distributed = args.workers is not None or args.address is not None
-    results = evaluate(args.policy if distributed else policy, cfg, args.humans, args.episodes,
-                       args.seed, args.num_envs, scenarios, progress=not args.quiet,
-                       workers=args.workers, address=args.address, shield=not args.no_shield)
+    results = evaluate(
+        args.policy if distributed else policy,
+        cfg,
+        args.humans,
+        args.episodes,
+        args.seed,
+        args.num_envs,
+        scenarios,
+        progress=not args.quiet,
+        workers=args.workers,
+        address=args.address,
+        shield=not args.no_shield,
+    )
     print(tables_markdown({name: results}))
     for path in write_outputs(name, args.seed, results, args.json, args.csv):
         print(f"wrote {path}")
@@ -119,8 +142,18 @@ def _render(args: argparse.Namespace) -> int:
             raise ValueError(f"{args.scenario} has no scenario number {args.index}")
     runs = {}
     for policy, _, name in loaded:
-        (ep,) = run_episodes(world, policy, [args.seed], 0, "test", (args.humans, args.humans),
-                             max(args.humans, 1), 1, record=True, scenarios=scenarios)
+        (ep,) = run_episodes(
+            world,
+            policy,
+            [args.seed],
+            0,
+            "test",
+            (args.humans, args.humans),
+            max(args.humans, 1),
+            1,
+            record=True,
+            scenarios=scenarios,
+        )
         runs[name if name not in runs else f"{name} (2)"] = ep
     out = Path(args.out)
     print(f"wrote {draw_cases(out.with_suffix('.png'), cfg, runs)}")
@@ -132,8 +165,15 @@ def _render(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace) -> int:
     from elevnav.demo import run_demo
 
-    run_demo(args.model, args.against, args.episodes, args.humans, args.seed, args.out,
-             progress=not args.quiet)
+    run_demo(
+        args.model,
+        args.against,
+        args.episodes,
+        args.humans,
+        args.seed,
+        args.out,
+        progress=not args.quiet,
+    )
     return 0
 
 
@@ -146,57 +186,97 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=int, default=3, help="timed runs per figure (best kept)")
     bench.add_argument("--min-time", type=float, default=0.3, help="seconds per timed run")
     bench.add_argument("--seed", type=int, default=0, help="seed of the benchmark scenes")
-    bench.add_argument("--no-reference", action="store_true",
-                       help="skip the pyrvo reference loops (pyrvo not installed)")
-    bench.add_argument("--train", action="store_true",
-                       help="measure training instead: RL episodes/s, SGD steps/s and GFLOP/s, "
-                            "decision latency, projected schedule")
-    bench.add_argument("--threads", type=int, default=2,
-                       help="PyTorch/MKL threads of the --train figures (a training run's "
-                            "`threads`)")
+    bench.add_argument(
+        "--no-reference",
+        action="store_true",
+        help="skip the pyrvo reference loops (pyrvo not installed)",
+    )
+    bench.add_argument(
+        "--train",
+        action="store_true",
+        help="measure training instead: RL episodes/s, SGD steps/s and GFLOP/s, "
+        "decision latency, projected schedule",
+    )
+    bench.add_argument(
+        "--threads",
+        type=int,
+        default=2,
+        help="PyTorch/MKL threads of the --train figures (a training run's `threads`)",
+    )
     bench.set_defaults(run=_bench)
     tr = sub.add_parser("train", help="train a value policy (imitation from ORCA, then RL)")
-    tr.add_argument("config", nargs="?",
-                    help="a .toml config or a shipped one: sarl, sarl-beep, navformer, "
-                         "navformer-beep (the paper's runs), cadrl")
-    tr.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a config field (world.FIELD for the world); repeatable")
+    tr.add_argument(
+        "config",
+        nargs="?",
+        help="a .toml config or a shipped one: sarl, sarl-beep, navformer, "
+        "navformer-beep (the paper's runs), cadrl",
+    )
+    tr.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field (world.FIELD for the world); repeatable",
+    )
     tr.add_argument("--runs", default="runs", help="folder that receives the run folder")
     tr.add_argument("--resume", metavar="RUN", help="continue an interrupted run folder")
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(run=_train)
-    sw = sub.add_parser("sweep", help="train a grid of seeds x settings on Ray (this machine "
-                                      "or a cluster)")
+    sw = sub.add_parser(
+        "sweep", help="train a grid of seeds x settings on Ray (this machine or a cluster)"
+    )
     sw.add_argument("config", help="a .toml config or a shipped one, as for train")
     sw.add_argument("--seeds", default="0,1,2", help="training seeds, e.g. 0,1,2 (default)")
-    sw.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2",
-                    help="a setting and its values, e.g. sgd_steps_per_episode=10,100; "
-                         "repeatable (the grid is every combination)")
+    sw.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2",
+        help="a setting and its values, e.g. sgd_steps_per_episode=10,100; "
+        "repeatable (the grid is every combination)",
+    )
     sw.add_argument("--out", help="sweep folder (default sweeps/CONFIG)")
-    sw.add_argument("--address", help="join this Ray cluster (auto or host:port) instead of "
-                                      "starting Ray in this process")
-    sw.add_argument("--cpus-per-trial", type=int, default=1,
-                    help="cores per trial (and its `threads`); default 1: a trial per core")
+    sw.add_argument(
+        "--address",
+        help="join this Ray cluster (auto or host:port) instead of starting Ray in this process",
+    )
+    sw.add_argument(
+        "--cpus-per-trial",
+        type=int,
+        default=1,
+        help="cores per trial (and its `threads`); default 1: a trial per core",
+    )
     sw.add_argument("--quiet", action="store_true", help="no progress lines")
     sw.set_defaults(run=_sweep)
     ev = sub.add_parser("evaluate", help="the paper's metrics of a model file or a baseline")
     ev.add_argument("policy", help="a model file (.zip) or a baseline: orca, orca-beep")
-    ev.add_argument("--humans", type=int, nargs="+", default=[5, 6, 7, 8],
-                    help="crowd sizes (default 5 6 7 8)")
+    ev.add_argument(
+        "--humans", type=int, nargs="+", default=[5, 6, 7, 8], help="crowd sizes (default 5 6 7 8)"
+    )
     ev.add_argument("--episodes", type=int, default=1000, help="test cases per crowd size")
     ev.add_argument("--seed", type=int, default=0, help="seed of the test cases")
     ev.add_argument("--scenarios", metavar="FILE", help="evaluate on these scenarios instead")
-    ev.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a world field, e.g. placement=door; repeatable")
+    ev.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a world field, e.g. placement=door; repeatable",
+    )
     ev.add_argument("--num-envs", type=int, default=32, help="episodes run in parallel")
-    ev.add_argument("--no-shield", action="store_true",
-                    help="a model without the safety shield (the paper's policy: it may take "
-                         "an action its lookahead sees collide)")
-    ev.add_argument("--workers", type=int, metavar="N",
-                    help="spread the cases over N Ray workers on this machine (the same "
-                         "numbers, bit for bit)")
-    ev.add_argument("--address", help="spread the cases over this Ray cluster (auto or "
-                                      "host:port)")
+    ev.add_argument(
+        "--no-shield",
+        action="store_true",
+        help="a model without the safety shield (the paper's policy: it may take "
+        "an action its lookahead sees collide)",
+    )
+    ev.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="spread the cases over N Ray workers on this machine (the same numbers, bit for bit)",
+    )
+    ev.add_argument("--address", help="spread the cases over this Ray cluster (auto or host:port)")
     ev.add_argument("--json", metavar="OUT", help="write the results as JSON")
     ev.add_argument("--csv", metavar="OUT", help="write the results as CSV")
     ev.add_argument("--quiet", action="store_true", help="no progress")
@@ -207,8 +287,13 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--humans", type=int, default=8, help="crowd size of a random case")
     rd.add_argument("--scenario", metavar="FILE", help="draw this scenario file's case instead")
     rd.add_argument("--index", type=int, default=0, help="which scenario of the file")
-    rd.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a world field; repeatable")
+    rd.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a world field; repeatable",
+    )
     rd.add_argument("--out", default="episode", help="output path without suffix")
     rd.add_argument("--mp4", action="store_true", help="animate to MP4 (needs ffmpeg)")
     rd.add_argument("--no-animation", action="store_true", help="only the PNG")

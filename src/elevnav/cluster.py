@@ -26,8 +26,9 @@ def require_ray() -> ModuleType:
     try:
         import ray
     except ImportError:
-        raise ImportError(f"sweeps and distributed evaluation run on Ray, which is not "
-                          f"installed: {RAY_EXTRA}") from None
+        raise ImportError(
+            f"sweeps and distributed evaluation run on Ray, which is not installed: {RAY_EXTRA}"
+        ) from None
     return ray
 
 
@@ -41,8 +42,12 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> Iterator
         yield 0.0
         return
     t0 = time.perf_counter()
-    kwargs = dict(include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False,
-                  configure_logging=True)
+    kwargs = dict(
+        include_dashboard=False,
+        logging_level=logging.WARNING,
+        log_to_driver=False,
+        configure_logging=True,
+    )
     if address is None:
         ray.init(address="local", num_cpus=num_cpus or os.cpu_count(), **kwargs)
     else:
@@ -54,4 +59,3 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> Iterator
         yield time.perf_counter() - t0
     finally:
         ray.shutdown()
-

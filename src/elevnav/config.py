@@ -133,4 +133,3 @@ def _merge_nested(cfg: Any, data: dict[str, Any]) -> dict[str, Any]:
         else:
             out[key] = value
     return out
-

@@ -22,9 +22,15 @@ def models_dir() -> Path:
     return Path(env) if env else Path(__file__).resolve().parents[2] / "models"
 
 
-def run_demo(model: str | None = None, against: str = "orca", episodes: int = 200,
-             humans: int = 8, seed: int = 0, out: str | Path = "elevnav-demo",
-             progress: bool = True) -> dict[str, Path]:
+def run_demo(
+    model: str | None = None,
+    against: str = "orca",
+    episodes: int = 200,
+    humans: int = 8,
+    seed: int = 0,
+    out: str | Path = "elevnav-demo",
+    progress: bool = True,
+) -> dict[str, Path]:
     """Run the demo; returns the files it wrote."""
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
@@ -42,19 +48,31 @@ def run_demo(model: str | None = None, against: str = "orca", episodes: int = 20
         rows[label] = [summarize(humans, runs[label], cfg)]
     print(f"{episodes} test cases with {humans} humans (seed {seed}):\n")
     print(tables_markdown(rows))
-    case = next((k for k, (a, b) in enumerate(zip(runs[name], runs[other_name]))
-                 if a.event == "success" and a.beeps > 0 and b.event != "success"), None)
+    case = next(
+        (
+            k
+            for k, (a, b) in enumerate(zip(runs[name], runs[other_name]))
+            if a.event == "success" and a.beeps > 0 and b.event != "success"
+        ),
+        None,
+    )
     if case is None:
         print("no case among these where the beep made the difference")
         return {}
-    runs = {label: run_test_cases(policy, cfg, humans, 1, seed, 1, record=True, first=case)[0]
-            for label, policy in ((other_name, other), (name, ours))}
+    runs = {
+        label: run_test_cases(policy, cfg, humans, 1, seed, 1, record=True, first=case)[0]
+        for label, policy in ((other_name, other), (name, ours))
+    }
     out = Path(out)
-    files = {"figure": draw_cases(out / "beep-case.png", cfg, runs),
-             "animation": animate(out / "beep-case.gif", cfg, runs)}
-    print(f"a case where the beep made the difference (test case {case}): "
-          f"{other_name} {runs[other_name].event}, {name} {runs[name].event} with "
-          f"{runs[name].beeps} beeps")
+    files = {
+        "figure": draw_cases(out / "beep-case.png", cfg, runs),
+        "animation": animate(out / "beep-case.gif", cfg, runs),
+    }
+    print(
+        f"a case where the beep made the difference (test case {case}): "
+        f"{other_name} {runs[other_name].event}, {name} {runs[name].event} with "
+        f"{runs[name].beeps} beeps"
+    )
     for kind, file in files.items():
         print(f"wrote the {kind}: {file}")
     return files

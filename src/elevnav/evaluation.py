@@ -25,9 +25,17 @@ from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import COLLISION_CAUSES, World
 from elevnav.world.scenarios import Scenario
 
-__all__ = ["CrowdResult", "evaluate", "run_test_cases", "run_validation_cases",
-           "load_policy_or_baseline",
-           "tables_markdown", "results_json", "results_csv", "summarize"]
+__all__ = [
+    "CrowdResult",
+    "evaluate",
+    "run_test_cases",
+    "run_validation_cases",
+    "load_policy_or_baseline",
+    "tables_markdown",
+    "results_json",
+    "results_csv",
+    "summarize",
+]
 
 
 @dataclass
@@ -72,16 +80,17 @@ def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdRe
         reward=float(np.mean([e.discounted_return(cfg.discount) for e in episodes])),
         beeps=float(np.mean([e.beeps for e in episodes])),
         human_displacement=float(np.mean([e.human_displacement for e in episodes])),
-        closest_approach=float(np.mean([e.min_gap for e in episodes if np.isfinite(e.min_gap)]
-                                       or [np.nan])),
+        closest_approach=float(
+            np.mean([e.min_gap for e in episodes if np.isfinite(e.min_gap)] or [np.nan])
+        ),
         path_length=float(np.mean([e.path_length for e in episodes])),
-        **{f"collision_{c}": sum(e.cause == c for e in episodes) / n
-           for c in COLLISION_CAUSES},
+        **{f"collision_{c}": sum(e.cause == c for e in episodes) / n for c in COLLISION_CAUSES},
     )
 
 
-def load_policy_or_baseline(name: str, world_cfg: WorldConfig | None = None,
-                            shield: bool = True) -> tuple[Policy, WorldConfig, str]:
+def load_policy_or_baseline(
+    name: str, world_cfg: WorldConfig | None = None, shield: bool = True
+) -> tuple[Policy, WorldConfig, str]:
     """A baseline by name (on `world_cfg` or the paper preset) or a model file (on its own
     world, with or without the safety shield); returns (policy, world config, display
     name)."""
@@ -102,36 +111,75 @@ class _Job(NamedTuple):
     count: int
 
 
-def _run_job(policy: Policy, cfg: WorldConfig, job: _Job, seed: int, num_envs: int,
-             n_max: int, scenarios: list[Scenario] | None, on_episode=None) -> list[Episode]:
+def _run_job(
+    policy: Policy,
+    cfg: WorldConfig,
+    job: _Job,
+    seed: int,
+    num_envs: int,
+    n_max: int,
+    scenarios: list[Scenario] | None,
+    on_episode=None,
+) -> list[Episode]:
     if job.humans < 0:
         assert scenarios is not None
         k = range(job.first, job.first + job.count)
-        return run_episodes(World(cfg), policy, k, seed, "test", (0, 0), n_max, num_envs,
-                            scenarios=[scenarios[i] for i in k], on_episode=on_episode)
-    return run_test_cases(policy, cfg, job.humans, job.count, seed, num_envs, n_max,
-                          first=job.first, on_episode=on_episode)
+        return run_episodes(
+            World(cfg),
+            policy,
+            k,
+            seed,
+            "test",
+            (0, 0),
+            n_max,
+            num_envs,
+            scenarios=[scenarios[i] for i in k],
+            on_episode=on_episode,
+        )
+    return run_test_cases(
+        policy,
+        cfg,
+        job.humans,
+        job.count,
+        seed,
+        num_envs,
+        n_max,
+        first=job.first,
+        on_episode=on_episode,
+    )
 
 
-def _jobs(humans: list[int], episodes: int, scenarios: list[Scenario] | None,
-          size: int) -> list[_Job]:
+def _jobs(
+    humans: list[int], episodes: int, scenarios: list[Scenario] | None, size: int
+) -> list[_Job]:
     rows = [(-1, len(scenarios))] if scenarios is not None else [(n, episodes) for n in humans]
-    return [_Job(n, first, min(size, total - first))
-            for n, total in rows for first in range(0, total, size)]
+    return [
+        _Job(n, first, min(size, total - first))
+        for n, total in rows
+        for first in range(0, total, size)
+    ]
 
 
-def evaluate(policy: Policy | str, cfg: WorldConfig, humans: list[int], episodes: int,
-             seed: int, num_envs: int = 32, scenarios: list[Scenario] | None = None,
-             progress: bool = True, workers: int | None = None, address: str | None = None,
-             shield: bool = True) -> list[CrowdResult]:
+def evaluate(
+    policy: Policy | str,
+    cfg: WorldConfig,
+    humans: list[int],
+    episodes: int,
+    seed: int,
+    num_envs: int = 32,
+    scenarios: list[Scenario] | None = None,
+    progress: bool = True,
+    workers: int | None = None,
+    address: str | None = None,
+    shield: bool = True,
+) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
 
     With `workers` (Ray on this machine with that many cores) or `address` (a Ray cluster)
     the cases are split into batches run by Ray tasks; `policy` must then be a baseline's
     name or a model file's path (loaded by every task, with `shield`). The numbers are the
     same, bit for bit, as a local run: every case depends only on its seed."""
-    n_max = max([len(s.humans) for s in scenarios] + [1]) if scenarios is not None \
-        else max(humans)
+    n_max = max([len(s.humans) for s in scenarios] + [1]) if scenarios is not None else max(humans)
     total = len(scenarios) if scenarios is not None else episodes * len(humans)
     if total == 0:
         raise ValueError("nothing to evaluate: no test cases (an empty scenario list?)")
@@ -149,23 +197,47 @@ def evaluate(policy: Policy | str, cfg: WorldConfig, humans: list[int], episodes
         if isinstance(policy, str):
             policy, _, _ = load_policy_or_baseline(policy, cfg, shield)
         jobs = _jobs(humans, episodes, scenarios, max(total, 1))
-        runs = [_run_job(policy, cfg, job, seed, num_envs, n_max, scenarios,
-                         lambda _ep: tick()) for job in jobs]
+        runs = [
+            _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, lambda _ep: tick())
+            for job in jobs
+        ]
     else:
         if not isinstance(policy, str):
             raise ValueError("distributed evaluation needs the policy's name or model path")
-        runs, jobs = _run_on_ray(policy, cfg, humans, episodes, seed, num_envs, n_max,
-                                 scenarios, workers, address, shield, tick)
+        runs, jobs = _run_on_ray(
+            policy,
+            cfg,
+            humans,
+            episodes,
+            seed,
+            num_envs,
+            n_max,
+            scenarios,
+            workers,
+            address,
+            shield,
+            tick,
+        )
     by_row: dict[int, list[Episode]] = {}
     for job, eps in zip(jobs, runs):
         by_row.setdefault(job.humans, []).extend(eps)
     return [summarize(n, eps, cfg) for n, eps in by_row.items()]
 
 
-def _run_on_ray(name: str, cfg: WorldConfig, humans: list[int], episodes: int, seed: int,
-                num_envs: int, n_max: int, scenarios: list[Scenario] | None,
-                workers: int | None, address: str | None, shield: bool,
-                tick) -> tuple[list[list[Episode]], list[_Job]]:
+def _run_on_ray(
+    name: str,
+    cfg: WorldConfig,
+    humans: list[int],
+    episodes: int,
+    seed: int,
+    num_envs: int,
+    n_max: int,
+    scenarios: list[Scenario] | None,
+    workers: int | None,
+    address: str | None,
+    shield: bool,
+    tick,
+) -> tuple[list[list[Episode]], list[_Job]]:
     """The jobs of an evaluation as Ray tasks (a few per core), their episodes in order."""
     from elevnav.cluster import connect, require_ray
 
@@ -207,23 +279,55 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
     return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
 
 
-def run_test_cases(policy: Policy, cfg: WorldConfig, humans: int, episodes: int, seed: int,
-                  num_envs: int = 32, n_max: int | None = None, record: bool = False,
-                  first: int = 0, on_episode=None) -> list[Episode]:
+def run_test_cases(
+    policy: Policy,
+    cfg: WorldConfig,
+    humans: int,
+    episodes: int,
+    seed: int,
+    num_envs: int = 32,
+    n_max: int | None = None,
+    record: bool = False,
+    first: int = 0,
+    on_episode=None,
+) -> list[Episode]:
     """Test cases `first`..`first + episodes - 1` with `humans` humans, run by `policy`."""
     start = humans * 1_000_000 + first
-    return run_episodes(World(cfg), policy, range(start, start + episodes), seed, "test",
-                        (humans, humans), n_max or max(humans, 1), num_envs, record=record,
-                        on_episode=on_episode)
+    return run_episodes(
+        World(cfg),
+        policy,
+        range(start, start + episodes),
+        seed,
+        "test",
+        (humans, humans),
+        n_max or max(humans, 1),
+        num_envs,
+        record=record,
+        on_episode=on_episode,
+    )
 
 
-def run_validation_cases(policy: Policy, cfg: WorldConfig, humans: int, episodes: int,
-                         seed: int, num_envs: int = 32, n_max: int | None = None
-                         ) -> list[Episode]:
+def run_validation_cases(
+    policy: Policy,
+    cfg: WorldConfig,
+    humans: int,
+    episodes: int,
+    seed: int,
+    num_envs: int = 32,
+    n_max: int | None = None,
+) -> list[Episode]:
     """Validation cases 0..`episodes` - 1 with `humans` humans: a training run validates on
     the first `val_episodes` of them."""
-    return run_episodes(World(cfg), policy, range(episodes), seed, "validation",
-                        (humans, humans), n_max or max(humans, 1), num_envs)
+    return run_episodes(
+        World(cfg),
+        policy,
+        range(episodes),
+        seed,
+        "validation",
+        (humans, humans),
+        n_max or max(humans, 1),
+        num_envs,
+    )
 
 
 def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
@@ -235,18 +339,33 @@ def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
     t1 = [head1, "|---|" + "---:|---:|---:|" * len(sizes)]
     t2 = [head2, "|---|" + "---:|---:|" * len(sizes)]
     for name, results in rows.items():
-        t1.append(f"| {name} | " + " | ".join(
-            f"{r.success:.2f} | {r.timeout:.2f} | {r.time:.2f}" for r in results) + " |")
-        t2.append(f"| {name} | " + " | ".join(
-            f"{r.collision:.2f} | {r.reward:.4f}" for r in results) + " |")
-    return ("Table I: efficiency\n\n" + "\n".join(t1) + "\n\nTable II: safety and total reward\n\n"
-            + "\n".join(t2) + "\n")
+        t1.append(
+            f"| {name} | "
+            + " | ".join(f"{r.success:.2f} | {r.timeout:.2f} | {r.time:.2f}" for r in results)
+            + " |"
+        )
+        t2.append(
+            f"| {name} | "
+            + " | ".join(f"{r.collision:.2f} | {r.reward:.4f}" for r in results)
+            + " |"
+        )
+    return (
+        "Table I: efficiency\n\n"
+        + "\n".join(t1)
+        + "\n\nTable II: safety and total reward\n\n"
+        + "\n".join(t2)
+        + "\n"
+    )
 
 
 def results_json(name: str, seed: int, results: list[CrowdResult]) -> str:
     """The `evaluate --json` document (SPEC.md section 5)."""
-    return json.dumps({"policy": name, "seed": seed, "results": [asdict(r) for r in results]},
-                      indent=2) + "\n"
+    return (
+        json.dumps(
+            {"policy": name, "seed": seed, "results": [asdict(r) for r in results]}, indent=2
+        )
+        + "\n"
+    )
 
 
 def results_csv(name: str, seed: int, results: list[CrowdResult]) -> str:
@@ -260,8 +379,9 @@ def results_csv(name: str, seed: int, results: list[CrowdResult]) -> str:
     return buf.getvalue()
 
 
-def write_outputs(name: str, seed: int, results: list[CrowdResult], json_out: str | None,
-                  csv_out: str | None) -> list[str]:
+def write_outputs(
+    name: str, seed: int, results: list[CrowdResult], json_out: str | None, csv_out: str | None
+) -> list[str]:
     """Write the requested JSON/CSV files atomically; returns what was written."""
     written = []
     if json_out:

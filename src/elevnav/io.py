@@ -10,8 +10,15 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["write_bytes_atomic", "write_text_atomic", "seal", "unseal", "DamagedFileError",
-           "FolderLockedError", "lock_folder"]
+__all__ = [
+    "write_bytes_atomic",
+    "write_text_atomic",
+    "seal",
+    "unseal",
+    "DamagedFileError",
+    "FolderLockedError",
+    "lock_folder",
+]
 
 _SEAL = b"elevnav-sha256:"
 
@@ -58,11 +65,13 @@ def unseal(raw: bytes, name: str | Path) -> bytes:
     edited or not sealed at all."""
     head, sep, data = raw.partition(b"\n")
     if not head.startswith(_SEAL) or not sep:
-        raise DamagedFileError(f"{name} is not an elevnav file with a checksum (empty, "
-                               f"truncated or of another kind)")
-    if hashlib.sha256(data).hexdigest().encode() != head[len(_SEAL):]:
-        raise DamagedFileError(f"{name} is damaged: its content does not match its SHA-256 "
-                               f"(truncated or edited)")
+        raise DamagedFileError(
+            f"{name} is not an elevnav file with a checksum (empty, truncated or of another kind)"
+        )
+    if hashlib.sha256(data).hexdigest().encode() != head[len(_SEAL) :]:
+        raise DamagedFileError(
+            f"{name} is damaged: its content does not match its SHA-256 (truncated or edited)"
+        )
     return data
 
 
@@ -78,8 +87,9 @@ def lock_folder(folder: Path, what: str = "run") -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             other = Path(path).read_text().strip() or "?"
-            raise FolderLockedError(f"{folder} is in use by another {what} (process {other})") \
-                from None
+            raise FolderLockedError(
+                f"{folder} is in use by another {what} (process {other})"
+            ) from None
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         yield

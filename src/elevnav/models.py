@@ -34,8 +34,15 @@ class ModelFileError(ValueError):
     """A model file is missing, of the wrong kind, or unsafe to load."""
 
 
-def save_model(path: str | Path, net: torch.nn.Module, network: str, network_kwargs: dict,
-               n_actions: int, world: WorldConfig, extra: dict[str, Any] | None = None) -> None:
+def save_model(
+    path: str | Path,
+    net: torch.nn.Module,
+    network: str,
+    network_kwargs: dict,
+    n_actions: int,
+    world: WorldConfig,
+    extra: dict[str, Any] | None = None,
+) -> None:
     """Write a model file atomically; a network with a non-finite weight is refused."""
     bad = first_nonfinite(net)
     if bad is not None:
@@ -69,13 +76,13 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())
             if not {"meta.json", "weights.pt"} <= names:
-                raise ModelFileError(f"{path} is a zip but not an elevnav model file "
-                                     f"(it holds {sorted(names)[:5]})")
+                raise ModelFileError(
+                    f"{path} is a zip but not an elevnav model file (it holds {sorted(names)[:5]})"
+                )
             meta = json.loads(zf.read("meta.json"))
             raw = zf.read("weights.pt")
     except zipfile.BadZipFile as err:
-        raise ModelFileError(f"{path} is not an elevnav model file or is damaged ({err})") \
-            from None
+        raise ModelFileError(f"{path} is not an elevnav model file or is damaged ({err})") from None
     except (zlib.error, EOFError) as err:
         raise ModelFileError(f"{path} is damaged: it does not decompress ({err})") from None
     except json.JSONDecodeError as err:
@@ -102,8 +109,9 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
     if missing:
         raise ModelFileError(f"{path}: meta.json lacks {', '.join(missing)}")
     if meta["n_actions"] not in (N_MOVES, 2 * N_MOVES):
-        raise ModelFileError(f"{path}: meta.json n_actions = {meta['n_actions']!r}, not "
-                             f"{N_MOVES} or {2 * N_MOVES}")
+        raise ModelFileError(
+            f"{path}: meta.json n_actions = {meta['n_actions']!r}, not {N_MOVES} or {2 * N_MOVES}"
+        )
     kwargs = meta.get("network_kwargs", {})
     if not isinstance(kwargs, dict):
         raise ModelFileError(f"{path}: meta.json network_kwargs is not an object")
@@ -111,8 +119,9 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
         net = make_network(meta["network"], **kwargs)
         net.load_state_dict(state)
     except (RuntimeError, TypeError, ValueError) as err:
-        raise ModelFileError(f"{path}: weights do not fit a {meta['network']} network: {err}") \
-            from None
+        raise ModelFileError(
+            f"{path}: weights do not fit a {meta['network']} network: {err}"
+        ) from None
     bad = first_nonfinite(net)
     if bad is not None:
         raise ModelFileError(f"{path}: weight {bad}: refusing a non-finite model")

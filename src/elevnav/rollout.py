@@ -105,8 +105,10 @@ def run_episodes(
     while queue and len(slots) < num_envs:
         slot, fresh = start(queue.pop(0))
         slots.append(slot)
-        state = fresh if state is None else type(fresh)(
-            *(np.concatenate([a, f]) for a, f in zip(state, fresh))
+        state = (
+            fresh
+            if state is None
+            else type(fresh)(*(np.concatenate([a, f]) for a, f in zip(state, fresh)))
         )
     while any(s is not None for s in slots):
         live = [i for i, s in enumerate(slots) if s is not None]
@@ -134,8 +136,9 @@ def run_episodes(
                 if out.event[j] == COLLISION:
                     ep.cause = world.collision_cause(sub, j, decision.velocity[j])
                 m = nxt.mask[j]
-                ep.human_displacement = float(np.linalg.norm(
-                    nxt.human_pos[j][m] - ep.scenario.humans, axis=1).sum())
+                ep.human_displacement = float(
+                    np.linalg.norm(nxt.human_pos[j][m] - ep.scenario.humans, axis=1).sum()
+                )
                 if record:
                     ep.positions.append(np.concatenate([nxt.robot_pos[j][None], nxt.human_pos[j]]))
                 results[slots[i][0]] = ep

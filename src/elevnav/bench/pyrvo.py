@@ -44,8 +44,13 @@ class PyrvoScenes:
         max_speeds = np.broadcast_to(max_speeds, (n_scenes, n_agents))
         for s in range(n_scenes):
             sim = pyrvo.RVOSimulator(
-                params.time_step, params.neighbor_dist, params.max_neighbors,
-                params.time_horizon, params.time_horizon_obst, 1.0, 1.0,
+                params.time_step,
+                params.neighbor_dist,
+                params.max_neighbors,
+                params.time_horizon,
+                params.time_horizon_obst,
+                1.0,
+                1.0,
             )
             for i in range(n_agents):
                 sim.add_agent((0.0, 0.0))

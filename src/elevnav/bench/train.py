@@ -37,8 +37,12 @@ def _sgd(name: str, threads: int, steps: int, seed: int) -> dict[str, float]:
     g = torch.Generator().manual_seed(seed)
     memory = ReplayMemory(10000, 8)
     rng = np.random.default_rng(seed)
-    memory.push(rng.normal(size=(10000, 7)), rng.normal(size=(10000, 8, 7)),
-                np.ones((10000, 8), np.float32), rng.normal(size=10000))
+    memory.push(
+        rng.normal(size=(10000, 7)),
+        rng.normal(size=(10000, 8, 7)),
+        np.ones((10000, 8), np.float32),
+        rng.normal(size=10000),
+    )
     batches = torch.randint(10000, (steps, 100), generator=g)
     torch.manual_seed(seed)
     net = make_network(name).train()
@@ -78,9 +82,14 @@ def _decision_ms(net: torch.nn.Module, repeats: int = 300) -> float:
     return best * 1e3
 
 
-def run_train_bench(networks: tuple[str, ...] = ("sarl", "navformer"), episodes: int = 64,
-                    sgd_steps: int = 300, threads: int = 2, num_envs: int = 16,
-                    seed: int = 0) -> dict[str, Any]:
+def run_train_bench(
+    networks: tuple[str, ...] = ("sarl", "navformer"),
+    episodes: int = 64,
+    sgd_steps: int = 300,
+    threads: int = 2,
+    num_envs: int = 16,
+    seed: int = 0,
+) -> dict[str, Any]:
     """Measure every figure for each network; returns {"results": [...]}."""
     world = World(preset("paper"))
     results = []
@@ -97,29 +106,41 @@ def run_train_bench(networks: tuple[str, ...] = ("sarl", "navformer"), episodes:
         sgd = _sgd(name, threads, sgd_steps, seed)
         decision = _decision_ms(net)
         schedule_min = (10000 * 100 / sgd["sgd_steps_per_s[fused]"] + 10000 / ep_rate) / 60
-        results.append({
-            "network": name, "rl_episodes_per_s": ep_rate, "rl_steps_per_s": steps / (
-                episodes / ep_rate), **sgd, "decision_ms": decision,
-            "projected_rl_minutes": schedule_min,
-        })
+        results.append(
+            {
+                "network": name,
+                "rl_episodes_per_s": ep_rate,
+                "rl_steps_per_s": steps / (episodes / ep_rate),
+                **sgd,
+                "decision_ms": decision,
+                "projected_rl_minutes": schedule_min,
+            }
+        )
     return {"threads": threads, "num_envs": num_envs, "seed": seed, "results": results}
 
 
 def format_train_bench(report: dict[str, Any]) -> str:
     """The training bench as a text table."""
-    lines = [f"threads {report['threads']}, {report['num_envs']} parallel episodes, 34 "
-             f"actions, 5-8 humans (SGD: all 8), batch 100, seed {report['seed']}",
-             f"{'network':10s} {'RL eps/s':>9s} {'RL steps/s':>10s} {'decision ms':>11s} "
-             f"{'RL schedule min':>15s}"]
+    lines = [
+        f"threads {report['threads']}, {report['num_envs']} parallel episodes, 34 "
+        f"actions, 5-8 humans (SGD: all 8), batch 100, seed {report['seed']}",
+        f"{'network':10s} {'RL eps/s':>9s} {'RL steps/s':>10s} {'decision ms':>11s} "
+        f"{'RL schedule min':>15s}",
+    ]
     for r in report["results"]:
-        lines.append(f"{r['network']:10s} {r['rl_episodes_per_s']:9.1f} "
-                     f"{r['rl_steps_per_s']:10.0f} {r['decision_ms']:11.3f} "
-                     f"{r['projected_rl_minutes']:15.1f}")
-    lines.append(f"{'SGD step':20s} {'GFLOP/step':>10s} {'steps/s':>8s} {'ms/step':>8s} "
-                 f"{'GFLOP/s':>8s}")
+        lines.append(
+            f"{r['network']:10s} {r['rl_episodes_per_s']:9.1f} "
+            f"{r['rl_steps_per_s']:10.0f} {r['decision_ms']:11.3f} "
+            f"{r['projected_rl_minutes']:15.1f}"
+        )
+    lines.append(
+        f"{'SGD step':20s} {'GFLOP/step':>10s} {'steps/s':>8s} {'ms/step':>8s} {'GFLOP/s':>8s}"
+    )
     for r in report["results"]:
         for kind in SGD_KINDS:
             rate = r[f"sgd_steps_per_s[{kind}]"]
-            lines.append(f"{r['network'] + ' ' + kind:20s} {r['sgd_gflop_per_step']:10.3f} "
-                         f"{rate:8.0f} {1e3 / rate:8.2f} {r[f'sgd_gflops[{kind}]']:8.1f}")
+            lines.append(
+                f"{r['network'] + ' ' + kind:20s} {r['sgd_gflop_per_step']:10.3f} "
+                f"{rate:8.0f} {1e3 / rate:8.2f} {r[f'sgd_gflops[{kind}]']:8.1f}"
+            )
     return "\n".join(lines)

@@ -100,8 +100,9 @@ class _ReferenceStep:
         return nhp, nv, rewards
 
 
-def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
-              seed: int = 0) -> dict[str, Any]:
+def run_bench(
+    repeats: int = 3, min_time: float = 0.3, reference: bool = True, seed: int = 0
+) -> dict[str, Any]:
     """Run every benchmark; returns {"machine": ..., "results": [{name, ours, reference,
     ratio, unit}]} (reference and ratio None when `reference` is False)."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -111,8 +112,15 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
     results: list[dict[str, Any]] = []
 
     def record(name: str, unit: str, ours: float, ref: float | None) -> None:
-        results.append({"name": name, "unit": unit, "ours": ours, "reference": ref,
-                        "ratio": None if ref is None else ours / ref})
+        results.append(
+            {
+                "name": name,
+                "unit": unit,
+                "ours": ours,
+                "reference": ref,
+                "ratio": None if ref is None else ours / ref,
+            }
+        )
 
     # ORCA: 9 agents (8 humans and a visible robot) in the cabin.
     walls = human_walls(cfg)
@@ -138,6 +146,7 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
 
             sims = PyrvoScenes(b, n_agents, walls, params, radii, speeds)
         for label, (vel, pref) in workloads.items():
+
             def ours_run(pos=pos, vel=vel, pref=pref, radii=radii, speeds=speeds, b=b) -> int:
                 compute_velocities(pos, vel, pref, radii, speeds, None, obst, params)
                 return b * n_agents
@@ -148,8 +157,9 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
 
             ours = _best_rate(ours_run, repeats, min_time)
             ref = None if sims is None else _best_rate(ref_run, repeats, min_time)
-            record(f"orca agent-steps/s, B={b}, 9 agents, walls, {label}", "agent-steps/s",
-                   ours, ref)
+            record(
+                f"orca agent-steps/s, B={b}, 9 agents, walls, {label}", "agent-steps/s", ours, ref
+            )
 
     # Environment steps.
     env = elevator.ElevatorEntryEnv(humans=8, beep=True)
@@ -172,8 +182,7 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
     state = world.initial_state(scs, 8, [np.random.default_rng(i) for i in range(batch)])
     batch_actions = actions[:batch]
     ours_single = _best_rate(env_steps, repeats, min_time)
-    ours_batch = _best_rate(lambda: (world.step(state, batch_actions), batch)[1], repeats,
-                            min_time)
+    ours_batch = _best_rate(lambda: (world.step(state, batch_actions), batch)[1], repeats, min_time)
     ref_single = ref_batch = ref_look = None
     hp = state.human_pos
     hv = state.human_vel
@@ -185,8 +194,9 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
             lambda: (ref1(hp[:1], hv[:1], hg[:1], rp[:1], world.moves[4]), 1)[1], repeats, min_time
         )
         refb = _ReferenceStep(cfg, batch, 8)
-        ref_batch = _best_rate(lambda: (refb(hp, hv, hg, rp, world.moves[4]), batch)[1], repeats,
-                               min_time)
+        ref_batch = _best_rate(
+            lambda: (refb(hp, hv, hg, rp, world.moves[4]), batch)[1], repeats, min_time
+        )
 
         def ref_decision() -> int:
             for a in range(34):
@@ -205,7 +215,8 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
             "processor": platform.processor() or platform.machine(),
             "cpus": os.cpu_count(),
             "threads": "single (numba kernels unthreaded; OMP_NUM_THREADS="
-                       + os.environ.get("OMP_NUM_THREADS", "") + ")",
+            + os.environ.get("OMP_NUM_THREADS", "")
+            + ")",
             "python": platform.python_version(),
         },
         "seed": seed,
@@ -215,8 +226,10 @@ def run_bench(repeats: int = 3, min_time: float = 0.3, reference: bool = True,
 
 def format_bench(report: dict[str, Any]) -> str:
     """The bench report as an aligned text table."""
-    lines = [f"machine: {report['machine']['platform']}, {report['machine']['cpus']} cpus, "
-             f"{report['machine']['threads']}, seed {report['seed']}"]
+    lines = [
+        f"machine: {report['machine']['platform']}, {report['machine']['cpus']} cpus, "
+        f"{report['machine']['threads']}, seed {report['seed']}"
+    ]
     lines.append(f"{'benchmark':58s} {'elevnav':>14s} {'pyrvo loop':>14s} {'ratio':>8s}")
     for r in report["results"]:
         ref = "-" if r["reference"] is None else f"{r['reference']:14,.0f}"

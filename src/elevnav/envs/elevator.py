@@ -61,7 +61,9 @@ def _humans_range(humans: int | tuple[int, int] | list[int]) -> tuple[int, int]:
 def _obs_space(cfg: WorldConfig, n_max: int) -> spaces.Dict:
     # No feature can exceed the farthest the robot can be from anything in one episode.
     bound = np.float32(
-        cfg.cabin_width + cfg.cabin_depth + cfg.hall_depth
+        cfg.cabin_width
+        + cfg.cabin_depth
+        + cfg.hall_depth
         + cfg.time_limit * (cfg.robot_v_pref + cfg.human_max_speed + 1.0)
     )
     return spaces.Dict(
@@ -211,8 +213,9 @@ class ElevatorEntryEnv(gym.Env):
         if self.state is None:
             raise RuntimeError("call reset() before step()")
         if self._ended:
-            raise RuntimeError("the episode has ended (terminated or truncated): call reset() "
-                               "before step()")
+            raise RuntimeError(
+                "the episode has ended (terminated or truncated): call reset() before step()"
+            )
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not in {self.action_space}")
         before = self.state.robot_pos[0].copy()
@@ -282,8 +285,11 @@ class ElevatorEntryVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **overrides: Any,
     ):
-        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) \
-                or num_envs < 1:
+        if (
+            not isinstance(num_envs, (int, np.integer))
+            or isinstance(num_envs, bool)
+            or num_envs < 1
+        ):
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
@@ -341,8 +347,10 @@ class ElevatorEntryVectorEnv(VectorEnv):
         if mask is not None:
             mask = np.asarray(mask)
             if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
-                raise ValueError(f"reset_mask must be a bool array of shape ({self.num_envs},), "
-                                 f"got {mask.dtype} {mask.shape}")
+                raise ValueError(
+                    f"reset_mask must be a bool array of shape ({self.num_envs},), "
+                    f"got {mask.dtype} {mask.shape}"
+                )
         index = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
         if self.state is None and index.size != self.num_envs:
             raise ValueError("the first reset must reset every sub-env")
@@ -377,8 +385,7 @@ class ElevatorEntryVectorEnv(VectorEnv):
             **{f"reward_{name}": out.terms[:, j] for j, name in enumerate(TERMS)},
         }
         info["event"][done_before] = "reset"
-        return (self._as_dict(self.world.observe(self.state)), reward, terminated, truncated,
-                info)
+        return (self._as_dict(self.world.observe(self.state)), reward, terminated, truncated, info)
 
     def render(self):
         if self.render_mode is None or self.state is None:

@@ -14,11 +14,20 @@ from elevnav.nets.common import HUMAN_IN, ROBOT_IN, NonFiniteError, first_nonfin
 from elevnav.nets.navformer import NavFormer
 from elevnav.nets.sarl import SARL
 
-__all__ = ["NETWORKS", "FUSED", "make_network", "CADRL", "SARL", "NavFormer", "ROBOT_IN",
-           "HUMAN_IN", "NonFiniteError", "first_nonfinite"]
+__all__ = [
+    "NETWORKS",
+    "FUSED",
+    "make_network",
+    "CADRL",
+    "SARL",
+    "NavFormer",
+    "ROBOT_IN",
+    "HUMAN_IN",
+    "NonFiniteError",
+    "first_nonfinite",
+]
 
-NETWORKS: dict[str, type[torch.nn.Module]] = {"cadrl": CADRL, "sarl": SARL,
-                                               "navformer": NavFormer}
+NETWORKS: dict[str, type[torch.nn.Module]] = {"cadrl": CADRL, "sarl": SARL, "navformer": NavFormer}
 FUSED = frozenset({"sarl", "navformer"})
 """The registered networks that have a fused SGD step and forward (`elevnav.nets.fused`),
 in their default sizes."""

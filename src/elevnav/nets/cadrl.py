@@ -20,8 +20,9 @@ class CADRL(nn.Module):
         super().__init__()
         self.pair = JointMLP([*sizes, 1], last_relu=False)
 
-    def forward(self, robot: torch.Tensor, humans: torch.Tensor,
-                mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Value (B, 1) and one-hot weights (B, N) of robot (B, 7), humans (B, N, 7) and
         mask (B, N)."""
         m = mask.to(humans.dtype)

@@ -57,6 +57,8 @@ def first_nonfinite(net: nn.Module, grads: bool = False) -> str | None:
         bad = ~torch.isfinite(t)
         if bool(bad.any()):
             value = float(t[bad][0])
-            return f"{'the gradient of ' if grads else ''}{name} = {value} " \
-                   f"({int(bad.sum())} of {t.numel()} entries non-finite)"
+            return (
+                f"{'the gradient of ' if grads else ''}{name} = {value} "
+                f"({int(bad.sum())} of {t.numel()} entries non-finite)"
+            )
     return None

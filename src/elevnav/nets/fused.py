@@ -75,8 +75,10 @@ def native_bf16() -> bool:
 
 # Pointers are passed as 64-bit integers (the same registers in the x86-64 ABI).
 _i32, _f32, _ptr = types.int32, types.float32, types.int64
-_gemm_bf16_c = types.ExternalFunction(_BF16_GEMM, types.void(
-    _i32, _i32, _i32, _i32, _i32, _i32, _f32, _ptr, _i32, _ptr, _i32, _f32, _ptr, _i32))
+_gemm_bf16_c = types.ExternalFunction(
+    _BF16_GEMM,
+    types.void(_i32, _i32, _i32, _i32, _i32, _i32, _f32, _ptr, _i32, _ptr, _i32, _f32, _ptr, _i32),
+)
 _sgemm_c = types.ExternalFunction(_F32_GEMM, types.void(*[_ptr] * 13))
 _mkl_threads_local = types.ExternalFunction(_MKL_THREADS_LOCAL, _i32(_i32))
 
@@ -90,37 +92,61 @@ _JIT = dict(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "n
 # ----------------------------------------------------------------------------------------------
 # matrix products C = op(A) op(B) + beta C, row-major
 
+
 @numba.njit(**_JIT)
-def _mm_bf16(ta: bool, tb: bool, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-             beta: float) -> None:
+def _mm_bf16(ta: bool, tb: bool, a: np.ndarray, b: np.ndarray, c: np.ndarray, beta: float) -> None:
     m, n = c.shape
     k = a.shape[0] if ta else a.shape[1]
-    _gemm_bf16_c(_ROW_MAJOR, _TRANS if ta else _NO_TRANS, _TRANS if tb else _NO_TRANS,
-                 m, n, k, 1.0, a.ctypes.data, a.shape[1], b.ctypes.data, b.shape[1], beta,
-                 c.ctypes.data, n)
+    _gemm_bf16_c(
+        _ROW_MAJOR,
+        _TRANS if ta else _NO_TRANS,
+        _TRANS if tb else _NO_TRANS,
+        m,
+        n,
+        k,
+        1.0,
+        a.ctypes.data,
+        a.shape[1],
+        b.ctypes.data,
+        b.shape[1],
+        beta,
+        c.ctypes.data,
+        n,
+    )
 
 
 @numba.njit(**_JIT)
-def _mm_f32(ta: bool, tb: bool, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-            beta: float) -> None:
+def _mm_f32(ta: bool, tb: bool, a: np.ndarray, b: np.ndarray, c: np.ndarray, beta: float) -> None:
     # Fortran sgemm is column-major: C^T = op(B)^T op(A)^T with the operands swapped.
     m, n = c.shape
     k = a.shape[0] if ta else a.shape[1]
     ints = np.array([n, m, k, b.shape[1], a.shape[1], n], np.int32)
     flts = np.array([1.0, beta], np.float32)
     chars = np.array([_T if tb else _N, _T if ta else _N], np.uint8)
-    _sgemm_c(chars[0:].ctypes.data, chars[1:].ctypes.data, ints[0:].ctypes.data,
-             ints[1:].ctypes.data, ints[2:].ctypes.data, flts[0:].ctypes.data, b.ctypes.data,
-             ints[3:].ctypes.data, a.ctypes.data, ints[4:].ctypes.data, flts[1:].ctypes.data,
-             c.ctypes.data, ints[5:].ctypes.data)
+    _sgemm_c(
+        chars[0:].ctypes.data,
+        chars[1:].ctypes.data,
+        ints[0:].ctypes.data,
+        ints[1:].ctypes.data,
+        ints[2:].ctypes.data,
+        flts[0:].ctypes.data,
+        b.ctypes.data,
+        ints[3:].ctypes.data,
+        a.ctypes.data,
+        ints[4:].ctypes.data,
+        flts[1:].ctypes.data,
+        c.ctypes.data,
+        ints[5:].ctypes.data,
+    )
 
 
 @numba.njit(**_JIT)
 def _bf16_bits(u: np.uint32) -> np.uint16:
     """The bfloat16 nearest (ties to even) to the float32 whose bits are u, as PyTorch's
     `.to(bfloat16)` rounds."""
-    return np.uint16((u + np.uint32(0x7FFF) + ((u >> np.uint32(16)) & np.uint32(1)))
-                     >> np.uint32(16))
+    return np.uint16(
+        (u + np.uint32(0x7FFF) + ((u >> np.uint32(16)) & np.uint32(1))) >> np.uint32(16)
+    )
 
 
 @numba.njit(**_JIT)
@@ -161,9 +187,17 @@ def _exp_nonpositive(x: np.ndarray) -> None:
 # ----------------------------------------------------------------------------------------------
 # layers. A dense layer is (W (out, in), its bfloat16 copy, bias (out,) or empty).
 
+
 @numba.njit(**_JIT)
-def _dense(x: np.ndarray, xb: np.ndarray, w: np.ndarray, wb: np.ndarray, bias: np.ndarray,
-           y: np.ndarray, low: bool) -> None:
+def _dense(
+    x: np.ndarray,
+    xb: np.ndarray,
+    w: np.ndarray,
+    wb: np.ndarray,
+    bias: np.ndarray,
+    y: np.ndarray,
+    low: bool,
+) -> None:
     """y = x W^T + bias; in bfloat16 (x's copy xb must be current) when `low`."""
     if low:
         _mm_bf16(False, True, xb, wb, y, 0.0)
@@ -176,9 +210,19 @@ def _dense(x: np.ndarray, xb: np.ndarray, w: np.ndarray, wb: np.ndarray, bias: n
 
 
 @numba.njit(**_JIT)
-def _dense_back(dy: np.ndarray, dyb: np.ndarray, x: np.ndarray, xb: np.ndarray,
-                w: np.ndarray, wb: np.ndarray, dw: np.ndarray, dbias: np.ndarray,
-                dx: np.ndarray, want_dx: bool, low: bool) -> None:
+def _dense_back(
+    dy: np.ndarray,
+    dyb: np.ndarray,
+    x: np.ndarray,
+    xb: np.ndarray,
+    w: np.ndarray,
+    wb: np.ndarray,
+    dw: np.ndarray,
+    dbias: np.ndarray,
+    dx: np.ndarray,
+    want_dx: bool,
+    low: bool,
+) -> None:
     """Accumulate dW += dy^T x and dbias += sum dy; dx = dy W when `want_dx`. With `low`,
     dyb must hold dy in bfloat16."""
     if low:
@@ -196,8 +240,16 @@ def _dense_back(dy: np.ndarray, dyb: np.ndarray, x: np.ndarray, xb: np.ndarray,
 
 
 @numba.njit(**_JIT)
-def _dense_relu(x: np.ndarray, xb: np.ndarray, w: np.ndarray, wb: np.ndarray,
-                bias: np.ndarray, z: np.ndarray, zb: np.ndarray, low: bool) -> None:
+def _dense_relu(
+    x: np.ndarray,
+    xb: np.ndarray,
+    w: np.ndarray,
+    wb: np.ndarray,
+    bias: np.ndarray,
+    z: np.ndarray,
+    zb: np.ndarray,
+    low: bool,
+) -> None:
     """z = max(x W^T + bias, 0) and its bfloat16 copy zb."""
     _dense(x, xb, w, wb, bias[:0], z, low)
     _bias_relu(z, bias, zb)
@@ -251,8 +303,9 @@ def _pool(rows: np.ndarray, scene: np.ndarray, weight: np.ndarray, per_scene: np
 
 
 @numba.njit(**_JIT)
-def _gather(robot: np.ndarray, humans: np.ndarray, mask: np.ndarray, target: np.ndarray,
-            idx: np.ndarray) -> tuple[np.ndarray, ...]:
+def _gather(
+    robot: np.ndarray, humans: np.ndarray, mask: np.ndarray, target: np.ndarray, idx: np.ndarray
+) -> tuple[np.ndarray, ...]:
     """Rows `idx` of the memory: robots (B, 7), the present humans packed row after row
     (scene b's are rows first[b]:first[b + 1]) with their scene index, and the targets."""
     nb = idx.size
@@ -302,16 +355,34 @@ def _head(x: np.ndarray, ws: Any, bs: Any, lay0: int) -> tuple[np.ndarray, ...]:
 
 
 @numba.njit(**_JIT)
-def _head_back(x: np.ndarray, ws: Any, lay0: int, acts: tuple[np.ndarray, ...], dws: Any,
-               dbs: Any, dv: np.ndarray) -> np.ndarray:
+def _head_back(
+    x: np.ndarray,
+    ws: Any,
+    lay0: int,
+    acts: tuple[np.ndarray, ...],
+    dws: Any,
+    dbs: Any,
+    dv: np.ndarray,
+) -> np.ndarray:
     """Backward of `_head`: accumulates its layers' gradients; returns dx."""
     nob = np.empty((0, 0), np.uint16)
     dz = dv
     for k in range(3, -1, -1):
         inp = acts[k - 1] if k > 0 else x
         dx = np.empty(inp.shape, np.float32)
-        _dense_back(dz, nob, inp, nob, ws[lay0 + k], ws[lay0 + k], dws[lay0 + k],
-                    dbs[lay0 + k], dx, True, False)
+        _dense_back(
+            dz,
+            nob,
+            inp,
+            nob,
+            ws[lay0 + k],
+            ws[lay0 + k],
+            dws[lay0 + k],
+            dbs[lay0 + k],
+            dx,
+            True,
+            False,
+        )
         if k > 0:
             dz = np.empty(inp.shape, np.float32)
             _relu_back(dx, inp, dz, nob)
@@ -362,8 +433,15 @@ def _per_row_inverse_count(scene: np.ndarray, first: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(**_JIT)
-def _clip_and_step(theta: np.ndarray, grad: np.ndarray, mom: np.ndarray, lr: float,
-                   momentum: float, started: bool, clip: float) -> None:
+def _clip_and_step(
+    theta: np.ndarray,
+    grad: np.ndarray,
+    mom: np.ndarray,
+    lr: float,
+    momentum: float,
+    started: bool,
+    clip: float,
+) -> None:
     """torch's clip_grad_norm_ (when clip > 0) then torch.optim.SGD with momentum."""
     if clip > 0:
         total = 0.0
@@ -389,9 +467,19 @@ SarlPass = namedtuple("SarlPass", "z0 z0b e eb h1 h1b hf q qb q2 q2b p inv mean 
 
 
 @numba.njit(**_JIT)
-def _split_dense_relu(xs: np.ndarray, xsb: np.ndarray, ks: int, xr: np.ndarray,
-                      xrb: np.ndarray, kr: int, scene: np.ndarray, ws: Any, wbs: Any, bs: Any,
-                      low: bool) -> tuple[np.ndarray, np.ndarray]:
+def _split_dense_relu(
+    xs: np.ndarray,
+    xsb: np.ndarray,
+    ks: int,
+    xr: np.ndarray,
+    xrb: np.ndarray,
+    kr: int,
+    scene: np.ndarray,
+    ws: Any,
+    wbs: Any,
+    bs: Any,
+    low: bool,
+) -> tuple[np.ndarray, np.ndarray]:
     """relu(W [row, its scene's vector] + b) per row, the layer written as its two halves:
     dense layer kr on the rows xr, dense layer ks once per scene on xs, added; the result
     and its bfloat16 copy."""
@@ -405,10 +493,23 @@ def _split_dense_relu(xs: np.ndarray, xsb: np.ndarray, ks: int, xr: np.ndarray,
 
 
 @numba.njit(**_JIT)
-def _split_dense_relu_back(dz: np.ndarray, z: np.ndarray, xs: np.ndarray, xsb: np.ndarray,
-                           ks: int, xr: np.ndarray, xrb: np.ndarray, kr: int,
-                           scene: np.ndarray, ws: Any, wbs: Any, dws: Any, dbs: Any, low: bool,
-                           want_dx: bool) -> tuple[np.ndarray, np.ndarray]:
+def _split_dense_relu_back(
+    dz: np.ndarray,
+    z: np.ndarray,
+    xs: np.ndarray,
+    xsb: np.ndarray,
+    ks: int,
+    xr: np.ndarray,
+    xrb: np.ndarray,
+    kr: int,
+    scene: np.ndarray,
+    ws: Any,
+    wbs: Any,
+    dws: Any,
+    dbs: Any,
+    low: bool,
+    want_dx: bool,
+) -> tuple[np.ndarray, np.ndarray]:
     """Backward of `_split_dense_relu` from dz (wrt its output z): accumulates both layers'
     gradients; returns (d xs, d xr), filled when `want_dx`."""
     da = np.empty(z.shape, np.float32)
@@ -425,8 +526,9 @@ def _split_dense_relu_back(dz: np.ndarray, z: np.ndarray, xs: np.ndarray, xsb: n
 
 
 @numba.njit(**_JIT)
-def _embed(ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray, scene: np.ndarray,
-           low: bool) -> tuple[np.ndarray, ...]:
+def _embed(
+    ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray, scene: np.ndarray, low: bool
+) -> tuple[np.ndarray, ...]:
     """The per-human joint MLP both networks open with (layers 0-2: its first layer split
     into a robot part computed once per scene and a human part): z0, e and their copies."""
     nob = np.empty((0, 0), np.uint16)
@@ -437,8 +539,16 @@ def _embed(ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray, scene: 
 
 
 @numba.njit(**_JIT)
-def _sarl_forward(ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray,
-                  scene: np.ndarray, first: np.ndarray, low: bool) -> SarlPass:
+def _sarl_forward(
+    ws: Any,
+    wbs: Any,
+    bs: Any,
+    rob: np.ndarray,
+    hum: np.ndarray,
+    scene: np.ndarray,
+    first: np.ndarray,
+    low: bool,
+) -> SarlPass:
     """SARL on packed rows (scene b's humans are hum[first[b]:first[b + 1]]); the value is
     `.head[3]`. Per-human products in bfloat16 when `low`."""
     nb, n = rob.shape[0], hum.shape[0]
@@ -463,14 +573,25 @@ def _sarl_forward(ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray,
     crowd = np.empty((nb, hf.shape[1]), np.float32)
     _pool(hf, scene, p, crowd)
     x3[:, 7:] = crowd
-    return SarlPass(z0, z0b, e, eb, h1, h1b, hf, q, qb, q2, q2b, p, inv, mean, meanb, x3,
-                    _head(x3, ws, bs, 9))
+    return SarlPass(
+        z0, z0b, e, eb, h1, h1b, hf, q, qb, q2, q2b, p, inv, mean, meanb, x3, _head(x3, ws, bs, 9)
+    )
 
 
 @numba.njit(**_JIT)
-def _sarl_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: np.ndarray,
-                   scene: np.ndarray, first: np.ndarray, low: bool, f: SarlPass,
-                   dv: np.ndarray) -> None:
+def _sarl_backward(
+    ws: Any,
+    wbs: Any,
+    dws: Any,
+    dbs: Any,
+    rob: np.ndarray,
+    hum: np.ndarray,
+    scene: np.ndarray,
+    first: np.ndarray,
+    low: bool,
+    f: SarlPass,
+    dv: np.ndarray,
+) -> None:
     """Accumulate every layer's gradient of the loss whose gradient wrt the value is dv."""
     nb, n = rob.shape[0], hum.shape[0]
     nob = np.empty((0, 0), np.uint16)
@@ -497,8 +618,9 @@ def _sarl_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: 
     _relu_back(dq2, f.q2, da4, da4b)
     dq = np.empty(f.q.shape, np.float32)
     _dense_back(da4, da4b, f.q, f.qb, ws[7], wbs[7], dws[7], dbs[7], dq, True, low)
-    dmean, de = _split_dense_relu_back(dq, f.q, f.mean, f.meanb, 6, f.e, f.eb, 5, scene, ws,
-                                       wbs, dws, dbs, low, True)
+    dmean, de = _split_dense_relu_back(
+        dq, f.q, f.mean, f.meanb, 6, f.e, f.eb, 5, scene, ws, wbs, dws, dbs, low, True
+    )
     for r in range(n):
         for j in range(de.shape[1]):
             de[r, j] += f.inv[r] * dmean[scene[r], j]
@@ -513,9 +635,20 @@ def _sarl_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: 
 
 
 @numba.njit(**_JIT)
-def _embed_back(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: np.ndarray,
-                scene: np.ndarray, low: bool, z0: np.ndarray, z0b: np.ndarray, e: np.ndarray,
-                de: np.ndarray) -> None:
+def _embed_back(
+    ws: Any,
+    wbs: Any,
+    dws: Any,
+    dbs: Any,
+    rob: np.ndarray,
+    hum: np.ndarray,
+    scene: np.ndarray,
+    low: bool,
+    z0: np.ndarray,
+    z0b: np.ndarray,
+    e: np.ndarray,
+    de: np.ndarray,
+) -> None:
     """Backward of the per-human joint MLP (layers 0-2: robot, human, second layer) that
     both networks open with, from de (the gradient wrt its output e)."""
     nob = np.empty((0, 0), np.uint16)
@@ -523,8 +656,9 @@ def _embed_back(ws: Any, wbs: Any, dws: Any, dbs: Any, rob: np.ndarray, hum: np.
     _relu_back(de, e, da1, da1b)
     dz0 = np.empty(z0.shape, np.float32)
     _dense_back(da1, da1b, z0, z0b, ws[2], wbs[2], dws[2], dbs[2], dz0, True, low)
-    _split_dense_relu_back(dz0, z0, rob, nob, 0, hum, nob, 1, scene, ws, wbs, dws, dbs, False,
-                           False)
+    _split_dense_relu_back(
+        dz0, z0, rob, nob, 0, hum, nob, 1, scene, ws, wbs, dws, dbs, False, False
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -534,8 +668,15 @@ _LN_EPS = 1e-5  # nn.LayerNorm's default
 
 
 @numba.njit(**_JIT)
-def _layer_norm(x: np.ndarray, g: np.ndarray, beta: np.ndarray, y: np.ndarray,
-                yb: np.ndarray, xhat: np.ndarray, rstd: np.ndarray) -> None:
+def _layer_norm(
+    x: np.ndarray,
+    g: np.ndarray,
+    beta: np.ndarray,
+    y: np.ndarray,
+    yb: np.ndarray,
+    xhat: np.ndarray,
+    rstd: np.ndarray,
+) -> None:
     """y = LayerNorm(x) row by row (biased variance, as torch), its bfloat16 copy, and the
     normalised rows and 1 / std the backward needs."""
     d = x.shape[1]
@@ -556,8 +697,15 @@ def _layer_norm(x: np.ndarray, g: np.ndarray, beta: np.ndarray, y: np.ndarray,
 
 
 @numba.njit(**_JIT)
-def _layer_norm_back(dy: np.ndarray, xhat: np.ndarray, rstd: np.ndarray, g: np.ndarray,
-                     dg: np.ndarray, dbeta: np.ndarray, dx: np.ndarray) -> None:
+def _layer_norm_back(
+    dy: np.ndarray,
+    xhat: np.ndarray,
+    rstd: np.ndarray,
+    g: np.ndarray,
+    dg: np.ndarray,
+    dbeta: np.ndarray,
+    dx: np.ndarray,
+) -> None:
     """Accumulate dg, dbeta; dx = d LayerNorm / dx applied to dy."""
     d = dy.shape[1]
     for r in range(dy.shape[0]):
@@ -576,8 +724,15 @@ def _layer_norm_back(dy: np.ndarray, xhat: np.ndarray, rstd: np.ndarray, g: np.n
 
 
 @numba.njit(**_JIT)
-def _attend(qkv: np.ndarray, scene: np.ndarray, first: np.ndarray, heads: int,
-            attn: np.ndarray, mixed: np.ndarray, mixedb: np.ndarray) -> None:
+def _attend(
+    qkv: np.ndarray,
+    scene: np.ndarray,
+    first: np.ndarray,
+    heads: int,
+    attn: np.ndarray,
+    mixed: np.ndarray,
+    mixedb: np.ndarray,
+) -> None:
     """Multi-head self-attention of each scene's tokens among themselves: qkv (R, 3 d) holds
     q, k, v (heads side by side); attn (heads, R, n_max) receives row r's weights over its
     scene's tokens, mixed (R, d) the attended values."""
@@ -590,15 +745,15 @@ def _attend(qkv: np.ndarray, scene: np.ndarray, first: np.ndarray, heads: int,
         lo, hi = first[scene[r]], first[scene[r] + 1]
         q = qkv[r, :d]
         for h in range(heads):
-            qh = q[h * dh:(h + 1) * dh]
+            qh = q[h * dh : (h + 1) * dh]
             a = attn[h, r]
             for c in range(hi - lo):
-                kh = qkv[lo + c, d + h * dh:d + (h + 1) * dh]
+                kh = qkv[lo + c, d + h * dh : d + (h + 1) * dh]
                 acc = np.float32(0.0)
                 for j in range(dh):
                     acc += qh[j] * kh[j]
                 a[c] = acc * scale
-            top = a[:hi - lo].max()
+            top = a[: hi - lo].max()
             for c in range(hi - lo):
                 a[c] -= top
     _exp_nonpositive(attn.ravel())
@@ -607,19 +762,27 @@ def _attend(qkv: np.ndarray, scene: np.ndarray, first: np.ndarray, heads: int,
         out = mixed[r]
         for h in range(heads):
             a = attn[h, r]
-            inv = np.float32(1.0) / a[:hi - lo].sum()
-            oh = out[h * dh:(h + 1) * dh]
+            inv = np.float32(1.0) / a[: hi - lo].sum()
+            oh = out[h * dh : (h + 1) * dh]
             for c in range(hi - lo):
                 a[c] *= inv
-                vh = qkv[lo + c, 2 * d + h * dh:2 * d + (h + 1) * dh]
+                vh = qkv[lo + c, 2 * d + h * dh : 2 * d + (h + 1) * dh]
                 for j in range(dh):
                     oh[j] += a[c] * vh[j]
     _to_bf16(mixed, mixedb)
 
 
 @numba.njit(**_JIT)
-def _attend_back(dmixed: np.ndarray, qkv: np.ndarray, scene: np.ndarray, first: np.ndarray,
-                 heads: int, attn: np.ndarray, dqkv: np.ndarray, dqkvb: np.ndarray) -> None:
+def _attend_back(
+    dmixed: np.ndarray,
+    qkv: np.ndarray,
+    scene: np.ndarray,
+    first: np.ndarray,
+    heads: int,
+    attn: np.ndarray,
+    dqkv: np.ndarray,
+    dqkvb: np.ndarray,
+) -> None:
     """dqkv from dmixed through `_attend` (and its bfloat16 copy)."""
     d = dmixed.shape[1]
     dh = d // heads
@@ -630,13 +793,13 @@ def _attend_back(dmixed: np.ndarray, qkv: np.ndarray, scene: np.ndarray, first: 
         lo, hi = first[scene[r]], first[scene[r] + 1]
         for h in range(heads):
             a = attn[h, r]
-            g = dmixed[r, h * dh:(h + 1) * dh]
-            qh = qkv[r, h * dh:(h + 1) * dh]
-            dqh = dqkv[r, h * dh:(h + 1) * dh]
+            g = dmixed[r, h * dh : (h + 1) * dh]
+            qh = qkv[r, h * dh : (h + 1) * dh]
+            dqh = dqkv[r, h * dh : (h + 1) * dh]
             dot = np.float32(0.0)
             for c in range(hi - lo):
-                vh = qkv[lo + c, 2 * d + h * dh:2 * d + (h + 1) * dh]
-                dvh = dqkv[lo + c, 2 * d + h * dh:2 * d + (h + 1) * dh]
+                vh = qkv[lo + c, 2 * d + h * dh : 2 * d + (h + 1) * dh]
+                dvh = dqkv[lo + c, 2 * d + h * dh : 2 * d + (h + 1) * dh]
                 acc = np.float32(0.0)
                 for j in range(dh):
                     acc += g[j] * vh[j]
@@ -645,8 +808,8 @@ def _attend_back(dmixed: np.ndarray, qkv: np.ndarray, scene: np.ndarray, first: 
                 dot += a[c] * acc
             for c in range(hi - lo):
                 gs = a[c] * (ds[c] - dot) * scale
-                kh = qkv[lo + c, d + h * dh:d + (h + 1) * dh]
-                dkh = dqkv[lo + c, d + h * dh:d + (h + 1) * dh]
+                kh = qkv[lo + c, d + h * dh : d + (h + 1) * dh]
+                dkh = dqkv[lo + c, d + h * dh : d + (h + 1) * dh]
                 for j in range(dh):
                     dqh[j] += gs * kh[j]
                     dkh[j] += gs * qh[j]
@@ -654,8 +817,9 @@ def _attend_back(dmixed: np.ndarray, qkv: np.ndarray, scene: np.ndarray, first: 
 
 
 @numba.njit(**_JIT)
-def _channel_pool(c: np.ndarray, e: np.ndarray, first: np.ndarray, w: np.ndarray,
-                  crowd: np.ndarray) -> None:
+def _channel_pool(
+    c: np.ndarray, e: np.ndarray, first: np.ndarray, w: np.ndarray, crowd: np.ndarray
+) -> None:
     """w = softmax of c over each scene's humans, channel by channel; crowd = sum w * e."""
     d = c.shape[1]
     top = np.empty(d, np.float32)
@@ -688,8 +852,15 @@ def _channel_pool(c: np.ndarray, e: np.ndarray, first: np.ndarray, w: np.ndarray
 
 
 @numba.njit(**_JIT)
-def _channel_pool_back(dcrowd: np.ndarray, e: np.ndarray, w: np.ndarray, first: np.ndarray,
-                       de: np.ndarray, dc: np.ndarray, dcb: np.ndarray) -> None:
+def _channel_pool_back(
+    dcrowd: np.ndarray,
+    e: np.ndarray,
+    w: np.ndarray,
+    first: np.ndarray,
+    de: np.ndarray,
+    dc: np.ndarray,
+    dcb: np.ndarray,
+) -> None:
     """de (set) and dc (and its bfloat16 copy) from dcrowd through `_channel_pool`."""
     d = e.shape[1]
     dot = np.empty(d, np.float32)
@@ -706,14 +877,24 @@ def _channel_pool_back(dcrowd: np.ndarray, e: np.ndarray, w: np.ndarray, first: 
     _to_bf16(dc, dcb)
 
 
-NavPass = namedtuple("NavPass", "z0 z0b e eb qkv attn mix mixb x1 x1b xh1 rs1 f1 f1b z zb xh2 "
-                                 "rs2 w x3 head")
+NavPass = namedtuple(
+    "NavPass", "z0 z0b e eb qkv attn mix mixb x1 x1b xh1 rs1 f1 f1b z zb xh2 rs2 w x3 head"
+)
 
 
 @numba.njit(**_JIT)
-def _navformer_forward(ws: Any, wbs: Any, bs: Any, norms: Any, rob: np.ndarray,
-                       hum: np.ndarray, scene: np.ndarray, first: np.ndarray, heads: int,
-                       low: bool) -> NavPass:
+def _navformer_forward(
+    ws: Any,
+    wbs: Any,
+    bs: Any,
+    norms: Any,
+    rob: np.ndarray,
+    hum: np.ndarray,
+    scene: np.ndarray,
+    first: np.ndarray,
+    heads: int,
+    low: bool,
+) -> NavPass:
     """NavFormer (one encoder layer) on packed rows; the value is `.head[3]`. Layers:
     0-2 embed, 3 qkv, 4 out, 5-6 feed-forward, 7 channel_weights, 8-11 head; norms: norm1
     (weight, bias), norm2 (weight, bias)."""
@@ -749,15 +930,48 @@ def _navformer_forward(ws: Any, wbs: Any, bs: Any, norms: Any, rob: np.ndarray,
     x3 = np.empty((nb, 7 + d), np.float32)
     x3[:, :7] = rob
     x3[:, 7:] = crowd
-    return NavPass(z0, z0b, e, eb, qkv, attn, mix, mixb, x1, x1b, xh1, rs1, f1, f1b, z, zb,
-                   xh2, rs2, w, x3, _head(x3, ws, bs, 8))
+    return NavPass(
+        z0,
+        z0b,
+        e,
+        eb,
+        qkv,
+        attn,
+        mix,
+        mixb,
+        x1,
+        x1b,
+        xh1,
+        rs1,
+        f1,
+        f1b,
+        z,
+        zb,
+        xh2,
+        rs2,
+        w,
+        x3,
+        _head(x3, ws, bs, 8),
+    )
 
 
 @numba.njit(**_JIT)
-def _navformer_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, norms: Any, dnorms: Any,
-                        rob: np.ndarray, hum: np.ndarray, scene: np.ndarray,
-                        first: np.ndarray, heads: int, low: bool, f: NavPass,
-                        dv: np.ndarray) -> None:
+def _navformer_backward(
+    ws: Any,
+    wbs: Any,
+    dws: Any,
+    dbs: Any,
+    norms: Any,
+    dnorms: Any,
+    rob: np.ndarray,
+    hum: np.ndarray,
+    scene: np.ndarray,
+    first: np.ndarray,
+    heads: int,
+    low: bool,
+    f: NavPass,
+    dv: np.ndarray,
+) -> None:
     """Accumulate every parameter's gradient of the loss whose gradient wrt the value is dv."""
     dx3 = _head_back(f.x3, ws, 8, f.head, dws, dbs, dv)
     n, d = f.e.shape
@@ -795,13 +1009,14 @@ def _navformer_backward(ws: Any, wbs: Any, dws: Any, dbs: Any, norms: Any, dnorm
 # lists of arrays (weights (out, in), biases, LayerNorm weights and biases), views of flat
 # vectors in training.
 
+
 @numba.njit(**_JIT)
 def _matrices(flat: np.ndarray, layout: np.ndarray) -> List:
     """Views of `flat`: matrix k is flat[o:o + r c] as (r, c), with (o, r, c) = layout[k]."""
     out = List()
     for k in range(layout.shape[0]):
         o, r, c = layout[k, 0], layout[k, 1], layout[k, 2]
-        out.append(flat[o:o + r * c].reshape(r, c))
+        out.append(flat[o : o + r * c].reshape(r, c))
     return out
 
 
@@ -810,14 +1025,28 @@ def _vectors(flat: np.ndarray, layout: np.ndarray) -> List:
     """Views of `flat`: vector k is flat[o:o + n], with (o, n) = layout[k]."""
     out = List()
     for k in range(layout.shape[0]):
-        out.append(flat[layout[k, 0]:layout[k, 0] + layout[k, 1]])
+        out.append(flat[layout[k, 0] : layout[k, 0] + layout[k, 1]])
     return out
 
 
 @numba.njit(**_JIT)
-def _loss_and_grad(ws: Any, wbs: Any, bs: Any, dws: Any, dbs: Any, norms: Any, dnorms: Any,
-                   rob: np.ndarray, hum: np.ndarray, scene: np.ndarray, first: np.ndarray,
-                   tgt: np.ndarray, total: int, heads: int, low: bool) -> float:
+def _loss_and_grad(
+    ws: Any,
+    wbs: Any,
+    bs: Any,
+    dws: Any,
+    dbs: Any,
+    norms: Any,
+    dnorms: Any,
+    rob: np.ndarray,
+    hum: np.ndarray,
+    scene: np.ndarray,
+    first: np.ndarray,
+    tgt: np.ndarray,
+    total: int,
+    heads: int,
+    low: bool,
+) -> float:
     """Forward pass of SARL (heads = 0) or NavFormer on packed rows, then the backward pass
     of the mean squared error over `total` rows (these rows are a part of them), accumulated
     into the gradient tables; the summed squared error of these rows."""
@@ -828,17 +1057,33 @@ def _loss_and_grad(ws: Any, wbs: Any, bs: Any, dws: Any, dbs: Any, norms: Any, d
     else:
         g = _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads, low)
         sq, dv = _squared_error(g.head[3], tgt, total)
-        _navformer_backward(ws, wbs, dws, dbs, norms, dnorms, rob, hum, scene, first, heads,
-                            low, g, dv)
+        _navformer_backward(
+            ws, wbs, dws, dbs, norms, dnorms, rob, hum, scene, first, heads, low, g, dv
+        )
     return sq
 
 
 @numba.njit(parallel=True, **_JIT)
-def _fit(theta: np.ndarray, theta_b: np.ndarray, grads: np.ndarray, mom: np.ndarray,
-         layout_w: np.ndarray, layout_b: np.ndarray, layout_n: np.ndarray,
-         robot: np.ndarray, humans: np.ndarray, mask: np.ndarray, target: np.ndarray,
-         batches: np.ndarray, lr: float, momentum: float, started: bool, clip: float,
-         low: bool, heads: int) -> np.ndarray:
+def _fit(
+    theta: np.ndarray,
+    theta_b: np.ndarray,
+    grads: np.ndarray,
+    mom: np.ndarray,
+    layout_w: np.ndarray,
+    layout_b: np.ndarray,
+    layout_n: np.ndarray,
+    robot: np.ndarray,
+    humans: np.ndarray,
+    mask: np.ndarray,
+    target: np.ndarray,
+    batches: np.ndarray,
+    lr: float,
+    momentum: float,
+    started: bool,
+    clip: float,
+    low: bool,
+    heads: int,
+) -> np.ndarray:
     """One SGD step per row of `batches` (memory indices); the losses. Each batch is split
     into len(grads) parts whose gradients are computed in parallel, then summed in order."""
     parts, nb = grads.shape[0], batches.shape[1]
@@ -849,13 +1094,25 @@ def _fit(theta: np.ndarray, theta_b: np.ndarray, grads: np.ndarray, mom: np.ndar
         for p in prange(parts):
             before = _mkl_threads_local(1)  # MKL inside these threads runs on its caller
             grads[p] = 0.0
-            idx = batches[step, p * nb // parts:(p + 1) * nb // parts]
+            idx = batches[step, p * nb // parts : (p + 1) * nb // parts]
             rob, hum, scene, first, tgt = _gather(robot, humans, mask, target, idx)
             sq[p] = _loss_and_grad(
-                _matrices(theta, layout_w), _matrices(theta_b, layout_w),
-                _vectors(theta, layout_b), _matrices(grads[p], layout_w),
-                _vectors(grads[p], layout_b), _vectors(theta, layout_n),
-                _vectors(grads[p], layout_n), rob, hum, scene, first, tgt, nb, heads, low)
+                _matrices(theta, layout_w),
+                _matrices(theta_b, layout_w),
+                _vectors(theta, layout_b),
+                _matrices(grads[p], layout_w),
+                _vectors(grads[p], layout_b),
+                _vectors(theta, layout_n),
+                _vectors(grads[p], layout_n),
+                rob,
+                hum,
+                scene,
+                first,
+                tgt,
+                nb,
+                heads,
+                low,
+            )
             _mkl_threads_local(before)
         for p in range(1, parts):
             grads[0] += grads[p]
@@ -865,43 +1122,57 @@ def _fit(theta: np.ndarray, theta_b: np.ndarray, grads: np.ndarray, mom: np.ndar
 
 
 @numba.njit(**_JIT)
-def _values(ws: Any, wbs: Any, bs: Any, norms: Any, robot: np.ndarray, humans: np.ndarray,
-            mask: np.ndarray, heads: int) -> np.ndarray:
+def _values(
+    ws: Any,
+    wbs: Any,
+    bs: Any,
+    norms: Any,
+    robot: np.ndarray,
+    humans: np.ndarray,
+    mask: np.ndarray,
+    heads: int,
+) -> np.ndarray:
     """V (B,) of SARL (heads = 0) or NavFormer in float32."""
-    rob, hum, scene, first, _ = _gather(robot, humans, mask, np.zeros((robot.shape[0], 1)),
-                                        np.arange(robot.shape[0]))
+    rob, hum, scene, first, _ = _gather(
+        robot, humans, mask, np.zeros((robot.shape[0], 1)), np.arange(robot.shape[0])
+    )
     if heads == 0:
         return _sarl_forward(ws, wbs, bs, rob, hum, scene, first, False).head[3][:, 0]
-    return _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads,
-                              False).head[3][:, 0]
+    return _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads, False).head[3][
+        :, 0
+    ]
 
 
 # ----------------------------------------------------------------------------------------------
 # the optimizer
 
+
 def _heads(net: nn.Module) -> int:
     """NavFormer's attention heads; 0 for SARL. Raises for a network without a fused pass."""
     kind = type(net).__name__
     if not _MKL:
-        raise RuntimeError("this PyTorch has no MKL bfloat16 product: use sgd = \"autograd\"")
+        raise RuntimeError('this PyTorch has no MKL bfloat16 product: use sgd = "autograd"')
     if kind not in FUSED_NETWORKS:
-        raise ValueError(f"no fused step for {kind}; use sgd = \"autograd\"")
+        raise ValueError(f'no fused step for {kind}; use sgd = "autograd"')
     heads = 0 if kind == "SARL" else net.encoder[0].heads if len(net.encoder) == 1 else -1
     # The compiled passes walk the default layer table: any other size or layer count is
     # refused here (FusedValue.supports says no, and the policy traces the network instead).
     with torch.device("meta"):  # shapes only: no memory, no draw from torch's generator
-        default = (type(net)() if kind == "SARL" else type(net)(heads=heads) if heads > 0
-                   else None)
+        default = type(net)() if kind == "SARL" else type(net)(heads=heads) if heads > 0 else None
     shapes = [(name, tuple(p.shape)) for name, p in net.named_parameters()]
-    if default is None or shapes != [(name, tuple(p.shape))
-                                     for name, p in default.named_parameters()]:
-        raise ValueError(f"the fused {kind} has only the default layer sizes; this one "
-                         f"differs: use sgd = \"autograd\"")
+    if default is None or shapes != [
+        (name, tuple(p.shape)) for name, p in default.named_parameters()
+    ]:
+        raise ValueError(
+            f"the fused {kind} has only the default layer sizes; this one "
+            f'differs: use sgd = "autograd"'
+        )
     return heads
 
 
-def _parameters(net: nn.Module) -> tuple[list[nn.Parameter], list[nn.Parameter | None],
-                                         list[nn.Parameter]]:
+def _parameters(
+    net: nn.Module,
+) -> tuple[list[nn.Parameter], list[nn.Parameter | None], list[nn.Parameter]]:
     """The Linear weights, the Linear biases (None where absent) and the LayerNorm
     parameters, in module order."""
     linears = [m for m in net.modules() if isinstance(m, nn.Linear)]
@@ -920,8 +1191,9 @@ class FusedSGD:
     their gradients summed: the result depends on `threads` (rounding), never on timing.
     """
 
-    def __init__(self, net: nn.Module, lr: float, momentum: float, bf16: bool = True,
-                 threads: int = 1):
+    def __init__(
+        self, net: nn.Module, lr: float, momentum: float, bf16: bool = True, threads: int = 1
+    ):
         if threads < 1:
             raise ValueError(f"threads must be >= 1, got {threads}")
         self._heads = _heads(net)
@@ -937,31 +1209,59 @@ class FusedSGD:
         with torch.no_grad():
             for p in params:
                 offset[id(p)] = start
-                self.theta[start:start + p.numel()] = p.reshape(-1)
-                p.data = self.theta[start:start + p.numel()].view_as(p)
+                self.theta[start : start + p.numel()] = p.reshape(-1)
+                p.data = self.theta[start : start + p.numel()].view_as(p)
                 start += p.numel()
         weights, biases, norms = _parameters(net)
         self._layouts = (
             np.array([(offset[id(w)], *w.shape) for w in weights], np.int64),
-            np.array([(offset[id(b)], b.numel()) if b is not None else (0, 0) for b in biases],
-                     np.int64),
-            np.array([(offset[id(p)], p.numel()) for p in norms] or [(0, 0)], np.int64))
+            np.array(
+                [(offset[id(b)], b.numel()) if b is not None else (0, 0) for b in biases], np.int64
+            ),
+            np.array([(offset[id(p)], p.numel()) for p in norms] or [(0, 0)], np.int64),
+        )
 
-    def fit(self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor,
-            target: torch.Tensor, batches: torch.Tensor, clip: float) -> np.ndarray:
+    def fit(
+        self,
+        robot: torch.Tensor,
+        humans: torch.Tensor,
+        mask: torch.Tensor,
+        target: torch.Tensor,
+        batches: torch.Tensor,
+        clip: float,
+    ) -> np.ndarray:
         """One step per row of `batches` (indices into the memory rows); the losses."""
         numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
-        losses = _fit(self.theta.numpy(), self.theta_b, self._grads.numpy(), self.mom.numpy(),
-                      *self._layouts, robot.numpy(), humans.numpy(), mask.numpy(),
-                      target.numpy(), batches.numpy().astype(np.int64), self.lr,
-                      self.momentum, self.started, clip, self.bf16, self._heads)
+        losses = _fit(
+            self.theta.numpy(),
+            self.theta_b,
+            self._grads.numpy(),
+            self.mom.numpy(),
+            *self._layouts,
+            robot.numpy(),
+            humans.numpy(),
+            mask.numpy(),
+            target.numpy(),
+            batches.numpy().astype(np.int64),
+            self.lr,
+            self.momentum,
+            self.started,
+            clip,
+            self.bf16,
+            self._heads,
+        )
         self.started = self.started or len(batches) > 0
         return losses
 
     def state_dict(self) -> dict[str, Any]:
         """Momentum, lr and whether a step was taken (the first step sets momentum = grad)."""
-        return {"fused": True, "lr": self.lr, "momentum": self.momentum,
-                "started": self.started, "buffer": self.mom.clone()}
+        return {
+            "fused": True,
+            "lr": self.lr,
+            "momentum": self.momentum,
+            "started": self.started,
+            "buffer": self.mom.clone(),
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore from `state_dict`."""
@@ -997,9 +1297,11 @@ class FusedValue:
         if key != self._key:  # parameters rebound (a new FusedSGD, load_state_dict is in place)
             weights, biases, norms = _parameters(self.net)
             empty = np.zeros(0, np.float32)
-            self._args = (List([w.detach().numpy() for w in weights]),
-                          List([np.zeros((0, 0), np.uint16) for _ in weights]),
-                          List([b.detach().numpy() if b is not None else empty for b in biases]),
-                          List([p.detach().numpy() for p in norms] or [empty]))
+            self._args = (
+                List([w.detach().numpy() for w in weights]),
+                List([np.zeros((0, 0), np.uint16) for _ in weights]),
+                List([b.detach().numpy() if b is not None else empty for b in biases]),
+                List([p.detach().numpy() for p in norms] or [empty]),
+            )
             self._key = key
         return _values(*self._args, robot, humans, mask, self._heads)

@@ -48,8 +48,14 @@ class NavFormer(nn.Module):
     layer with a 128-wide feed-forward, and the final MLP of SARL (150 -> 100 -> 100 -> 1).
     """
 
-    def __init__(self, embed: tuple[int, ...] = (150, 64), heads: int = 4, layers: int = 1,
-                 feedforward: int = 128, head: tuple[int, ...] = (150, 100, 100)):
+    def __init__(
+        self,
+        embed: tuple[int, ...] = (150, 64),
+        heads: int = 4,
+        layers: int = 1,
+        feedforward: int = 128,
+        head: tuple[int, ...] = (150, 100, 100),
+    ):
         super().__init__()
         d = embed[-1]
         self.embed = JointMLP(list(embed), last_relu=True)
@@ -57,8 +63,9 @@ class NavFormer(nn.Module):
         self.channel_weights = nn.Linear(d, d)
         self.head = mlp([d + ROBOT_IN, *head, 1], last_relu=False)
 
-    def forward(self, robot: torch.Tensor, humans: torch.Tensor,
-                mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Value (B, 1) and per-human attention (B, N, the mean over channels) of robot (B, 7),
         humans (B, N, 7) and mask (B, N)."""
         m = mask.to(humans.dtype)

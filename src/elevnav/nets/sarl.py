@@ -17,8 +17,13 @@ class SARL(nn.Module):
     (-> 150 -> 100 -> 100 -> 1).
     """
 
-    def __init__(self, mlp1: tuple[int, ...] = (150, 100), mlp2: tuple[int, ...] = (100, 50),
-                 attention: tuple[int, ...] = (100, 100), mlp3: tuple[int, ...] = (150, 100, 100)):
+    def __init__(
+        self,
+        mlp1: tuple[int, ...] = (150, 100),
+        mlp2: tuple[int, ...] = (100, 50),
+        attention: tuple[int, ...] = (100, 100),
+        mlp3: tuple[int, ...] = (150, 100, 100),
+    ):
         super().__init__()
         self.mlp1 = JointMLP(list(mlp1), last_relu=True)
         self.mlp2 = mlp([mlp1[-1], *mlp2], last_relu=False)
@@ -29,8 +34,9 @@ class SARL(nn.Module):
         self.attention = mlp([*attention, 1], last_relu=False)
         self.mlp3 = mlp([mlp2[-1] + ROBOT_IN, *mlp3, 1], last_relu=False)
 
-    def forward(self, robot: torch.Tensor, humans: torch.Tensor,
-                mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """Value (B, 1) and attention weights (B, N) of robot (B, 7), humans (B, N, 7) and
         mask (B, N)."""
         m = mask.to(humans.dtype)

@@ -11,8 +11,15 @@ from elevnav.policies.base import Decision, Policy
 from elevnav.policies.orca_robot import OrcaBeepPolicy, OrcaPolicy
 from elevnav.policies.value import ValuePolicy
 
-__all__ = ["Decision", "Policy", "OrcaPolicy", "OrcaBeepPolicy", "ValuePolicy", "BASELINES",
-           "make_policy"]
+__all__ = [
+    "Decision",
+    "Policy",
+    "OrcaPolicy",
+    "OrcaBeepPolicy",
+    "ValuePolicy",
+    "BASELINES",
+    "make_policy",
+]
 
 BASELINES: dict[str, type] = {"orca": OrcaPolicy, "orca-beep": OrcaBeepPolicy}
 

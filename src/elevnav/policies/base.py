@@ -23,7 +23,8 @@ class Policy(Protocol):
 
     name: str
 
-    def act(self, world: World, state: WorldState,
-            rngs: list[np.random.Generator] | None = None) -> Decision:
+    def act(
+        self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
+    ) -> Decision:
         """The decision for every scene of `state`; `rngs` (one per scene) for exploration."""
         ...

@@ -41,12 +41,14 @@ class OrcaPolicy:
         walls = build_obstacles(world.robot_walls)
         return compute_velocities(pos, vel, pref, radii, speeds, mask, walls, cfg.orca)[:, 0]
 
-    def act(self, world: World, state: WorldState,
-            rngs: list[np.random.Generator] | None = None) -> Decision:
+    def act(
+        self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
+    ) -> Decision:
         """ORCA's velocity for every scene, no beep."""
         b = state.mask.shape[0]
-        return Decision(self._velocity(world, state).astype(np.float64),
-                        np.zeros(b, dtype=bool), np.full(b, -1))
+        return Decision(
+            self._velocity(world, state).astype(np.float64), np.zeros(b, dtype=bool), np.full(b, -1)
+        )
 
 
 class OrcaBeepPolicy(OrcaPolicy):
@@ -59,8 +61,9 @@ class OrcaBeepPolicy(OrcaPolicy):
     crawl = 0.5
     """Speeds below this fraction of v_pref count as blocked."""
 
-    def act(self, world: World, state: WorldState,
-            rngs: list[np.random.Generator] | None = None) -> Decision:
+    def act(
+        self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
+    ) -> Decision:
         """ORCA's velocity, beeping where it is blocked."""
         cfg = world.cfg
         velocity = self._velocity(world, state).astype(np.float64)
@@ -73,8 +76,10 @@ class OrcaBeepPolicy(OrcaPolicy):
             state.mask
             & (np.einsum("bnk,bk->bn", q, u) > 0)
             & (np.linalg.norm(q, axis=-1) <= cfg.hearing_range)
-            & (np.abs(np.einsum("bnk,bk->bn", q, normal))
-               < state.human_radius + cfg.robot_radius + cfg.clearance)
+            & (
+                np.abs(np.einsum("bnk,bk->bn", q, normal))
+                < state.human_radius + cfg.robot_radius + cfg.clearance
+            )
         )
         blocked = (speed[:, 0] < self.crawl * cfg.robot_v_pref) & in_way.any(1)
         return Decision(velocity, blocked, np.full(len(velocity), -1))

@@ -29,8 +29,14 @@ class ValuePolicy:
 
     name = "value"
 
-    def __init__(self, net: torch.nn.Module, n_actions: int, discount: float,
-                 epsilon: float = 0.0, shield: bool = True):
+    def __init__(
+        self,
+        net: torch.nn.Module,
+        n_actions: int,
+        discount: float,
+        epsilon: float = 0.0,
+        shield: bool = True,
+    ):
         self.net = net
         self.n_actions = n_actions
         self.discount = discount
@@ -51,9 +57,11 @@ class ValuePolicy:
         if fn is None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", torch.jit.TracerWarning)
-                fn = torch.jit.trace(self.net, (torch.from_numpy(robot),
-                                                torch.from_numpy(humans),
-                                                torch.from_numpy(mask)), check_trace=False)
+                fn = torch.jit.trace(
+                    self.net,
+                    (torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask)),
+                    check_trace=False,
+                )
             self._traced[key] = fn
         value = fn(torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask))
         return value[0].numpy()[:, 0]
@@ -63,13 +71,17 @@ class ValuePolicy:
         """reward + discount * V(next) (B, A) of a lookahead."""
         b, a = look.reward.shape
         n = look.mask.shape[-1]
-        value = self._value(np.ascontiguousarray(look.robot.reshape(b * a, -1)),
-                            np.ascontiguousarray(look.humans.reshape(b * a, n, -1)),
-                            np.ascontiguousarray(look.mask.reshape(b * a, n)))
+        value = self._value(
+            np.ascontiguousarray(look.robot.reshape(b * a, -1)),
+            np.ascontiguousarray(look.humans.reshape(b * a, n, -1)),
+            np.ascontiguousarray(look.mask.reshape(b * a, n)),
+        )
         if not np.all(np.isfinite(value)):
             bad = value[~np.isfinite(value)][0]
-            raise NonFiniteError(f"the value network gave a non-finite value ({bad}): the "
-                                 f"policy refuses to act on it")
+            raise NonFiniteError(
+                f"the value network gave a non-finite value ({bad}): the "
+                f"policy refuses to act on it"
+            )
         v = value.reshape(b, a).astype(np.float64)
         return look.reward + self.discount * np.where(look.event == RUNNING, v, 0.0)
 
@@ -81,8 +93,9 @@ class ValuePolicy:
         safe = look.event != COLLISION
         return safe | ~safe.any(axis=1, keepdims=True)
 
-    def act(self, world: World, state: WorldState,
-            rngs: list[np.random.Generator] | None = None) -> Decision:
+    def act(
+        self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
+    ) -> Decision:
         """The best allowed action of every scene (epsilon-greedy when epsilon > 0 and rngs
         given: a uniformly random allowed action with probability epsilon)."""
         look = world.lookahead(state, self.n_actions)

@@ -107,17 +107,33 @@ class TrainConfig:
 
         if self.network not in NETWORKS:
             raise bad("network", f"must be one of {', '.join(sorted(NETWORKS))}")
-        for name in ("batch_size", "capacity", "num_envs", "threads", "val_episodes",
-                     "target_update", "validate_every", "checkpoint_every"):
+        for name in (
+            "batch_size",
+            "capacity",
+            "num_envs",
+            "threads",
+            "val_episodes",
+            "target_update",
+            "validate_every",
+            "checkpoint_every",
+        ):
             if getattr(self, name) < 1:
                 raise bad(name, "must be >= 1")
-        for name in ("il_episodes", "il_epochs", "rl_episodes", "sgd_steps_per_episode",
-                     "epsilon_switch", "epsilon_decay"):
+        for name in (
+            "il_episodes",
+            "il_epochs",
+            "rl_episodes",
+            "sgd_steps_per_episode",
+            "epsilon_switch",
+            "epsilon_decay",
+        ):
             if getattr(self, name) < 0:
                 raise bad(name, "must be >= 0")
         if self.batch_size > self.capacity:
-            raise bad("batch_size", f"must be <= capacity = {self.capacity} (a batch is drawn "
-                                    f"from the replay memory)")
+            raise bad(
+                "batch_size",
+                f"must be <= capacity = {self.capacity} (a batch is drawn from the replay memory)",
+            )
         if self.sgd not in SGD_KINDS:
             raise bad("sgd", f"must be one of {', '.join(SGD_KINDS)}")
         if self.sgd != "autograd" and self.network not in FUSED:

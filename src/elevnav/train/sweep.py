@@ -35,8 +35,17 @@ from elevnav.io import write_text_atomic
 from elevnav.process import keep_freed_memory
 from elevnav.train.config import TrainConfig, load_train_config
 
-__all__ = ["Trial", "parse_grid", "make_trials", "run_trial", "run_sweep", "aggregate",
-           "mean_ci95", "sweep_markdown", "plot_sweep"]
+__all__ = [
+    "Trial",
+    "parse_grid",
+    "make_trials",
+    "run_trial",
+    "run_sweep",
+    "aggregate",
+    "mean_ci95",
+    "sweep_markdown",
+    "plot_sweep",
+]
 
 METRICS = ("success", "collision", "timeout", "reward", "time", "beeps")
 """Validation metrics a sweep aggregates over seeds (those a trial's best validation has)."""
@@ -114,8 +123,9 @@ def _slug(overrides: dict[str, Any]) -> str:
     return re.sub(r"[^A-Za-z0-9_.=,+-]", "", text.replace(" ", ""))
 
 
-def make_trials(config: str, seeds: list[int], sets: list[str], out: Path,
-                cpus_per_trial: int = 1) -> tuple[TrainConfig, list[Trial]]:
+def make_trials(
+    config: str, seeds: list[int], sets: list[str], out: Path, cpus_per_trial: int = 1
+) -> tuple[TrainConfig, list[Trial]]:
     """The base config (with the overrides every trial shares) and the trials of the grid
     of `sets` (`parse_grid`) x seeds, every config checked here, before anything runs. A
     trial's `threads` is `cpus_per_trial` unless `sets` names it."""
@@ -129,8 +139,10 @@ def make_trials(config: str, seeds: list[int], sets: list[str], out: Path,
     trials, names = [], set()
     for overrides in settings:
         for seed in seeds:
-            cfg = load_train_config(config, [*shared, f"seed={seed}", *(
-                f"{k}={json.dumps(v)}" for k, v in overrides.items())])
+            cfg = load_train_config(
+                config,
+                [*shared, f"seed={seed}", *(f"{k}={json.dumps(v)}" for k, v in overrides.items())],
+            )
             name = f"{cfg.name}__seed{seed}" + (f"__{_slug(overrides)}" if overrides else "")
             if name in names:
                 raise ConfigError(f"two trials would share the folder {name}")
@@ -167,8 +179,10 @@ def _tune_trial(params: dict[str, Any], trials: list[dict[str, Any]]) -> None:
         tune.report({"error": f"{type(err).__name__}: {err}"})
         return
     best = summary.get("best") or {}
-    tune.report({k: v for k, v in best.items() if isinstance(v, (int, float))
-                 and not isinstance(v, bool)} | {"minutes": summary["minutes"]})
+    tune.report(
+        {k: v for k, v in best.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+        | {"minutes": summary["minutes"]}
+    )
 
 
 def mean_ci95(values: list[float]) -> tuple[float, list[float]]:
@@ -183,19 +197,52 @@ def mean_ci95(values: list[float]) -> tuple[float, list[float]]:
 
 def _t975(df: int) -> float:
     """The 0.975 quantile of Student's t with `df` degrees of freedom."""
-    table = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201,
-             2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069,
-             2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)
+    table = (
+        12.706,
+        4.303,
+        3.182,
+        2.776,
+        2.571,
+        2.447,
+        2.365,
+        2.306,
+        2.262,
+        2.228,
+        2.201,
+        2.179,
+        2.160,
+        2.145,
+        2.131,
+        2.120,
+        2.110,
+        2.101,
+        2.093,
+        2.086,
+        2.080,
+        2.074,
+        2.069,
+        2.064,
+        2.060,
+        2.056,
+        2.052,
+        2.048,
+        2.045,
+        2.042,
+    )
     return table[df - 1] if df <= len(table) else 1.96 + 2.4 / df
 
 
 def _trial_entry(trial: Trial, status: str) -> dict[str, Any]:
     summary = trial.summary()
     best = (summary or {}).get("best") or {}
-    return {"seed": trial.seed, "overrides": trial.overrides, "run": str(trial.run),
-            "status": "done" if summary else status,
-            "best_validation": {k: best[k] for k in METRICS if k in best} or None,
-            "minutes": summary["minutes"] if summary else None}
+    return {
+        "seed": trial.seed,
+        "overrides": trial.overrides,
+        "run": str(trial.run),
+        "status": "done" if summary else status,
+        "best_validation": {k: best[k] for k in METRICS if k in best} or None,
+        "minutes": summary["minutes"] if summary else None,
+    }
 
 
 def aggregate(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -208,11 +255,15 @@ def aggregate(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for members in groups.values():
         done = [t for t in members if t["status"] == "done" and t["best_validation"]]
-        row: dict[str, Any] = {"overrides": members[0]["overrides"], "n": len(done),
-                               "seeds": [t["seed"] for t in done]}
+        row: dict[str, Any] = {
+            "overrides": members[0]["overrides"],
+            "n": len(done),
+            "seeds": [t["seed"] for t in done],
+        }
         for key in (*METRICS, "minutes"):
-            vals = [t["best_validation"].get(key) if key != "minutes" else t["minutes"]
-                    for t in done]
+            vals = [
+                t["best_validation"].get(key) if key != "minutes" else t["minutes"] for t in done
+            ]
             vals = [v for v in vals if v is not None]
             if vals:
                 mean, ci = mean_ci95(vals)
@@ -234,15 +285,23 @@ def sweep_markdown(doc: dict[str, Any]) -> str:
             return "-"
         return f"{mean:.{digits}f} [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
 
-    lines = [f"Sweep of `{doc['config']['name']}`: best validation of each trial, mean "
-             f"[95 % interval] over seeds", "",
-             "| setting | n | success | collision | timeout | reward | beeps | minutes |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        f"Sweep of `{doc['config']['name']}`: best validation of each trial, mean "
+        f"[95 % interval] over seeds",
+        "",
+        "| setting | n | success | collision | timeout | reward | beeps | minutes |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for row in doc["groups"]:
         setting = ", ".join(f"{k}={json.dumps(v)}" for k, v in row["overrides"].items())
-        lines.append(f"| {setting or '(base)'} | {row['n']} | " + " | ".join(
-            cell(row, k, 1 if k == "minutes" else 3)
-            for k in ("success", "collision", "timeout", "reward", "beeps", "minutes")) + " |")
+        lines.append(
+            f"| {setting or '(base)'} | {row['n']} | "
+            + " | ".join(
+                cell(row, k, 1 if k == "minutes" else 3)
+                for k in ("success", "collision", "timeout", "reward", "beeps", "minutes")
+            )
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -257,9 +316,11 @@ def plot_sweep(doc: dict[str, Any], path: Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for row in doc["groups"]:
         label = ", ".join(f"{k}={v}" for k, v in row["overrides"].items()) or "base"
-        histories = [json.loads((Path(t["run"]) / "summary.json").read_text())["validation"]
-                     for t in doc["trials"] if t["status"] == "done"
-                     and t["overrides"] == row["overrides"]]
+        histories = [
+            json.loads((Path(t["run"]) / "summary.json").read_text())["validation"]
+            for t in doc["trials"]
+            if t["status"] == "done" and t["overrides"] == row["overrides"]
+        ]
         histories = [h for h in histories if h]
         if not histories:
             continue
@@ -268,10 +329,12 @@ def plot_sweep(doc: dict[str, Any], path: Path) -> Path:
         episodes = [v["episode"] for v in histories[0][:k]]
         minutes = np.array([[v["minutes"] for v in h[:k]] for h in histories]).mean(axis=0)
         for ax, x in ((axes[0], episodes), (axes[1], minutes)):
-            (line,) = ax.plot(x, success.mean(axis=0), marker="o", label=f"{label} "
-                              f"(n={len(histories)})")
-            ax.fill_between(x, success.min(axis=0), success.max(axis=0), alpha=0.2,
-                            color=line.get_color())
+            (line,) = ax.plot(
+                x, success.mean(axis=0), marker="o", label=f"{label} (n={len(histories)})"
+            )
+            ax.fill_between(
+                x, success.min(axis=0), success.max(axis=0), alpha=0.2, color=line.get_color()
+            )
     axes[0].set_xlabel("RL episodes")
     axes[1].set_xlabel("minutes (mean over seeds)")
     axes[0].set_ylabel("validation success")
@@ -298,11 +361,14 @@ class _Counter:
         self.status[index] = status
         self.write()
         if not self.quiet:
-            counts = {s: list(self.status.values()).count(s)
-                      for s in ("running", "done", "failed", "pending")}
+            counts = {
+                s: list(self.status.values()).count(s)
+                for s in ("running", "done", "failed", "pending")
+            }
             live = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
-            sys.stderr.write((f"{line}\n" if line else "") +
-                             f"[{time.time() - self.t0:6.0f}s] trials: {live}\n")
+            sys.stderr.write(
+                (f"{line}\n" if line else "") + f"[{time.time() - self.t0:6.0f}s] trials: {live}\n"
+            )
             sys.stderr.flush()
 
     def document(self) -> dict[str, Any]:
@@ -326,8 +392,11 @@ def _callback(counter: _Counter):
 
         def on_trial_recover(self, iteration, trials, trial, **info):
             name = counter.trials[trial.config["index"]].run.name
-            counter.set(trial.config["index"], "running",
-                        f"trial {name}: its worker failed; retrying from its last checkpoint")
+            counter.set(
+                trial.config["index"],
+                "running",
+                f"trial {name}: its worker failed; retrying from its last checkpoint",
+            )
 
         def on_trial_complete(self, iteration, trials, trial, **info):
             t = counter.trials[trial.config["index"]]
@@ -336,21 +405,34 @@ def _callback(counter: _Counter):
                 counter.set(trial.config["index"], "failed", f"trial {t.run.name} failed: {error}")
                 return
             best = (t.summary() or {}).get("best") or {}
-            counter.set(trial.config["index"], "done",
-                        f"trial {t.run.name} done: best validation success "
-                        f"{best.get('success', float('nan')):.3f}")
+            counter.set(
+                trial.config["index"],
+                "done",
+                f"trial {t.run.name} done: best validation success "
+                f"{best.get('success', float('nan')):.3f}",
+            )
 
         def on_trial_error(self, iteration, trials, trial, **info):
             t = counter.trials[trial.config["index"]]
-            counter.set(trial.config["index"], "failed",
-                        f"trial {t.run.name} failed (see {trial.path}/error.txt)")
+            counter.set(
+                trial.config["index"],
+                "failed",
+                f"trial {t.run.name} failed (see {trial.path}/error.txt)",
+            )
 
     return Progress()
 
 
-def run_sweep(config: str, seeds: list[int], sets: list[str], out: str | Path,
-              address: str | None = None, cpus_per_trial: int = 1, max_failures: int = 3,
-              quiet: bool = False) -> dict[str, Any]:
+def run_sweep(
+    config: str,
+    seeds: list[int],
+    sets: list[str],
+    out: str | Path,
+    address: str | None = None,
+    cpus_per_trial: int = 1,
+    max_failures: int = 3,
+    quiet: bool = False,
+) -> dict[str, Any]:
     """Run the sweep's unfinished trials on Ray Tune and write sweep.json, sweep.md and
     sweep.png into `out`; returns the sweep.json document (with `ray_start_s`, the seconds
     Ray took to start, and `wall_s`)."""
@@ -370,15 +452,18 @@ def run_sweep(config: str, seeds: list[int], sets: list[str], out: str | Path,
     t0 = time.perf_counter()
     start_s = 0.0
     if not quiet:
-        sys.stderr.write(f"sweep of {base.name}: {len(trials)} trials, {len(trials) - len(todo)}"
-                         f" finished already, {len(todo)} to run\n")
+        sys.stderr.write(
+            f"sweep of {base.name}: {len(trials)} trials, {len(trials) - len(todo)}"
+            f" finished already, {len(todo)} to run\n"
+        )
     counter.write()
     if todo:
         specs = [{"config": t.config, "run": str(t.run.resolve())} for t in trials]
         with connect(address) as start_s:
             tuner = tune.Tuner(
-                tune.with_resources(tune.with_parameters(_tune_trial, trials=specs),
-                                    {"cpu": cpus_per_trial}),
+                tune.with_resources(
+                    tune.with_parameters(_tune_trial, trials=specs), {"cpu": cpus_per_trial}
+                ),
                 param_space={"index": tune.grid_search(todo)},
                 # A worker process trains trial after trial: imports and compiled kernels
                 # load once per worker, not once per trial.
@@ -387,7 +472,8 @@ def run_sweep(config: str, seeds: list[int], sets: list[str], out: str | Path,
                     name=f"tune-{time.strftime('%Y%m%d-%H%M%S')}",
                     storage_path=str((out / "ray").resolve()),
                     failure_config=tune.FailureConfig(max_failures=max_failures),
-                    callbacks=[_callback(counter)], verbose=0,
+                    callbacks=[_callback(counter)],
+                    verbose=0,
                 ),
             )
             tuner.fit()

@@ -67,8 +67,9 @@ class ReplayMemory:
         self.size = 0
         self.next = 0
 
-    def push(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray,
-             target: np.ndarray) -> None:
+    def push(
+        self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray, target: np.ndarray
+    ) -> None:
         """Append rows, overwriting the oldest when full."""
         cap = self.robot.shape[0]
         for start in range(0, len(target), cap):
@@ -84,9 +85,13 @@ class ReplayMemory:
 
     def state_dict(self) -> dict[str, Any]:
         """Contents for a checkpoint."""
-        return {"robot": self.robot[: self.size], "humans": self.humans[: self.size],
-                "mask": self.mask[: self.size], "target": self.target[: self.size],
-                "next": self.next}
+        return {
+            "robot": self.robot[: self.size],
+            "humans": self.humans[: self.size],
+            "mask": self.mask[: self.size],
+            "target": self.target[: self.size],
+            "next": self.next,
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Restore from `state_dict`."""
@@ -102,8 +107,9 @@ class ReplayMemory:
 Optimizer = torch.optim.SGD | FusedSGD
 
 
-def make_optimizer(kind: str, net: torch.nn.Module, lr: float, momentum: float,
-                   threads: int = 1) -> Optimizer:
+def make_optimizer(
+    kind: str, net: torch.nn.Module, lr: float, momentum: float, threads: int = 1
+) -> Optimizer:
     """SGD with momentum over `net`'s parameters, of a kind TrainConfig.sgd names; a fused
     step splits each batch over `threads`."""
     if kind in ("fused", "fused-fp32"):
@@ -111,19 +117,28 @@ def make_optimizer(kind: str, net: torch.nn.Module, lr: float, momentum: float,
     return torch.optim.SGD(net.parameters(), lr=lr, momentum=momentum)
 
 
-def fit_batches(net: torch.nn.Module, opt: Optimizer, memory: ReplayMemory,
-                batches: torch.Tensor, grad_clip: float = 0.0, phase: str = "sgd",
-                first_step: int = 0) -> float:
+def fit_batches(
+    net: torch.nn.Module,
+    opt: Optimizer,
+    memory: ReplayMemory,
+    batches: torch.Tensor,
+    grad_clip: float = 0.0,
+    phase: str = "sgd",
+    first_step: int = 0,
+) -> float:
     """One SGD step (MSE) per row of `batches` (indices into the memory), the gradient's norm
     clipped to `grad_clip` when it is > 0; the mean loss. A non-finite loss, gradient or
     weight raises NonFiniteError naming `phase` and the step (counted from `first_step`)."""
     if isinstance(opt, FusedSGD):
-        losses = opt.fit(memory.robot, memory.humans, memory.mask, memory.target, batches,
-                         grad_clip)
+        losses = opt.fit(
+            memory.robot, memory.humans, memory.mask, memory.target, batches, grad_clip
+        )
         _check_losses(losses, phase, first_step)
         if len(losses) and not bool(torch.isfinite(opt.grad).all()):
-            raise NonFiniteError(f"{phase}: SGD step {first_step + len(losses) - 1} has a "
-                                 f"non-finite gradient; the run stops and saves nothing new")
+            raise NonFiniteError(
+                f"{phase}: SGD step {first_step + len(losses) - 1} has a "
+                f"non-finite gradient; the run stops and saves nothing new"
+            )
         _check_weights(net, phase, first_step + len(losses) - 1)
         return float(losses.mean()) if len(losses) else 0.0
     losses = np.zeros(len(batches))
@@ -137,8 +152,9 @@ def fit_batches(net: torch.nn.Module, opt: Optimizer, memory: ReplayMemory,
         _check_losses(losses[i : i + 1], phase, first_step + i)
         bad = first_nonfinite(net, grads=True)
         if bad is not None:
-            raise NonFiniteError(f"{phase}: SGD step {first_step + i}: {bad}; the run stops "
-                                 f"and saves nothing new")
+            raise NonFiniteError(
+                f"{phase}: SGD step {first_step + i}: {bad}; the run stops and saves nothing new"
+            )
         if grad_clip > 0:
             torch.nn.utils.clip_grad_norm_(params, grad_clip)
         opt.step()
@@ -152,22 +168,24 @@ def _check_losses(losses: np.ndarray, phase: str, first_step: int) -> None:
         raise NonFiniteError(
             f"{phase}: SGD step {first_step + int(bad[0])} has a non-finite loss "
             f"({losses[bad[0]]}); the run stops and saves nothing new (lower the learning "
-            f"rate or set grad_clip)")
+            f"rate or set grad_clip)"
+        )
 
 
 def _check_weights(net: torch.nn.Module, phase: str, step: int) -> None:
     bad = first_nonfinite(net)
     if bad is not None:
-        raise NonFiniteError(f"{phase}: after SGD step {step}, weight {bad}; the run stops "
-                             f"and saves nothing new")
+        raise NonFiniteError(
+            f"{phase}: after SGD step {step}, weight {bad}; the run stops and saves nothing new"
+        )
 
 
 def _stack(episodes: list[Episode], targets: list[np.ndarray]):
     """Memory rows: each episode's first len(target) states with their targets."""
     pairs = [(e, t) for e, t in zip(episodes, targets) if len(t)]
-    robot = np.concatenate([np.array(e.robot[:len(t)]) for e, t in pairs])
-    humans = np.concatenate([np.array(e.humans[:len(t)]) for e, t in pairs])
-    mask = np.concatenate([np.array(e.mask[:len(t)]) for e, t in pairs])
+    robot = np.concatenate([np.array(e.robot[: len(t)]) for e, t in pairs])
+    humans = np.concatenate([np.array(e.humans[: len(t)]) for e, t in pairs])
+    mask = np.concatenate([np.array(e.mask[: len(t)]) for e, t in pairs])
     return robot, humans, mask, np.concatenate([t for _, t in pairs])
 
 
@@ -203,8 +221,9 @@ class _Progress:
             return
         frac = done / max(1, total)
         bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r{phase:10s} [{bar:30s}] {done}/{total} "
-                         f"{time.time() - self.t0:7.0f}s {extra}   ")
+        sys.stderr.write(
+            f"\r{phase:10s} [{bar:30s}] {done}/{total} {time.time() - self.t0:7.0f}s {extra}   "
+        )
         sys.stderr.flush()
         if done >= total:
             sys.stderr.write("\n")
@@ -221,17 +240,31 @@ def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
 
 
 def _validate(policy: ValuePolicy, cfg: TrainConfig) -> dict[str, float]:
-    r = summarize(cfg.val_humans, run_validation_cases(
-        policy, cfg.world, cfg.val_humans, cfg.val_episodes, cfg.seed, VAL_ENVS,
-        cfg.humans_max), cfg.world)
-    return {"success": r.success, "collision": r.collision, "timeout": r.timeout,
-            "reward": r.reward, "beeps": r.beeps,
-            "time": r.time if np.isfinite(r.time) else None}
+    r = summarize(
+        cfg.val_humans,
+        run_validation_cases(
+            policy, cfg.world, cfg.val_humans, cfg.val_episodes, cfg.seed, VAL_ENVS, cfg.humans_max
+        ),
+        cfg.world,
+    )
+    return {
+        "success": r.success,
+        "collision": r.collision,
+        "timeout": r.timeout,
+        "reward": r.reward,
+        "beeps": r.beeps,
+        "time": r.time if np.isfinite(r.time) else None,
+    }
 
 
-def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path | None = None,
-          progress: bool = True, stop_at: int | None = None,
-          run_dir: str | Path | None = None) -> Path:
+def train(
+    cfg: TrainConfig,
+    runs_root: str | Path = "runs",
+    resume: str | Path | None = None,
+    progress: bool = True,
+    stop_at: int | None = None,
+    run_dir: str | Path | None = None,
+) -> Path:
     """Run (or resume) the whole schedule; returns the run folder: a new one under
     `runs_root`, exactly `run_dir` when given (it must not hold a run yet), or `resume`.
     With `stop_at`, stop at the first checkpoint at or after that RL episode, as an
@@ -240,8 +273,10 @@ def train(cfg: TrainConfig, runs_root: str | Path = "runs", resume: str | Path |
     if resume is not None:
         folder = Path(resume)
         if not (folder / "checkpoint.pt").is_file():
-            raise ValueError(f"{folder} has no checkpoint.pt yet (it stopped during imitation "
-                             f"learning): start the run again")
+            raise ValueError(
+                f"{folder} has no checkpoint.pt yet (it stopped during imitation "
+                f"learning): start the run again"
+            )
     elif run_dir is not None:
         folder = Path(run_dir)
         if (folder / "config.json").exists():
@@ -264,22 +299,24 @@ def _load_checkpoint(path: Path) -> dict[str, Any]:
         raise
     except Exception as err:  # a sealed file torch cannot read: written by another version
         raise DamagedFileError(f"{path} is not a readable checkpoint ({err})") from None
-    missing = {"config", "net", "target", "optimizer", "memory", "generator",
-               "state"} - set(ckpt)
+    missing = {"config", "net", "target", "optimizer", "memory", "generator", "state"} - set(ckpt)
     if missing:
         raise DamagedFileError(f"{path} lacks {', '.join(sorted(missing))}")
     return ckpt
 
 
-def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
-           stop_at: int | None) -> Path:
+def _train(
+    cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, stop_at: int | None
+) -> Path:
     from torch.utils.tensorboard import SummaryWriter
 
     torch.set_num_threads(cfg.threads)
     if cfg.sgd == "fused" and not native_bf16():
-        warnings.warn("this CPU has no native bfloat16 (AMX-BF16 or AVX512-BF16): sgd = "
-                      "'fused' is emulated here and slower than sgd = 'fused-fp32'",
-                      stacklevel=3)
+        warnings.warn(
+            "this CPU has no native bfloat16 (AMX-BF16 or AVX512-BF16): sgd = "
+            "'fused' is emulated here and slower than sgd = 'fused-fp32'",
+            stacklevel=3,
+        )
     discount = cfg.world.discount
     world = World(cfg.world)
     net_kwargs: dict[str, Any] = {}
@@ -289,15 +326,23 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
     target.load_state_dict(net.state_dict())
     memory = ReplayMemory(cfg.capacity, cfg.humans_max)
     gen = torch.Generator().manual_seed(cfg.seed)
-    state: dict[str, Any] = {"phase": "imitation", "episode": 0, "sgd_steps": 0,
-                             "best": None, "history": [], "elapsed": 0.0,
-                             "time_to": dict.fromkeys(QUALITY_LEVELS), "timings": {}}
+    state: dict[str, Any] = {
+        "phase": "imitation",
+        "episode": 0,
+        "sgd_steps": 0,
+        "best": None,
+        "history": [],
+        "elapsed": 0.0,
+        "time_to": dict.fromkeys(QUALITY_LEVELS),
+        "timings": {},
+    }
     ckpt: dict[str, Any] = {}
     if resume:
         ckpt = _load_checkpoint(run_dir / "checkpoint.pt")
         if json.loads(ckpt["config"]) != json.loads(json.dumps(to_dict(cfg))):
-            raise ValueError(f"{run_dir} was trained with another config; resume it with its "
-                             f"own (config.json)")
+            raise ValueError(
+                f"{run_dir} was trained with another config; resume it with its own (config.json)"
+            )
         net.load_state_dict(ckpt["net"])
         target.load_state_dict(ckpt["target"])
         memory.load_state_dict(ckpt["memory"])
@@ -316,22 +361,44 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
     def checkpoint() -> None:
         state["elapsed"] = time.time() - t_start
         buf = io.BytesIO()
-        torch.save({"config": json.dumps(to_dict(cfg)), "net": net.state_dict(),
-                    "target": target.state_dict(), "optimizer": opt.state_dict(),
-                    "memory": memory.state_dict(), "generator": gen.get_state(),
-                    "state": json.dumps(state)}, buf)
+        torch.save(
+            {
+                "config": json.dumps(to_dict(cfg)),
+                "net": net.state_dict(),
+                "target": target.state_dict(),
+                "optimizer": opt.state_dict(),
+                "memory": memory.state_dict(),
+                "generator": gen.get_state(),
+                "state": json.dumps(state),
+            },
+            buf,
+        )
         write_bytes_atomic(run_dir / "checkpoint.pt", seal(buf.getvalue()))
 
     def save(name: str, extra: dict[str, Any]) -> None:
-        save_model(run_dir / name, net, cfg.network, net_kwargs, cfg.n_actions, cfg.world,
-                   {"train": {"config": to_dict(cfg), **extra}})
+        save_model(
+            run_dir / name,
+            net,
+            cfg.network,
+            net_kwargs,
+            cfg.n_actions,
+            cfg.world,
+            {"train": {"config": to_dict(cfg), **extra}},
+        )
 
     # 1. Imitation learning from ORCA.
     if state["phase"] == "imitation":
         t0 = time.time()
         demos = run_episodes(
-            world, OrcaPolicy(), range(cfg.il_episodes), cfg.seed, "imitation",
-            (cfg.humans_min, cfg.humans_max), cfg.humans_max, cfg.num_envs, record=True,
+            world,
+            OrcaPolicy(),
+            range(cfg.il_episodes),
+            cfg.seed,
+            "imitation",
+            (cfg.humans_min, cfg.humans_max),
+            cfg.humans_max,
+            cfg.num_envs,
+            record=True,
             on_episode=lambda ep: bar.show("demos", ep.index + 1, cfg.il_episodes),
         )
         kept = [e for e in demos if _keep(cfg, e)]
@@ -339,15 +406,24 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
             memory.push(*_stack(kept, [e.returns(discount) for e in kept]))
         t1 = time.time()
         if cfg.il_episodes and cfg.il_epochs and memory.size < cfg.batch_size:
-            raise ValueError(f"batch_size = {cfg.batch_size} is more than the {memory.size} "
-                             f"rows the demonstrations gave: imitation could not take one SGD "
-                             f"step (lower batch_size or raise il_episodes)")
+            raise ValueError(
+                f"batch_size = {cfg.batch_size} is more than the {memory.size} "
+                f"rows the demonstrations gave: imitation could not take one SGD "
+                f"step (lower batch_size or raise il_episodes)"
+            )
         for epoch in range(cfg.il_epochs):
             order = torch.randperm(memory.size, generator=gen)
             n_full = memory.size // cfg.batch_size
             batches = order[: n_full * cfg.batch_size].view(n_full, cfg.batch_size)
-            loss = fit_batches(net, opt, memory, batches, cfg.grad_clip,
-                               f"imitation (epoch {epoch + 1})", state["sgd_steps"])
+            loss = fit_batches(
+                net,
+                opt,
+                memory,
+                batches,
+                cfg.grad_clip,
+                f"imitation (epoch {epoch + 1})",
+                state["sgd_steps"],
+            )
             state["sgd_steps"] += n_full
             writer.add_scalar("losses/imitation_loss", loss, epoch)
             bar.show("imitation", epoch + 1, cfg.il_epochs, f"loss {loss:.4f}")
@@ -373,9 +449,17 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
         t0 = time.time()
         net.eval()
         policy.epsilon = cfg.epsilon(first)
-        eps = run_episodes(world, policy, range(first, last), cfg.seed, "train",
-                           (cfg.humans_min, cfg.humans_max), cfg.humans_max, cfg.num_envs,
-                           record=True)
+        eps = run_episodes(
+            world,
+            policy,
+            range(first, last),
+            cfg.seed,
+            "train",
+            (cfg.humans_min, cfg.humans_max),
+            cfg.humans_max,
+            cfg.num_envs,
+            record=True,
+        )
         kept = [e for e in eps if _keep(cfg, e)]
         if kept:
             memory.push(*_stack(kept, [_rl_targets(target, e, discount) for e in kept]))
@@ -383,9 +467,19 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
         net.train()
         steps = cfg.sgd_steps_per_episode * len(eps) if memory.size else 0
         idx = torch.randint(memory.size or 1, (steps, cfg.batch_size), generator=gen)
-        loss = (fit_batches(net, opt, memory, idx, cfg.grad_clip,
-                            f"rl (episodes {first}-{last - 1})", state["sgd_steps"])
-                if steps else float("nan"))
+        loss = (
+            fit_batches(
+                net,
+                opt,
+                memory,
+                idx,
+                cfg.grad_clip,
+                f"rl (episodes {first}-{last - 1})",
+                state["sgd_steps"],
+            )
+            if steps
+            else float("nan")
+        )
         t2 = time.time()
         timings = state["timings"]
         timings["rl_sim_s"] = timings.get("rl_sim_s", 0.0) + t1 - t0
@@ -396,8 +490,11 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
         events = [e.event for e in eps]
         writer.add_scalar("charts/success_rate", events.count("success") / len(eps), ep)
         writer.add_scalar("charts/collision_rate", events.count("collision") / len(eps), ep)
-        writer.add_scalar("charts/episodic_return",
-                          float(np.mean([e.discounted_return(discount) for e in eps])), ep)
+        writer.add_scalar(
+            "charts/episodic_return",
+            float(np.mean([e.discounted_return(discount) for e in eps])),
+            ep,
+        )
         writer.add_scalar("charts/epsilon", policy.epsilon, ep)
         writer.add_scalar("charts/episodes_per_second", len(eps) / max(t1 - t0, 1e-9), ep)
         writer.add_scalar("charts/sgd_steps_per_second", steps / max(t2 - t1, 1e-9), ep)
@@ -432,10 +529,16 @@ def _train(cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool,
     if state["best"] is None:
         save("best.zip", {"episode": state["episode"]})
     checkpoint()
-    summary = {"config": cfg.name, "seed": cfg.seed, "minutes": state["elapsed"] / 60,
-               "sgd_steps": state["sgd_steps"], "timings_s": state["timings"],
-               "best": state["best"], "validation": state["history"],
-               "minutes_to_success": state["time_to"]}
+    summary = {
+        "config": cfg.name,
+        "seed": cfg.seed,
+        "minutes": state["elapsed"] / 60,
+        "sgd_steps": state["sgd_steps"],
+        "timings_s": state["timings"],
+        "best": state["best"],
+        "validation": state["history"],
+        "minutes_to_success": state["time_to"],
+    }
     write_text_atomic(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     writer.close()
     return run_dir

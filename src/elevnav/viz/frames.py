@@ -31,8 +31,9 @@ def draw_cabin(ax, cfg: WorldConfig) -> None:
     ax.plot([-hd, hd], [0, 0], color="tab:green", lw=1, ls="--")
 
 
-def draw_scene(ax, cfg: WorldConfig, state: WorldState, trail: np.ndarray,
-               beeps: np.ndarray) -> None:
+def draw_scene(
+    ax, cfg: WorldConfig, state: WorldState, trail: np.ndarray, beeps: np.ndarray
+) -> None:
     """Draw scene 0 of `state` on `ax`: walls, door, humans (with their goals), the robot, its
     path so far and the places it beeped (small red circles)."""
     from matplotlib.patches import Circle

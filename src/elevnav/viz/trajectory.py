@@ -51,8 +51,12 @@ def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str, upto: int | Non
         ax.add_patch(Circle(pos[t, 0], 0.12 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
     t_now = k * cfg.time_step
     outcome = ep.event if upto is None or k == len(pos) - 1 else f"t = {t_now:.2f} s"
-    ax.set_title(f"{title}\n{outcome}, {ep.steps * cfg.time_step:.2f} s, {ep.beeps} beeps"
-                 if upto is None else f"{title}\n{outcome}", fontsize=9)
+    ax.set_title(
+        f"{title}\n{outcome}, {ep.steps * cfg.time_step:.2f} s, {ep.beeps} beeps"
+        if upto is None
+        else f"{title}\n{outcome}",
+        fontsize=9,
+    )
 
 
 def draw_cases(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode]) -> Path:
@@ -69,8 +73,7 @@ def draw_cases(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode]) -> 
     return path
 
 
-def animate(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode],
-            fps: int = 8) -> Path:
+def animate(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode], fps: int = 8) -> Path:
     """An animation of the runs side by side: MP4 if `path` ends in .mp4 (needs ffmpeg),
     else a GIF."""
     from matplotlib import animation
@@ -78,8 +81,9 @@ def animate(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode],
     plt = _pyplot(False)
     path = Path(path)
     if path.suffix == ".mp4" and shutil.which("ffmpeg") is None:
-        raise RuntimeError("an MP4 needs ffmpeg on the PATH (apt-get install ffmpeg); "
-                           "write a .gif instead")
+        raise RuntimeError(
+            "an MP4 needs ffmpeg on the PATH (apt-get install ffmpeg); write a .gif instead"
+        )
     fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 5.2), squeeze=False)
     frames = max(len(ep.positions) for ep in runs.values())
 
@@ -90,8 +94,11 @@ def animate(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode],
         return []
 
     anim = animation.FuncAnimation(fig, draw, frames=frames, interval=1000 / fps)
-    writer = (animation.FFMpegWriter(fps=fps) if path.suffix == ".mp4"
-              else animation.PillowWriter(fps=fps))
+    writer = (
+        animation.FFMpegWriter(fps=fps)
+        if path.suffix == ".mp4"
+        else animation.PillowWriter(fps=fps)
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     anim.save(str(tmp), writer=writer)

@@ -92,33 +92,59 @@ class WorldConfig:
 
     def __post_init__(self) -> None:
         positive = (
-            "cabin_width", "cabin_depth", "door_width", "human_radius", "human_max_speed",
-            "time_step", "neighbor_dist", "time_horizon", "time_horizon_obst", "robot_radius",
-            "robot_v_pref", "time_limit", "hearing_range", "hall_depth",
+            "cabin_width",
+            "cabin_depth",
+            "door_width",
+            "human_radius",
+            "human_max_speed",
+            "time_step",
+            "neighbor_dist",
+            "time_horizon",
+            "time_horizon_obst",
+            "robot_radius",
+            "robot_v_pref",
+            "time_limit",
+            "hearing_range",
+            "hall_depth",
         )
         for name in positive:
             _check(self, name, getattr(self, name) > 0, "must be > 0")
-        for name in ("safety_space", "door_zone", "clearance", "reaction_delay",
-                     "discomfort_dist"):
+        for name in ("safety_space", "door_zone", "clearance", "reaction_delay", "discomfort_dist"):
             _check(self, name, getattr(self, name) >= 0, "must be >= 0")
-        _check(self, "door_width", self.door_width <= self.cabin_width,
-               f"must be <= cabin_width ({self.cabin_width})")
-        _check(self, "max_neighbors", self.max_neighbors >= 1,
-               "must be >= 1 (with 0, ORCA lets humans walk through each other)")
-        _check(self, "door_width", self.door_width > 2 * self.robot_radius,
-               f"must be wider than the robot (2 x robot_radius = {2 * self.robot_radius})")
+        _check(
+            self,
+            "door_width",
+            self.door_width <= self.cabin_width,
+            f"must be <= cabin_width ({self.cabin_width})",
+        )
+        _check(
+            self,
+            "max_neighbors",
+            self.max_neighbors >= 1,
+            "must be >= 1 (with 0, ORCA lets humans walk through each other)",
+        )
+        _check(
+            self,
+            "door_width",
+            self.door_width > 2 * self.robot_radius,
+            f"must be wider than the robot (2 x robot_radius = {2 * self.robot_radius})",
+        )
         _check(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
-        _check(self, "placement", self.placement in ("uniform", "door"),
-               "must be 'uniform' or 'door'")
-        _check(self, "response", self.response in RESPONSES,
-               f"must be one of {list(RESPONSES)}")
+        _check(
+            self, "placement", self.placement in ("uniform", "door"), "must be 'uniform' or 'door'"
+        )
+        _check(self, "response", self.response in RESPONSES, f"must be one of {list(RESPONSES)}")
         _check(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
         _check(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
         problem = robot_position_problem(self, self.robot_start)
         _check(self, "robot_start", problem is None, f"is invalid: {problem}")
         steps = self.time_limit / self.time_step
-        _check(self, "time_limit", abs(steps - round(steps)) < 1e-9,
-               f"must be a whole number of time steps ({self.time_step})")
+        _check(
+            self,
+            "time_limit",
+            abs(steps - round(steps)) < 1e-9,
+            f"must be a whole number of time steps ({self.time_step})",
+        )
 
     @property
     def goal_y(self) -> float:
@@ -133,8 +159,13 @@ class WorldConfig:
     @property
     def orca(self) -> OrcaParams:
         """The ORCA parameters every agent (human or ORCA robot) uses."""
-        return OrcaParams(self.time_step, self.neighbor_dist, self.max_neighbors,
-                          self.time_horizon, self.time_horizon_obst)
+        return OrcaParams(
+            self.time_step,
+            self.neighbor_dist,
+            self.max_neighbors,
+            self.time_horizon,
+            self.time_horizon_obst,
+        )
 
     @property
     def discount(self) -> float:

@@ -37,8 +37,9 @@ def response_code(name: str) -> int:
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
-def beep_response(model, hx, hy, radius, rx, ry, robot_radius, ux, uy, hearing, clearance,
-                  bounds, target):
+def beep_response(
+    model, hx, hy, radius, rx, ry, robot_radius, ux, uy, hearing, clearance, bounds, target
+):
     """What human (hx, hy) does on hearing a beep from the robot at (rx, ry) heading (ux, uy).
 
     Writes into `target` the human's new goal (`lateral`) or its push direction (`radial`) and
@@ -75,4 +76,3 @@ def beep_response(model, hx, hy, radius, rx, ry, robot_radius, ux, uy, hearing, 
     target[0] = min(bounds[1], max(bounds[0], hx + step * nx))
     target[1] = min(bounds[3], max(bounds[2], hy + step * ny))
     return True
-

@@ -55,7 +55,6 @@ ROBOT_FEATURES = ("d_g", "v_x", "v_y", "v_pref", "r", "offset_x", "door_half_wid
 HUMAN_FEATURES = ("p_x", "p_y", "v_x", "v_y", "r_i", "d_i", "r_i + r")
 
 
-
 def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Gymnasium's (terminated, truncated) of event codes: success or collision; timeout."""
     event = np.asarray(event)
@@ -63,9 +62,39 @@ def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 # Indices into the parameter vector the compiled code reads.
-(DT, T_LIMIT, GOAL_Y, ROBOT_R, V_PREF, H_SPEED, ORCA_PAD, HEARING, CLEARANCE, DELAY, R_COLL,
- R_TIMEOUT, R_SUCC, R_SUCC_T, DISC_D, DISC_BASE, DISC_SLOPE, R_STEP, R_BEEP, NB_DIST, TH, TH_OBST,
- BX0, BX1, BY0, BY1, MAX_NB, MODEL, VISIBLE, DOOR_HALF, N_PARAMS) = range(31)
+(
+    DT,
+    T_LIMIT,
+    GOAL_Y,
+    ROBOT_R,
+    V_PREF,
+    H_SPEED,
+    ORCA_PAD,
+    HEARING,
+    CLEARANCE,
+    DELAY,
+    R_COLL,
+    R_TIMEOUT,
+    R_SUCC,
+    R_SUCC_T,
+    DISC_D,
+    DISC_BASE,
+    DISC_SLOPE,
+    R_STEP,
+    R_BEEP,
+    NB_DIST,
+    TH,
+    TH_OBST,
+    BX0,
+    BX1,
+    BY0,
+    BY1,
+    MAX_NB,
+    MODEL,
+    VISIBLE,
+    DOOR_HALF,
+    N_PARAMS,
+) = range(31)
 TIME_EPS = 1e-9
 STILL = 0.01
 """Below this fraction of v_pref the robot counts as standing for the beep's heading."""
@@ -133,9 +162,45 @@ _KERNEL = dict(cache=True, error_model="numpy", _nrt=False)
 
 @nb.njit(**_KERNEL)
 def _crowd_step(
-    k, hp, hv, hg, hr, hm, pend, react, comp, rp, vx, vy, beep, P, opoint, odir, onext, oprev,
-    oconvex, node_edge, node_left, node_right, out_hp, out_hv, out_hg, out_pend, out_react,
-    apos, avel, apref, arad, amax, amask, anew, push, target, bounds, fbuf, ibuf,
+    k,
+    hp,
+    hv,
+    hg,
+    hr,
+    hm,
+    pend,
+    react,
+    comp,
+    rp,
+    vx,
+    vy,
+    beep,
+    P,
+    opoint,
+    odir,
+    onext,
+    oprev,
+    oconvex,
+    node_edge,
+    node_left,
+    node_right,
+    out_hp,
+    out_hv,
+    out_hg,
+    out_pend,
+    out_react,
+    apos,
+    avel,
+    apref,
+    arad,
+    amax,
+    amask,
+    anew,
+    push,
+    target,
+    bounds,
+    fbuf,
+    ibuf,
 ):
     """Move one scene's humans through one step while the robot drives at (vx, vy)."""
     n = hm.shape[0]
@@ -158,9 +223,24 @@ def _crowd_step(
         ux = vx / speed if moving else 0.0
         uy = vy / speed if moving else 1.0
         for i in range(n):
-            if hm[i] and comp[i] and beep_response(
-                model, hp[i, 0], hp[i, 1], hr[i], rp[0], rp[1], P[ROBOT_R], ux, uy, P[HEARING],
-                P[CLEARANCE], bounds, target,
+            if (
+                hm[i]
+                and comp[i]
+                and beep_response(
+                    model,
+                    hp[i, 0],
+                    hp[i, 1],
+                    hr[i],
+                    rp[0],
+                    rp[1],
+                    P[ROBOT_R],
+                    ux,
+                    uy,
+                    P[HEARING],
+                    P[CLEARANCE],
+                    bounds,
+                    target,
+                )
             ):
                 out_pend[i, 0] = target[0]
                 out_pend[i, 1] = target[1]
@@ -202,9 +282,28 @@ def _crowd_step(
     amax[n] = P[V_PREF]
     amask[n] = P[VISIBLE] != 0.0
     solve_scene(
-        apos, avel, apref, arad, amax, amask, anew, dt, P[NB_DIST], int(P[MAX_NB]), P[TH],
-        P[TH_OBST], opoint, odir, onext, oprev, oconvex, node_edge, node_left, node_right,
-        fbuf, ibuf,
+        apos,
+        avel,
+        apref,
+        arad,
+        amax,
+        amask,
+        anew,
+        dt,
+        P[NB_DIST],
+        int(P[MAX_NB]),
+        P[TH],
+        P[TH_OBST],
+        opoint,
+        odir,
+        onext,
+        oprev,
+        oconvex,
+        node_edge,
+        node_left,
+        node_right,
+        fbuf,
+        ibuf,
     )
     for i in range(n):
         if not hm[i]:
@@ -270,8 +369,19 @@ def _robot_outcome(k, rp, vx, vy, beep, hp0, hp1, hr, hm, P, rwalls, out_rp, out
         d_t = min(d_t, gap)
     hit_wall = False
     for w in range(rwalls.shape[0]):
-        if segment_distance(rp[0], rp[1], nx, ny, rwalls[w, 0, 0], rwalls[w, 0, 1],
-                            rwalls[w, 1, 0], rwalls[w, 1, 1]) < r:
+        if (
+            segment_distance(
+                rp[0],
+                rp[1],
+                nx,
+                ny,
+                rwalls[w, 0, 0],
+                rwalls[w, 0, 1],
+                rwalls[w, 1, 0],
+                rwalls[w, 1, 1],
+            )
+            < r
+        ):
             hit_wall = True
     for j in range(terms.shape[0]):
         terms[j] = 0.0
@@ -304,25 +414,118 @@ def _robot_outcome(k, rp, vx, vy, beep, hp0, hp1, hr, hm, P, rwalls, out_rp, out
 
 @nb.njit(**_KERNEL)
 def _step_scenes(
-    rp, rv, steps, hp, hv, hg, hr, hm, pend, react, comp, vel, beeps, P, rwalls,
-    opoint, odir, onext, oprev, oconvex, node_edge, node_left, node_right,
-    o_rp, o_rv, o_steps, o_hp, o_hv, o_hg, o_hr, o_hm, o_pend, o_react, o_comp,
-    reward, event, terms, d_t, beeped,
-    apos, avel, apref, arad, amax, amask, anew, push, target, bounds, fbuf, ibuf,
+    rp,
+    rv,
+    steps,
+    hp,
+    hv,
+    hg,
+    hr,
+    hm,
+    pend,
+    react,
+    comp,
+    vel,
+    beeps,
+    P,
+    rwalls,
+    opoint,
+    odir,
+    onext,
+    oprev,
+    oconvex,
+    node_edge,
+    node_left,
+    node_right,
+    o_rp,
+    o_rv,
+    o_steps,
+    o_hp,
+    o_hv,
+    o_hg,
+    o_hr,
+    o_hm,
+    o_pend,
+    o_react,
+    o_comp,
+    reward,
+    event,
+    terms,
+    d_t,
+    beeped,
+    apos,
+    avel,
+    apref,
+    arad,
+    amax,
+    amask,
+    anew,
+    push,
+    target,
+    bounds,
+    fbuf,
+    ibuf,
 ):
     for b in range(vel.shape[0]):
         beep = beeps[b]
         vx = vel[b, 0]
         vy = vel[b, 1]
         _crowd_step(
-            steps[b], hp[b], hv[b], hg[b], hr[b], hm[b], pend[b], react[b], comp[b], rp[b], vx,
-            vy, beep, P, opoint, odir, onext, oprev, oconvex, node_edge, node_left, node_right,
-            o_hp[b], o_hv[b], o_hg[b], o_pend[b], o_react[b], apos, avel, apref, arad, amax,
-            amask, anew, push, target, bounds, fbuf, ibuf,
+            steps[b],
+            hp[b],
+            hv[b],
+            hg[b],
+            hr[b],
+            hm[b],
+            pend[b],
+            react[b],
+            comp[b],
+            rp[b],
+            vx,
+            vy,
+            beep,
+            P,
+            opoint,
+            odir,
+            onext,
+            oprev,
+            oconvex,
+            node_edge,
+            node_left,
+            node_right,
+            o_hp[b],
+            o_hv[b],
+            o_hg[b],
+            o_pend[b],
+            o_react[b],
+            apos,
+            avel,
+            apref,
+            arad,
+            amax,
+            amask,
+            anew,
+            push,
+            target,
+            bounds,
+            fbuf,
+            ibuf,
         )
         reward[b], event[b], d_t[b] = _robot_outcome(
-            steps[b], rp[b], vx, vy, beep, hp[b], o_hp[b], hr[b], hm[b], P, rwalls,
-            o_rp[b], o_rv[b], terms[b],
+            steps[b],
+            rp[b],
+            vx,
+            vy,
+            beep,
+            hp[b],
+            o_hp[b],
+            hr[b],
+            hm[b],
+            P,
+            rwalls,
+            o_rp[b],
+            o_rv[b],
+            terms[b],
         )
         beeped[b] = beep
         o_steps[b] = steps[b] + 1
@@ -368,11 +571,55 @@ def _observe_scenes(rp, rv, hp, hv, hr, hm, P, robot, humans, mask):
 
 @nb.njit(**_KERNEL)
 def _lookahead_scenes(
-    rp, rv, steps, hp, hv, hg, hr, hm, pend, react, comp, n_actions, moves, P, rwalls,
-    opoint, odir, onext, oprev, oconvex, node_edge, node_left, node_right,
-    robot, humans, mask, reward, event, d_t,
-    n_hp, n_hv, n_hg, n_pend, n_react, o_rp, o_rv, terms,
-    apos, avel, apref, arad, amax, amask, anew, push, target, bounds, fbuf, ibuf,
+    rp,
+    rv,
+    steps,
+    hp,
+    hv,
+    hg,
+    hr,
+    hm,
+    pend,
+    react,
+    comp,
+    n_actions,
+    moves,
+    P,
+    rwalls,
+    opoint,
+    odir,
+    onext,
+    oprev,
+    oconvex,
+    node_edge,
+    node_left,
+    node_right,
+    robot,
+    humans,
+    mask,
+    reward,
+    event,
+    d_t,
+    n_hp,
+    n_hv,
+    n_hg,
+    n_pend,
+    n_react,
+    o_rp,
+    o_rv,
+    terms,
+    apos,
+    avel,
+    apref,
+    arad,
+    amax,
+    amask,
+    anew,
+    push,
+    target,
+    bounds,
+    fbuf,
+    ibuf,
 ):
     """Next observation, reward, event and d_t of every action of every scene.
 
@@ -389,19 +636,73 @@ def _lookahead_scenes(
             variant = a if visible else (0 if not beep else a - 16)
             if visible or a == 0 or beep:
                 _crowd_step(
-                    steps[b], hp[b], hv[b], hg[b], hr[b], hm[b], pend[b], react[b], comp[b],
-                    rp[b], vx, vy, beep, P, opoint, odir, onext, oprev, oconvex, node_edge,
-                    node_left, node_right, n_hp[variant], n_hv[variant], n_hg[variant],
-                    n_pend[variant], n_react[variant], apos, avel, apref, arad, amax, amask,
-                    anew, push, target, bounds, fbuf, ibuf,
+                    steps[b],
+                    hp[b],
+                    hv[b],
+                    hg[b],
+                    hr[b],
+                    hm[b],
+                    pend[b],
+                    react[b],
+                    comp[b],
+                    rp[b],
+                    vx,
+                    vy,
+                    beep,
+                    P,
+                    opoint,
+                    odir,
+                    onext,
+                    oprev,
+                    oconvex,
+                    node_edge,
+                    node_left,
+                    node_right,
+                    n_hp[variant],
+                    n_hv[variant],
+                    n_hg[variant],
+                    n_pend[variant],
+                    n_react[variant],
+                    apos,
+                    avel,
+                    apref,
+                    arad,
+                    amax,
+                    amask,
+                    anew,
+                    push,
+                    target,
+                    bounds,
+                    fbuf,
+                    ibuf,
                 )
             reward[b, a], event[b, a], d_t[b, a] = _robot_outcome(
-                steps[b], rp[b], vx, vy, beep, hp[b], n_hp[variant], hr[b], hm[b], P,
-                rwalls, o_rp, o_rv, terms,
+                steps[b],
+                rp[b],
+                vx,
+                vy,
+                beep,
+                hp[b],
+                n_hp[variant],
+                hr[b],
+                hm[b],
+                P,
+                rwalls,
+                o_rp,
+                o_rv,
+                terms,
             )
             _observe_one(
-                o_rp, o_rv, n_hp[variant], n_hv[variant], hr[b], hm[b], P, robot[b, a],
-                humans[b, a], mask[b, a],
+                o_rp,
+                o_rv,
+                n_hp[variant],
+                n_hv[variant],
+                hr[b],
+                hm[b],
+                P,
+                robot[b, a],
+                humans[b, a],
+                mask[b, a],
             )
 
 
@@ -430,18 +731,36 @@ class World:
         self.cfg = cfg
         p = np.zeros(N_PARAMS)
         p[[DT, T_LIMIT, GOAL_Y, ROBOT_R, V_PREF, H_SPEED, ORCA_PAD, HEARING, CLEARANCE, DELAY]] = (
-            cfg.time_step, cfg.time_limit, cfg.goal_y, cfg.robot_radius, cfg.robot_v_pref,
-            cfg.human_max_speed, cfg.safety_space / 2, cfg.hearing_range, cfg.clearance,
+            cfg.time_step,
+            cfg.time_limit,
+            cfg.goal_y,
+            cfg.robot_radius,
+            cfg.robot_v_pref,
+            cfg.human_max_speed,
+            cfg.safety_space / 2,
+            cfg.hearing_range,
+            cfg.clearance,
             cfg.reaction_delay,
         )
         p[[R_COLL, R_TIMEOUT, R_SUCC, R_SUCC_T, DISC_D, DISC_BASE, DISC_SLOPE, R_STEP, R_BEEP]] = (
-            cfg.reward_collision, cfg.reward_timeout, cfg.reward_success, cfg.reward_success_time,
-            cfg.discomfort_dist, cfg.discomfort_base, cfg.discomfort_slope, cfg.reward_step,
+            cfg.reward_collision,
+            cfg.reward_timeout,
+            cfg.reward_success,
+            cfg.reward_success_time,
+            cfg.discomfort_dist,
+            cfg.discomfort_base,
+            cfg.discomfort_slope,
+            cfg.reward_step,
             cfg.reward_beep,
         )
         p[[NB_DIST, TH, TH_OBST, MAX_NB, MODEL, VISIBLE, DOOR_HALF]] = (
-            cfg.neighbor_dist, cfg.time_horizon, cfg.time_horizon_obst, cfg.max_neighbors,
-            response_code(cfg.response), float(cfg.robot_visible), cfg.door_width / 2,
+            cfg.neighbor_dist,
+            cfg.time_horizon,
+            cfg.time_horizon_obst,
+            cfg.max_neighbors,
+            response_code(cfg.response),
+            float(cfg.robot_visible),
+            cfg.door_width / 2,
         )
         p[[BX0, BX1, BY0, BY1]] = human_bounds(cfg)
         self.params = p
@@ -460,12 +779,17 @@ class World:
         human's compliance is drawn from that scene's generator."""
         b = len(scenarios)
         state = WorldState(
-            robot_pos=np.zeros((b, 2)), robot_vel=np.zeros((b, 2)),
-            step=np.zeros(b, dtype=np.int64), human_pos=np.zeros((b, n_max, 2)),
-            human_vel=np.zeros((b, n_max, 2)), human_goal=np.zeros((b, n_max, 2)),
+            robot_pos=np.zeros((b, 2)),
+            robot_vel=np.zeros((b, 2)),
+            step=np.zeros(b, dtype=np.int64),
+            human_pos=np.zeros((b, n_max, 2)),
+            human_vel=np.zeros((b, n_max, 2)),
+            human_goal=np.zeros((b, n_max, 2)),
             human_radius=np.full((b, n_max), self.cfg.human_radius),
-            mask=np.zeros((b, n_max), dtype=np.bool_), pending=np.zeros((b, n_max, 2)),
-            react_at=np.full((b, n_max), np.inf), complies=np.zeros((b, n_max), dtype=np.bool_),
+            mask=np.zeros((b, n_max), dtype=np.bool_),
+            pending=np.zeros((b, n_max, 2)),
+            react_at=np.full((b, n_max), np.inf),
+            complies=np.zeros((b, n_max), dtype=np.bool_),
         )
         for i, (sc, rng) in enumerate(zip(scenarios, rngs)):
             n = len(sc.humans)
@@ -485,11 +809,18 @@ class World:
         if n not in cache:
             fbuf, ibuf = workspace(n + 1, self.obstacles, int(self.cfg.max_neighbors))
             cache[n] = _Scratch(
-                apos=np.zeros((n + 1, 2)), avel=np.zeros((n + 1, 2)), apref=np.zeros((n + 1, 2)),
-                arad=np.zeros(n + 1), amax=np.zeros(n + 1),
-                amask=np.zeros(n + 1, dtype=np.bool_), anew=np.zeros((n + 1, 2), np.float32),
-                push=np.zeros((n, 2)), target=np.zeros(2), bounds=self.bounds.copy(),
-                fbuf=fbuf, ibuf=ibuf,
+                apos=np.zeros((n + 1, 2)),
+                avel=np.zeros((n + 1, 2)),
+                apref=np.zeros((n + 1, 2)),
+                arad=np.zeros(n + 1),
+                amax=np.zeros(n + 1),
+                amask=np.zeros(n + 1, dtype=np.bool_),
+                anew=np.zeros((n + 1, 2), np.float32),
+                push=np.zeros((n, 2)),
+                target=np.zeros(2),
+                bounds=self.bounds.copy(),
+                fbuf=fbuf,
+                ibuf=ibuf,
             )
         return cache[n]
 
@@ -521,12 +852,22 @@ class World:
             raise ValueError("robot velocities must be finite")
         new = WorldState(*(np.empty_like(a) for a in state))
         out = StepOutcome(
-            reward=np.empty(b), event=np.empty(b, dtype=np.int8), terms=np.empty((b, len(TERMS))),
-            d_t=np.empty(b), beeped=np.empty(b, dtype=np.bool_),
+            reward=np.empty(b),
+            event=np.empty(b, dtype=np.int8),
+            terms=np.empty((b, len(TERMS))),
+            d_t=np.empty(b),
+            beeped=np.empty(b, dtype=np.bool_),
         )
         _step_scenes(
-            *state, velocities, beeps, self.params, self.robot_walls, *self.obstacles, *new,
-            *out, *self._scratch(n),
+            *state,
+            velocities,
+            beeps,
+            self.params,
+            self.robot_walls,
+            *self.obstacles,
+            *new,
+            *out,
+            *self._scratch(n),
         )
         return new, out
 
@@ -539,12 +880,15 @@ class World:
         r = self.cfg.robot_radius
         p0 = before.robot_pos[index]
         p1 = p0 + np.asarray(velocity, dtype=np.float64) * self.cfg.time_step
-        if any(segment_distance(p0[0], p0[1], p1[0], p1[1], *w[0], *w[1]) < r
-               for w in self.robot_walls):
+        if any(
+            segment_distance(p0[0], p0[1], p1[0], p1[1], *w[0], *w[1]) < r for w in self.robot_walls
+        ):
             return "wall"
         m = before.mask[index]
-        gaps = [point_segment_distance(h[0], h[1], p0[0], p0[1], p1[0], p1[1]) - hr - r
-                for h, hr in zip(before.human_pos[index][m], before.human_radius[index][m])]
+        gaps = [
+            point_segment_distance(h[0], h[1], p0[0], p0[1], p1[0], p1[1]) - hr - r
+            for h, hr in zip(before.human_pos[index][m], before.human_radius[index][m])
+        ]
         return "robot" if gaps and min(gaps) < 0.0 else "human"
 
     def observe(self, state: WorldState) -> Observation:
@@ -556,8 +900,14 @@ class World:
             mask=np.empty((b, n), np.int8),
         )
         _observe_scenes(
-            state.robot_pos, state.robot_vel, state.human_pos, state.human_vel,
-            state.human_radius, state.mask, self.params, *obs,
+            state.robot_pos,
+            state.robot_vel,
+            state.human_pos,
+            state.human_vel,
+            state.human_radius,
+            state.mask,
+            self.params,
+            *obs,
         )
         return obs
 
@@ -571,14 +921,30 @@ class World:
             robot=np.empty((b, n_actions, len(ROBOT_FEATURES)), np.float32),
             humans=np.empty((b, n_actions, n, len(HUMAN_FEATURES)), np.float32),
             mask=np.empty((b, n_actions, n), np.int8),
-            reward=np.empty((b, n_actions)), event=np.empty((b, n_actions), np.int8),
+            reward=np.empty((b, n_actions)),
+            event=np.empty((b, n_actions), np.int8),
             d_t=np.empty((b, n_actions)),
         )
         variants = n_actions
-        crowd = (np.empty((variants, n, 2)), np.empty((variants, n, 2)),
-                 np.empty((variants, n, 2)), np.empty((variants, n, 2)), np.empty((variants, n)))
+        crowd = (
+            np.empty((variants, n, 2)),
+            np.empty((variants, n, 2)),
+            np.empty((variants, n, 2)),
+            np.empty((variants, n, 2)),
+            np.empty((variants, n)),
+        )
         _lookahead_scenes(
-            *state, n_actions, self.moves, self.params, self.robot_walls, *self.obstacles, *out,
-            *crowd, np.empty(2), np.empty(2), np.empty(len(TERMS)), *self._scratch(n),
+            *state,
+            n_actions,
+            self.moves,
+            self.params,
+            self.robot_walls,
+            *self.obstacles,
+            *out,
+            *crowd,
+            np.empty(2),
+            np.empty(2),
+            np.empty(len(TERMS)),
+            *self._scratch(n),
         )
         return out

@@ -81,8 +81,9 @@ def robot_walls(cfg: WorldConfig) -> np.ndarray:
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
-def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
-                           by: float) -> float:
+def point_segment_distance(
+    px: float, py: float, ax: float, ay: float, bx: float, by: float
+) -> float:
     """Distance from point p to segment ab."""
     sx = bx - ax
     sy = by - ay
@@ -95,8 +96,9 @@ def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float
 
 
 @nb.njit(cache=True, error_model="numpy", _nrt=False)
-def segment_distance(p0x: float, p0y: float, p1x: float, p1y: float, ax: float, ay: float,
-                     bx: float, by: float) -> float:
+def segment_distance(
+    p0x: float, p0y: float, p1x: float, p1y: float, ax: float, ay: float, bx: float, by: float
+) -> float:
     """Distance between segments p0p1 and ab (0 if they cross)."""
     d1 = (bx - ax) * (p0y - ay) - (by - ay) * (p0x - ax)
     d2 = (bx - ax) * (p1y - ay) - (by - ay) * (p1x - ax)
@@ -105,10 +107,14 @@ def segment_distance(p0x: float, p0y: float, p1x: float, p1y: float, ax: float, 
     if d1 * d2 < 0 and d3 * d4 < 0:
         return 0.0
     return min(
-        min(point_segment_distance(p0x, p0y, ax, ay, bx, by),
-            point_segment_distance(p1x, p1y, ax, ay, bx, by)),
-        min(point_segment_distance(ax, ay, p0x, p0y, p1x, p1y),
-            point_segment_distance(bx, by, p0x, p0y, p1x, p1y)),
+        min(
+            point_segment_distance(p0x, p0y, ax, ay, bx, by),
+            point_segment_distance(p1x, p1y, ax, ay, bx, by),
+        ),
+        min(
+            point_segment_distance(ax, ay, p0x, p0y, p1x, p1y),
+            point_segment_distance(bx, by, p0x, p0y, p1x, p1y),
+        ),
     )
 
 
@@ -121,8 +127,10 @@ def robot_position_problem(cfg: WorldConfig, pos: tuple[float, float]) -> str | 
     if not (np.isfinite(x) and np.isfinite(y)):
         return f"position {[x, y]} is not finite"
     if abs(x) + r > hx + 1e-9 or y - r < -cfg.hall_depth - 1e-9 or y + r > cfg.cabin_depth + 1e-9:
-        return (f"position {[x, y]} puts the robot (radius {r}) off the floor "
-                f"(x in [{-hx}, {hx}], y in [{-cfg.hall_depth}, {cfg.cabin_depth}])")
+        return (
+            f"position {[x, y]} puts the robot (radius {r}) off the floor "
+            f"(x in [{-hx}, {hx}], y in [{-cfg.hall_depth}, {cfg.cabin_depth}])"
+        )
     if y >= cfg.goal_y:
         return f"position {[x, y]} is already past the goal line y = {cfg.goal_y}"
     for (ax, ay), (bx, by) in robot_walls(cfg):

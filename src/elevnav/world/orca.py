@@ -404,7 +404,19 @@ def _cutoff_push(wx, wy, w_len, reach):
 
 @nb.njit(**_KERNEL)
 def _obstacle_lines(
-    px, py, vx, vy, radius, inv_th_obst, n_obst_nb, nb_edge, opoint, odir, onext, oprev, oconvex,
+    px,
+    py,
+    vx,
+    vy,
+    radius,
+    inv_th_obst,
+    n_obst_nb,
+    nb_edge,
+    opoint,
+    odir,
+    onext,
+    oprev,
+    oconvex,
     lines,
 ):
     """RVO2's obstacle ORCA lines (Agent::computeNewVelocity, first part); returns the count."""
@@ -419,10 +431,22 @@ def _obstacle_lines(
         covered = False
         for j in range(n):
             if (
-                _det(inv_th_obst * r1x - lines[j, 0], inv_th_obst * r1y - lines[j, 1],
-                     lines[j, 2], lines[j, 3]) - inv_th_obst * radius >= -EPS
-                and _det(inv_th_obst * r2x - lines[j, 0], inv_th_obst * r2y - lines[j, 1],
-                         lines[j, 2], lines[j, 3]) - inv_th_obst * radius >= -EPS
+                _det(
+                    inv_th_obst * r1x - lines[j, 0],
+                    inv_th_obst * r1y - lines[j, 1],
+                    lines[j, 2],
+                    lines[j, 3],
+                )
+                - inv_th_obst * radius
+                >= -EPS
+                and _det(
+                    inv_th_obst * r2x - lines[j, 0],
+                    inv_th_obst * r2y - lines[j, 1],
+                    lines[j, 2],
+                    lines[j, 3],
+                )
+                - inv_th_obst * radius
+                >= -EPS
             ):
                 covered = True
                 break
@@ -579,9 +603,28 @@ def _obstacle_lines(
 
 @nb.njit(**_KERNEL)
 def solve_scene(
-    pos, vel, pref, radii, max_speeds, mask, out, time_step, neighbor_dist, max_neighbors,
-    time_horizon, time_horizon_obst, opoint, odir, onext, oprev, oconvex, node_edge, node_left,
-    node_right, fbuf, ibuf,
+    pos,
+    vel,
+    pref,
+    radii,
+    max_speeds,
+    mask,
+    out,
+    time_step,
+    neighbor_dist,
+    max_neighbors,
+    time_horizon,
+    time_horizon_obst,
+    opoint,
+    odir,
+    onext,
+    oprev,
+    oconvex,
+    node_edge,
+    node_left,
+    node_right,
+    fbuf,
+    ibuf,
 ):
     """New velocities `out` (N, 2) of one scene's present agents; buffers from `workspace`.
 
@@ -635,8 +678,17 @@ def solve_scene(
         # Obstacle neighbours.
         rng = th_obst * max_speed + radius
         n_obst_nb = _obstacle_neighbors(
-            px, py, rng * rng, opoint, onext, node_edge, node_left, node_right, obst_dist,
-            obst_edge, stack,
+            px,
+            py,
+            rng * rng,
+            opoint,
+            onext,
+            node_edge,
+            node_left,
+            node_right,
+            obst_dist,
+            obst_edge,
+            stack,
         )
         # Agent neighbours: RVO2's insertAgentNeighbor over agents in index order.
         n_nb = 0
@@ -661,8 +713,20 @@ def solve_scene(
                     if n_nb == max_neighbors:
                         range_sq = agent_dist[n_nb - 1]
         n = _obstacle_lines(
-            px, py, vx, vy, radius, inv_th_obst, n_obst_nb, obst_edge, opoint, odir, onext,
-            oprev, oconvex, lines,
+            px,
+            py,
+            vx,
+            vy,
+            radius,
+            inv_th_obst,
+            n_obst_nb,
+            obst_edge,
+            opoint,
+            odir,
+            onext,
+            oprev,
+            oconvex,
+            lines,
         )
         n_obst = n
         for k in range(n_nb):
@@ -696,8 +760,7 @@ def solve_scene(
             else:
                 wx = rvx - inv_step * rpx
                 wy = rvy - inv_step * rpy
-                dx, dy, ux, uy = _cutoff_push(wx, wy, np.sqrt(wx * wx + wy * wy),
-                                              comb * inv_step)
+                dx, dy, ux, uy = _cutoff_push(wx, wy, np.sqrt(wx * wx + wy * wy), comb * inv_step)
             lines[n, 0] = vx + HALF * ux
             lines[n, 1] = vy + HALF * uy
             lines[n, 2] = dx
@@ -714,15 +777,53 @@ def solve_scene(
 
 @nb.njit(**_KERNEL)
 def _solve_scenes(
-    pos, vel, pref, radii, max_speeds, mask, time_step, neighbor_dist, max_neighbors,
-    time_horizon, time_horizon_obst, opoint, odir, onext, oprev, oconvex, node_edge, node_left,
-    node_right, out, fbuf, ibuf,
+    pos,
+    vel,
+    pref,
+    radii,
+    max_speeds,
+    mask,
+    time_step,
+    neighbor_dist,
+    max_neighbors,
+    time_horizon,
+    time_horizon_obst,
+    opoint,
+    odir,
+    onext,
+    oprev,
+    oconvex,
+    node_edge,
+    node_left,
+    node_right,
+    out,
+    fbuf,
+    ibuf,
 ):
     for b in range(mask.shape[0]):
         solve_scene(
-            pos[b], vel[b], pref[b], radii[b], max_speeds[b], mask[b], out[b], time_step,
-            neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, opoint, odir, onext,
-            oprev, oconvex, node_edge, node_left, node_right, fbuf, ibuf,
+            pos[b],
+            vel[b],
+            pref[b],
+            radii[b],
+            max_speeds[b],
+            mask[b],
+            out[b],
+            time_step,
+            neighbor_dist,
+            max_neighbors,
+            time_horizon,
+            time_horizon_obst,
+            opoint,
+            odir,
+            onext,
+            oprev,
+            oconvex,
+            node_edge,
+            node_left,
+            node_right,
+            fbuf,
+            ibuf,
         )
 
 
@@ -772,14 +873,28 @@ def compute_velocities(
         raise ValueError(f"invalid ORCA parameters {params}")
     if params.time_horizon <= 0 or params.time_horizon_obst <= 0:
         raise ValueError(f"ORCA time horizons must be positive, got {params}")
-    obst = walls if isinstance(walls, ObstacleSet) else build_obstacles(
-        np.zeros((0, 2, 2)) if walls is None else walls
+    obst = (
+        walls
+        if isinstance(walls, ObstacleSet)
+        else build_obstacles(np.zeros((0, 2, 2)) if walls is None else walls)
     )
     out = np.empty(positions.shape, dtype=np.float32)
     fbuf, ibuf = workspace(shape[1], obst, int(params.max_neighbors))
     _solve_scenes(
-        positions, velocities, pref_velocities, radii, max_speeds, mask, float(params.time_step),
-        float(params.neighbor_dist), int(params.max_neighbors), float(params.time_horizon),
-        float(params.time_horizon_obst), *obst, out, fbuf, ibuf,
+        positions,
+        velocities,
+        pref_velocities,
+        radii,
+        max_speeds,
+        mask,
+        float(params.time_step),
+        float(params.neighbor_dist),
+        int(params.max_neighbors),
+        float(params.time_horizon),
+        float(params.time_horizon_obst),
+        *obst,
+        out,
+        fbuf,
+        ibuf,
     )
     return out

@@ -154,8 +154,10 @@ def _check_preset_geometry(name: str, cfg: WorldConfig) -> None:
     if differ:
         raise ScenarioError(
             f"scenario was written for preset {name!r}, but the world's "
-            + ", ".join(f"{f} = {getattr(cfg, f)} (not {getattr(PRESETS[name], f)})"
-                        for f in differ))
+            + ", ".join(
+                f"{f} = {getattr(cfg, f)} (not {getattr(PRESETS[name], f)})" for f in differ
+            )
+        )
 
 
 def _point(value: Any, what: str) -> np.ndarray:
@@ -170,8 +172,9 @@ def _point(value: Any, what: str) -> np.ndarray:
     return np.array(value, dtype=float)
 
 
-def parse_scenario(data: Any, cfg: WorldConfig, preset: str | None = None,
-                   where: str = "scenario") -> Scenario:
+def parse_scenario(
+    data: Any, cfg: WorldConfig, preset: str | None = None, where: str = "scenario"
+) -> Scenario:
     """A validated Scenario from its JSON form (a dict)."""
     if not isinstance(data, dict):
         raise ScenarioError(f"{where} must be an object, got {type(data).__name__}")
@@ -185,8 +188,11 @@ def parse_scenario(data: Any, cfg: WorldConfig, preset: str | None = None,
     humans = np.array(
         [_point(h, f"{where}.humans[{i}]") for i, h in enumerate(data["humans"])], dtype=float
     ).reshape(-1, 2)
-    robot = (_point(data["robot"], f"{where}.robot") if "robot" in data
-             else np.array(cfg.robot_start, dtype=float))
+    robot = (
+        _point(data["robot"], f"{where}.robot")
+        if "robot" in data
+        else np.array(cfg.robot_start, dtype=float)
+    )
     name = data.get("preset")
     if name is not None and not isinstance(name, str):
         raise ScenarioError(f"{where}.preset must be a string, got {name!r}")
@@ -211,6 +217,5 @@ def load_scenarios(path: str | Path, cfg: WorldConfig, preset: str | None = None
     if not items:
         raise ScenarioError(f"{path} holds no scenario (an empty list)")
     return [
-        parse_scenario(item, cfg, preset, where=f"{path.name}[{i}]")
-        for i, item in enumerate(items)
+        parse_scenario(item, cfg, preset, where=f"{path.name}[{i}]") for i, item in enumerate(items)
     ]

@@ -1,0 +1,16 @@
+# pre-commit install: lint and format check before each commit (the same checks as .ci/run).
+repos:
+  - repo: local
+    hooks:
+      - id: ruff-check
+        name: ruff check
+        entry: ruff check src tests benchmarks
+        language: system
+        pass_filenames: false
+        types: [python]
+      - id: ruff-format
+        name: ruff format --check
+        entry: ruff format --check src tests benchmarks
+        language: system
+        pass_filenames: false
+        types: [python]
