@@ -66,3 +66,37 @@ def test_bad_input_is_a_named_error(args, message):
     proc = _cli(*args)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.slow
+def test_the_wheel_carries_the_shipped_models(tmp_path):
+    import zipfile
+    from pathlib import Path
+
+    from elevnav.demo import models_dir
+
+    assert (models_dir() / "navformer-beep.zip").is_file()
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "-q",
+            "--no-deps",
+            "--no-build-isolation",
+            str(root),
+            "-w",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    (wheel,) = tmp_path.glob("elevnav-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for variant in ("sarl", "sarl-beep", "navformer", "navformer-beep"):
+        assert f"elevnav/shipped/{variant}.zip" in names
+        assert f"elevnav/shipped/full/{variant}.zip" in names

@@ -8,6 +8,7 @@ beep where the comparison policy fails) and draws it and animates it, side by si
 from __future__ import annotations
 
 import os
+from importlib import resources
 from pathlib import Path
 
 from elevnav.evaluation import load_policy_or_baseline, run_test_cases, summarize, tables_markdown
@@ -17,9 +18,10 @@ __all__ = ["models_dir", "run_demo"]
 
 
 def models_dir() -> Path:
-    """Where shipped models live: $ELEVNAV_MODELS, else the repository's `models/`."""
+    """Where shipped models live: $ELEVNAV_MODELS, else the package's `shipped/` (in a source
+    checkout a link to the repository's `models/`; in a wheel, the files themselves)."""
     env = os.environ.get("ELEVNAV_MODELS")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "models"
+    return Path(env) if env else Path(str(resources.files("elevnav") / "shipped"))
 
 
 def run_demo(
