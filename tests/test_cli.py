@@ -100,3 +100,46 @@ def test_the_wheel_carries_the_shipped_models(tmp_path):
     for variant in ("sarl", "sarl-beep", "navformer", "navformer-beep"):
         assert f"elevnav/shipped/{variant}.zip" in names
         assert f"elevnav/shipped/full/{variant}.zip" in names
+
+
+@pytest.mark.slow
+def test_bench_train_prints_and_writes_json(tmp_path):
+    out = tmp_path / "train.json"
+    proc = _cli(
+        "bench",
+        "--train",
+        "--repeats",
+        "0",
+        "--min-time",
+        "0.01",
+        "--threads",
+        "1",
+        "--json",
+        str(out),
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    report = json.loads(out.read_text())
+    assert report and "wrote" in proc.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "script, args",
+    [
+        ("validation.py", ["--episodes", "4"]),
+        ("shield.py", ["--episodes", "4", "--humans", "5"]),
+    ],
+)
+def test_benchmark_scripts_run(tmp_path, script, args):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / script
+    out = tmp_path / "out.json"
+    proc = subprocess.run(
+        [sys.executable, str(path), *args, "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads(out.read_text())["results"]

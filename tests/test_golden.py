@@ -1,0 +1,49 @@
+"""Golden files: the first test cases of the baselines per crowd size, bit for bit.
+
+Any change to the world, ORCA, the beep response or the seeding shows up here. After a change
+that is meant to move these numbers, rewrite the file and say why in the commit:
+    python tests/test_golden.py
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from elevnav.evaluation import run_test_cases
+from elevnav.policies import make_policy
+from elevnav.world.config import preset
+
+GOLDEN = Path(__file__).parent / "golden" / "baselines.json"
+CASES = 4
+
+
+def _records() -> dict[str, dict[str, list[dict]]]:
+    cfg = preset("paper")
+    out: dict[str, dict[str, list[dict]]] = {}
+    for name in ("orca", "orca-beep"):
+        out[name] = {}
+        for n in (5, 6, 7, 8):
+            eps = run_test_cases(make_policy(name), cfg, n, CASES, seed=0, num_envs=CASES)
+            out[name][str(n)] = [
+                {
+                    "event": e.event,
+                    "steps": e.steps,
+                    "beeps": e.beeps,
+                    "rewards": e.rewards,
+                    "humans": e.scenario.humans.tolist(),
+                }
+                for e in eps
+            ]
+    return out
+
+
+def test_baselines_match_their_golden_file():
+    golden = json.loads(GOLDEN.read_text())
+    assert _records() == golden
+
+
+if __name__ == "__main__":
+    GOLDEN.write_text(json.dumps(_records(), indent=1) + "\n")
+    sys.stdout.write(f"wrote {GOLDEN}\n")
