@@ -94,3 +94,14 @@ def test_response_models_are_the_three_the_kernel_knows():
         response_code("shout")
     with pytest.raises(ConfigError, match="response = 'shout' must be one of"):
         preset("paper", response="shout")
+
+
+def test_a_yielding_human_steps_aside_without_creeping():
+    from elevnav.bench.world import step_aside_times as clear_time
+    from elevnav.world.dynamics import World
+
+    paper, _, _ = clear_time(World(preset("paper")), 0.0)
+    quick, arrived, xs = clear_time(World(preset("paper", yield_time_horizon_obst=0.5)), 0.0)
+    assert paper == 5.75  # the paper's 5 s wall horizon: it creeps toward the side wall
+    assert quick == 2.0 and arrived == 2.25  # (r_i + r) / v_max: as fast as it can walk
+    assert xs[:4] == pytest.approx([0.25, 0.5, 0.75, 1.0])

@@ -27,11 +27,11 @@ import numpy as np
 
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import World
-from elevnav.world.geometry import human_walls
+from elevnav.world.geometry import N_MOVES, STAY, human_walls
 from elevnav.world.orca import build_obstacles, compute_velocities
-from elevnav.world.scenarios import random_scenario
+from elevnav.world.scenarios import Scenario, random_scenario
 
-__all__ = ["run_bench", "format_bench"]
+__all__ = ["run_bench", "format_bench", "step_aside_times"]
 
 
 def _best_rate(fn: Callable[[], int], repeats: int, min_time: float) -> float:
@@ -236,3 +236,27 @@ def format_bench(report: dict[str, Any]) -> str:
         ratio = "-" if r["ratio"] is None else f"{r['ratio']:7.1f}x"
         lines.append(f"{r['name']:58s} {r['ours']:14,.0f} {ref:>14s} {ratio:>8s}")
     return "\n".join(lines)
+
+
+def step_aside_times(world: World, x0: float) -> tuple[float | None, float | None, list[float]]:
+    """A beeped human's step aside: the robot stands at (0, -1.5) and beeps once at a human
+    standing at (x0, 2); (seconds until its body leaves the robot's corridor, seconds until
+    it reaches its new goal, its |x| after each step)."""
+    cfg = world.cfg
+    sc = Scenario(np.array([[x0, 2.0]]), np.array([0.0, -1.5]))
+    state = world.initial_state([sc], 1, [np.random.default_rng(0)])
+    reach = cfg.human_radius + cfg.robot_radius
+    state, _ = world.step(state, np.array([STAY + N_MOVES]))
+    goal = state.human_goal[0, 0].copy()
+    xs, cleared, arrived = [], None, None
+    for k in range(1, cfg.max_steps):
+        x = abs(state.human_pos[0, 0, 0])
+        xs.append(x)
+        t = k * cfg.time_step
+        if cleared is None and x >= reach:
+            cleared = t
+        if arrived is None and np.hypot(*(state.human_pos[0, 0] - goal)) < 0.05:
+            arrived = t
+        state.step[:] = 0  # hold the clock: only the human's motion matters here
+        state, _ = world.step(state, np.array([STAY]))
+    return cleared, arrived, xs

@@ -46,6 +46,12 @@ class WorldConfig:
     """ORCA time horizon for other agents."""
     time_horizon_obst: float = 5.0
     """ORCA time horizon for walls."""
+    yield_time_horizon_obst: float | None = None
+    """ORCA's wall horizon for a human that has responded to a beep (None: time_horizon_obst,
+    as in the paper's crowd). With 5 s a human asked to step toward a side wall creeps (ORCA
+    keeps its speed toward the wall below distance / horizon): the one dead ahead of the
+    robot needs 5.75 s to leave the corridor; with 0.5 it needs 2.0 s, the least at max
+    speed 1 (`python benchmarks/step_aside.py`)."""
     robot_radius: float = 1.0
     """Robot radius; the goal is reached when the robot's centre passes y = robot_radius."""
     robot_v_pref: float = 1.0
@@ -116,6 +122,12 @@ class WorldConfig:
             "door_width",
             self.door_width <= self.cabin_width,
             f"must be <= cabin_width ({self.cabin_width})",
+        )
+        _check(
+            self,
+            "yield_time_horizon_obst",
+            self.yield_time_horizon_obst is None or self.yield_time_horizon_obst > 0,
+            "must be > 0 (or null: time_horizon_obst)",
         )
         _check(
             self,

@@ -93,8 +93,9 @@ def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     MODEL,
     VISIBLE,
     DOOR_HALF,
+    YIELD_TH_OBST,
     N_PARAMS,
-) = range(31)
+) = range(32)
 TIME_EPS = 1e-9
 STILL = 0.01
 """Below this fraction of v_pref the robot counts as standing for the beep's heading."""
@@ -112,7 +113,8 @@ class WorldState(NamedTuple):
     human_radius: np.ndarray  # (B, N)
     mask: np.ndarray  # (B, N) bool
     pending: np.ndarray  # (B, N, 2) a heard beep's goal or push, active from react_at
-    react_at: np.ndarray  # (B, N) time the pending response starts (inf: none)
+    react_at: np.ndarray  # (B, N) when a pending response starts (inf: none; -inf: none,
+    # and it has responded to a beep, so it yields: ORCA's yield_time_horizon_obst)
     complies: np.ndarray  # (B, N) bool: heeds beeps this episode
 
     def take(self, index: np.ndarray | slice) -> WorldState:
@@ -195,6 +197,7 @@ def _crowd_step(
     arad,
     amax,
     amask,
+    ayield,
     anew,
     push,
     target,
@@ -246,14 +249,14 @@ def _crowd_step(
                 out_pend[i, 1] = target[1]
                 out_react[i] = t + P[DELAY]
     for i in range(n):
-        if hm[i] and out_react[i] <= t + TIME_EPS:
+        if hm[i] and -np.inf < out_react[i] <= t + TIME_EPS:
             if model == RADIAL:
                 push[i, 0] = out_pend[i, 0]
                 push[i, 1] = out_pend[i, 1]
             else:
                 out_hg[i, 0] = out_pend[i, 0]
                 out_hg[i, 1] = out_pend[i, 1]
-            out_react[i] = np.inf
+            out_react[i] = -np.inf  # responded: no response pending, and it yields
     vmax = P[H_SPEED]
     for i in range(n):
         apos[i, 0] = hp[i, 0]
@@ -271,6 +274,7 @@ def _crowd_step(
         arad[i] = hr[i] + P[ORCA_PAD]
         amax[i] = vmax
         amask[i] = hm[i]
+        ayield[i] = out_react[i] == -np.inf
     # The robot is agent n: present only when humans can see it; it keeps its own velocity.
     apos[n, 0] = rp[0]
     apos[n, 1] = rp[1]
@@ -281,6 +285,7 @@ def _crowd_step(
     arad[n] = P[ROBOT_R] + P[ORCA_PAD]
     amax[n] = P[V_PREF]
     amask[n] = P[VISIBLE] != 0.0
+    ayield[n] = False
     solve_scene(
         apos,
         avel,
@@ -294,6 +299,8 @@ def _crowd_step(
         int(P[MAX_NB]),
         P[TH],
         P[TH_OBST],
+        ayield,
+        P[YIELD_TH_OBST],
         opoint,
         odir,
         onext,
@@ -459,6 +466,7 @@ def _step_scenes(
     arad,
     amax,
     amask,
+    ayield,
     anew,
     push,
     target,
@@ -504,6 +512,7 @@ def _step_scenes(
             arad,
             amax,
             amask,
+            ayield,
             anew,
             push,
             target,
@@ -614,6 +623,7 @@ def _lookahead_scenes(
     arad,
     amax,
     amask,
+    ayield,
     anew,
     push,
     target,
@@ -669,6 +679,7 @@ def _lookahead_scenes(
                     arad,
                     amax,
                     amask,
+                    ayield,
                     anew,
                     push,
                     target,
@@ -716,6 +727,7 @@ class _Scratch(NamedTuple):
     arad: np.ndarray
     amax: np.ndarray
     amask: np.ndarray
+    ayield: np.ndarray
     anew: np.ndarray
     push: np.ndarray
     target: np.ndarray
@@ -752,6 +764,11 @@ class World:
             cfg.discomfort_slope,
             cfg.reward_step,
             cfg.reward_beep,
+        )
+        p[YIELD_TH_OBST] = (
+            cfg.time_horizon_obst
+            if cfg.yield_time_horizon_obst is None
+            else cfg.yield_time_horizon_obst
         )
         p[[NB_DIST, TH, TH_OBST, MAX_NB, MODEL, VISIBLE, DOOR_HALF]] = (
             cfg.neighbor_dist,
@@ -815,6 +832,7 @@ class World:
                 arad=np.zeros(n + 1),
                 amax=np.zeros(n + 1),
                 amask=np.zeros(n + 1, dtype=np.bool_),
+                ayield=np.zeros(n + 1, dtype=np.bool_),
                 anew=np.zeros((n + 1, 2), np.float32),
                 push=np.zeros((n, 2)),
                 target=np.zeros(2),

@@ -615,6 +615,8 @@ def solve_scene(
     max_neighbors,
     time_horizon,
     time_horizon_obst,
+    yielding,
+    yield_horizon_obst,
     opoint,
     odir,
     onext,
@@ -627,6 +629,8 @@ def solve_scene(
     ibuf,
 ):
     """New velocities `out` (N, 2) of one scene's present agents; buffers from `workspace`.
+    Agents where `yielding` is True look `yield_horizon_obst` ahead for walls instead of
+    `time_horizon_obst` (RVO2's per-agent timeHorizonObst).
 
     Callable from other compiled code: the world dynamics solve their crowds with it.
     """
@@ -654,7 +658,6 @@ def solve_scene(
     f_step = np.float32(time_step)
     inv_th = ONE / np.float32(time_horizon)
     th_obst = np.float32(time_horizon_obst)
-    inv_th_obst = ONE / th_obst
     inv_step = ONE / f_step
     nd = np.float32(neighbor_dist)
     neighbor_range_sq = nd * nd
@@ -675,8 +678,9 @@ def solve_scene(
         vy = vy_[i]
         radius = r_[i]
         max_speed = np.float32(max_speeds[i])
+        th_i = np.float32(yield_horizon_obst) if yielding[i] else th_obst
         # Obstacle neighbours.
-        rng = th_obst * max_speed + radius
+        rng = th_i * max_speed + radius
         n_obst_nb = _obstacle_neighbors(
             px,
             py,
@@ -718,7 +722,7 @@ def solve_scene(
             vx,
             vy,
             radius,
-            inv_th_obst,
+            ONE / th_i,
             n_obst_nb,
             obst_edge,
             opoint,
@@ -813,6 +817,8 @@ def _solve_scenes(
             neighbor_dist,
             max_neighbors,
             time_horizon,
+            time_horizon_obst,
+            mask[b],  # nobody yields here: every agent's wall horizon is time_horizon_obst
             time_horizon_obst,
             opoint,
             odir,
