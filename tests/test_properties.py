@@ -3,6 +3,8 @@ the order of the humans does not matter."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -38,11 +40,7 @@ worlds = st.builds(
 @given(worlds)
 def test_a_world_config_round_trips(cfg: WorldConfig):
     assert from_dict(WorldConfig, to_dict(cfg)) == cfg
-    items = [
-        f"{k}={v!r}".replace("'", '"').replace("True", "true").replace("False", "false")
-        for k, v in to_dict(cfg).items()
-        if not isinstance(v, list)
-    ]
+    items = [f"{k}={json.dumps(v)}" for k, v in to_dict(cfg).items()]
     assert override(preset("paper"), items) == cfg
 
 
