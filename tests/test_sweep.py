@@ -8,6 +8,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -173,3 +174,17 @@ def test_distributed_evaluation_equals_local():
     local = evaluate(model, cfg, [7, 8], 24, seed=3, num_envs=8, progress=False)
     remote = evaluate(model, cfg, [7, 8], 24, seed=3, num_envs=8, progress=False, workers=2)
     assert [asdict(r) for r in remote] == [asdict(r) for r in local]
+
+
+def test_without_ray_the_sweep_says_what_to_install():
+    code = (
+        "import sys; sys.modules['ray'] = None\n"
+        "from elevnav.cli import main\n"
+        "sys.exit(main(['sweep', 'sarl', '--seeds', '0', '--out', sys.argv[1]]))\n"
+    )
+    with tempfile.TemporaryDirectory() as out:
+        proc = subprocess.run(
+            [sys.executable, "-c", code, out], capture_output=True, text=True, timeout=300
+        )
+    assert proc.returncode == 2
+    assert 'pip install "elevnav[ray]"' in proc.stderr and "Traceback" not in proc.stderr
