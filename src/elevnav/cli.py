@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from elevnav.process import keep_freed_memory
@@ -314,6 +315,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     args = build_parser().parse_args(argv)
     keep_freed_memory()
+    # Warnings read as the errors do: one line, no source line.
+    warnings.formatwarning = lambda message, *_args, **_kw: (
+        f"elevnav {args.command}: warning: {message}\n"
+    )
     try:
         return args.run(args)
     except (ValueError, ImportError, OSError, RuntimeError) as err:
