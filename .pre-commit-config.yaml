@@ -1,4 +1,4 @@
-# pre-commit install: lint and format check before each commit (the same checks as .ci/run).
+# pre-commit install: lint, format check and types before each commit (the same checks as .ci/run).
 repos:
   - repo: local
     hooks:
@@ -11,6 +11,12 @@ repos:
       - id: ruff-format
         name: ruff format --check
         entry: ruff format --check src tests benchmarks
+        language: system
+        pass_filenames: false
+        types: [python]
+      - id: mypy
+        name: mypy
+        entry: mypy src/elevnav
         language: system
         pass_filenames: false
         types: [python]

@@ -13,7 +13,7 @@ import json
 import math
 import types
 import typing
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 __all__ = ["ConfigError", "from_dict", "to_dict", "override", "replace"]
 
@@ -47,7 +47,7 @@ def from_dict(cls: type[T], data: dict[str, Any], base: T | None = None, where: 
     if not isinstance(data, dict):
         raise ConfigError(f"{where or cls.__name__} must be a mapping, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cast(Any, cls))}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(
@@ -56,15 +56,15 @@ def from_dict(cls: type[T], data: dict[str, Any], base: T | None = None, where: 
     values: dict[str, Any] = {}
     for name, raw in data.items():
         label = f"{where}.{name}" if where else f"{cls.__name__}.{name}"
-        kind = hints[name]
+        kind: Any = hints[name]
         current = getattr(base, name) if base is not None else None
-        if dataclasses.is_dataclass(kind):
+        if isinstance(kind, type) and dataclasses.is_dataclass(kind):
             values[name] = raw if isinstance(raw, kind) else from_dict(kind, raw, current, label)
         else:
             values[name] = _coerce(raw, kind, label)
     try:
         if base is not None:
-            return dataclasses.replace(base, **values)
+            return cast(T, dataclasses.replace(cast(Any, base), **values))
         return cls(**values)
     except TypeError as err:  # a required field is missing
         raise ConfigError(f"{cls.__name__}: {err}") from err

@@ -61,19 +61,19 @@ def run_demo(
     if case is None:
         print("no case among these where the beep made the difference")
         return {}
-    runs = {
+    shown = {
         label: run_test_cases(policy, cfg, humans, 1, seed, 1, record=True, first=case)[0]
         for label, policy in ((other_name, other), (name, ours))
     }
     out = Path(out)
     files = {
-        "figure": draw_cases(out / "beep-case.png", cfg, runs),
-        "animation": animate(out / "beep-case.gif", cfg, runs),
+        "figure": draw_cases(out / "beep-case.png", cfg, shown),
+        "animation": animate(out / "beep-case.gif", cfg, shown),
     }
     print(
         f"a case where the beep made the difference (test case {case}): "
-        f"{other_name} {runs[other_name].event}, {name} {runs[name].event} with "
-        f"{runs[name].beeps} beeps"
+        f"{other_name} {shown[other_name].event}, {name} {shown[name].event} with "
+        f"{shown[name].beeps} beeps"
     )
     for kind, file in files.items():
         print(f"wrote the {kind}: {file}")

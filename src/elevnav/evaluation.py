@@ -103,12 +103,12 @@ def load_policy_or_baseline(
 
 
 class _Job(NamedTuple):
-    """A slice of an evaluation: test cases first..first+count-1 with `humans` humans, or
-    (humans = -1) the scenarios first..first+count-1."""
+    """A slice of an evaluation: test cases first..first+cases-1 with `humans` humans, or
+    (humans = -1) the scenarios first..first+cases-1."""
 
     humans: int
     first: int
-    count: int
+    cases: int
 
 
 def _run_job(
@@ -123,7 +123,7 @@ def _run_job(
 ) -> list[Episode]:
     if job.humans < 0:
         assert scenarios is not None
-        k = range(job.first, job.first + job.count)
+        k = range(job.first, job.first + job.cases)
         return run_episodes(
             World(cfg),
             policy,
@@ -140,7 +140,7 @@ def _run_job(
         policy,
         cfg,
         job.humans,
-        job.count,
+        job.cases,
         seed,
         num_envs,
         n_max,

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from elevnav.policies.base import Policy
-from elevnav.world.dynamics import COLLISION, EVENTS, RUNNING, World
+from elevnav.world.dynamics import COLLISION, EVENTS, RUNNING, World, WorldState
 from elevnav.world.scenarios import Scenario, random_scenario
 
 __all__ = ["PHASES", "Episode", "episode_rng", "run_episodes"]
@@ -91,7 +91,7 @@ def run_episodes(
     queue = list(range(len(indices)))
     results: list[Episode | None] = [None] * len(indices)
     slots: list[tuple[int, Episode, np.random.Generator] | None] = []
-    state = None
+    state: WorldState | None = None
 
     def start(k: int):
         rng = episode_rng(seed, phase, indices[k])
@@ -110,16 +110,20 @@ def run_episodes(
             if state is None
             else type(fresh)(*(np.concatenate([a, f]) for a, f in zip(state, fresh)))
         )
+    if state is None:  # no episodes to run
+        return []
     while any(s is not None for s in slots):
         live = [i for i, s in enumerate(slots) if s is not None]
-        sub = state.take(live) if len(live) < len(slots) else state
-        rngs = [slots[i][2] for i in live]
+        sub = state.take(np.asarray(live)) if len(live) < len(slots) else state
+        rngs = [s[2] for s in slots if s is not None]
         if record:
             obs = world.observe(sub)
         decision = policy.act(world, sub, rngs)
         nxt, out = world.step_velocity(sub, decision.velocity, decision.beep)
         for j, i in enumerate(live):
-            _, ep, _ = slots[i]
+            slot = slots[i]
+            assert slot is not None
+            k, ep, _ = slot
             if record:
                 ep.robot.append(obs.robot[j])
                 ep.humans.append(obs.humans[j])
@@ -141,7 +145,7 @@ def run_episodes(
                 )
                 if record:
                     ep.positions.append(np.concatenate([nxt.robot_pos[j][None], nxt.human_pos[j]]))
-                results[slots[i][0]] = ep
+                results[k] = ep
                 if on_episode is not None:
                     on_episode(ep)
                 slots[i] = None

@@ -313,13 +313,12 @@ class ElevatorEntryVectorEnv(VectorEnv):
 
     def _start(self, index: np.ndarray, options: dict[str, Any] | None) -> None:
         scenarios = (options or {}).get("scenario")
-        per_env = isinstance(scenarios, list)
-        if per_env and len(scenarios) != self.num_envs:
+        if isinstance(scenarios, list) and len(scenarios) != self.num_envs:
             raise ValueError(f"{len(scenarios)} scenarios for {self.num_envs} envs")
         scs = []
         for i in index:
             opts = dict(options or {})
-            if per_env:
+            if isinstance(scenarios, list):
                 opts["scenario"] = scenarios[i]
             scs.append(self._ep.scenario(self._rngs[i], opts))
         fresh = self.world.initial_state(scs, self._ep.n_max, [self._rngs[i] for i in index])
@@ -329,6 +328,7 @@ class ElevatorEntryVectorEnv(VectorEnv):
             self.state.put(index, fresh)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None):
+        seeds: list[int | None]
         if seed is None:
             seeds = [None] * self.num_envs
         elif isinstance(seed, (int, np.integer)):

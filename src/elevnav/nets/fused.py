@@ -1154,7 +1154,8 @@ def _heads(net: nn.Module) -> int:
         raise RuntimeError('this PyTorch has no MKL bfloat16 product: use sgd = "autograd"')
     if kind not in FUSED_NETWORKS:
         raise ValueError(f'no fused step for {kind}; use sgd = "autograd"')
-    heads = 0 if kind == "SARL" else net.encoder[0].heads if len(net.encoder) == 1 else -1
+    encoder: Any = getattr(net, "encoder", [])
+    heads = 0 if kind == "SARL" else encoder[0].heads if len(encoder) == 1 else -1
     # The compiled passes walk the default layer table: any other size or layer count is
     # refused here (FusedValue.supports says no, and the policy traces the network instead).
     with torch.device("meta"):  # shapes only: no memory, no draw from torch's generator
@@ -1231,7 +1232,7 @@ class FusedSGD:
         clip: float,
     ) -> np.ndarray:
         """One step per row of `batches` (indices into the memory rows); the losses."""
-        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
         losses = _fit(
             self.theta.numpy(),
             self.theta_b,

@@ -281,7 +281,7 @@ def sweep_markdown(doc: dict[str, Any]) -> str:
 
     def cell(row: dict[str, Any], key: str, digits: int = 3) -> str:
         mean, ci = row.get(f"{key}_mean"), row.get(f"{key}_ci95")
-        if mean is None:
+        if mean is None or ci is None:
             return "-"
         return f"{mean:.{digits}f} [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
 

@@ -239,7 +239,7 @@ def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
     return path
 
 
-def _validate(policy: ValuePolicy, cfg: TrainConfig) -> dict[str, float]:
+def _validate(policy: ValuePolicy, cfg: TrainConfig) -> dict[str, Any]:
     r = summarize(
         cfg.val_humans,
         run_validation_cases(

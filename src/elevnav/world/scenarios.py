@@ -132,7 +132,7 @@ def validate_scenario(scenario: Scenario, cfg: WorldConfig, preset: str | None =
                     f"humans {i} and {j} stand too close: centres {d:.3g} apart, radius {r} "
                     f"each and a gap of at least safety_space = {cfg.safety_space}"
                 )
-    problem = robot_position_problem(cfg, scenario.robot)
+    problem = robot_position_problem(cfg, (float(scenario.robot[0]), float(scenario.robot[1])))
     if problem is not None:
         raise ScenarioError(f"robot {problem}")
     for i, h in enumerate(humans):
