@@ -15,7 +15,7 @@ import types
 import typing
 from typing import Any, TypeVar, cast
 
-__all__ = ["ConfigError", "from_dict", "to_dict", "override", "replace"]
+__all__ = ["ConfigError", "from_dict", "to_dict", "override", "parse_value", "replace"]
 
 T = TypeVar("T")
 
@@ -104,6 +104,14 @@ def _coerce(raw: Any, kind: Any, label: str) -> Any:
     raise ConfigError(f"{label} = {raw!r} is not a valid {getattr(kind, '__name__', kind)}")
 
 
+def parse_value(text: str) -> Any:
+    """The value of an override's right-hand side: JSON if it parses, else the text."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
 def override(cfg: T, assignments: list[str]) -> T:
     """Apply `key=value` strings (values parsed as JSON, else taken as text); dotted keys
     reach nested dataclasses, e.g. `world.door_width=4`."""
@@ -112,10 +120,7 @@ def override(cfg: T, assignments: list[str]) -> T:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise ConfigError(f"override {item!r} must look like key=value")
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
+        value = parse_value(text)
         node = data
         parts = key.split(".")
         for part in parts[:-1]:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from elevnav.config import ConfigError, from_dict, override
+from elevnav.config import ConfigError, from_dict, override, parse_value
 from elevnav.nets import FUSED, NETWORKS
 from elevnav.world.config import WorldConfig, preset
 
@@ -188,7 +188,7 @@ def load_train_config(name_or_path: str, overrides: list[str] | None = None) -> 
     for item in overrides or []:
         key, _, text = item.partition("=")
         if key == "preset":
-            data["preset"] = text.strip('"')
+            data["preset"] = parse_value(text)
     base = preset(data.get("preset", "paper"))
     data["world"] = from_dict(WorldConfig, world, base=base, where="world")
     cfg = from_dict(TrainConfig, data, where=path.name)

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from elevnav.config import ConfigError, from_dict, to_dict
+from elevnav.config import ConfigError, from_dict, parse_value, to_dict
 from elevnav.io import write_text_atomic
 from elevnav.process import keep_freed_memory
 from elevnav.train.config import TrainConfig, load_train_config
@@ -91,13 +91,6 @@ def _split_values(text: str) -> list[str]:
     return parts
 
 
-def _value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
 def parse_grid(assignments: list[str]) -> tuple[list[str], list[dict[str, Any]]]:
     """`key=v1,v2` strings as (the `key=value` overrides every trial shares: those with one
     value, the settings: every combination of the others, each a dict of overrides; one
@@ -114,7 +107,7 @@ def parse_grid(assignments: list[str]) -> tuple[list[str], list[dict[str, Any]]]
         if len(values) == 1:
             fixed.append(item)
         else:
-            axes.append([(key, _value(v)) for v in values])
+            axes.append([(key, parse_value(v)) for v in values])
     return fixed, [dict(combo) for combo in itertools.product(*axes)]
 
 
