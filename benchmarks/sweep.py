@@ -6,8 +6,8 @@ Run: python benchmarks/sweep.py [--out /tmp/bench-sweep]    (about 10 minutes he
 
 The trials use `sgd = "fused-fp32"`: on a CPU without native bfloat16 (this one: a 2-core
 Xeon without AMX-BF16 or AVX512-BF16) MKL emulates the bfloat16 products of `fused`, which
-is slower alone (12.1 against 9.4 ms per SARL step) and 3x slower again when two processes
-run it at once (34-36 ms each), so two trials at once would measure that, not the sweep.
+is slower alone (12.2 against 7.9 ms per SARL step) and 3x slower again when two processes
+run it at once (32-36 ms each), so two trials at once would measure that, not the sweep.
 """
 
 from __future__ import annotations

@@ -64,8 +64,8 @@ _MKL = _has_mkl()
 def native_bf16() -> bool:
     """Whether this CPU multiplies bfloat16 natively (AMX-BF16 or AVX512-BF16). Without it
     MKL emulates the products of `sgd = "fused"`: measured on a 2-core Xeon without either,
-    a SARL step took 12.1 ms against 9.4 ms in float32, and 34-36 ms each with two processes
-    at once (float32: 7.5-11 ms)."""
+    a SARL step took 12.2 ms against 7.9 ms in float32, and 32-36 ms each with two processes
+    at once (float32: 8.9-9.7 ms; `python benchmarks/bf16.py`)."""
     try:
         flags = Path("/proc/cpuinfo").read_text()
     except OSError:
