@@ -8,17 +8,24 @@ from elevnav.nets import SARL, NavFormer, make_network
 from elevnav.nets.fused import FusedSGD, FusedValue, _exp_nonpositive
 from elevnav.train.trainer import ReplayMemory, fit_batches
 
-networks = pytest.mark.parametrize("name", ["sarl", "navformer"])
+# A network name, and ":9" for a unicycle robot's 9 robot features.
+networks = pytest.mark.parametrize("name", ["sarl", "navformer", "sarl:9", "navformer:9"])
 
 
-def _memory(rows: int = 300) -> ReplayMemory:
+def _robot_in(name: str) -> int:
+    return int(name.partition(":")[2] or 7)
+
+
+def _memory(name: str, rows: int = 300) -> ReplayMemory:
+    """Random rows for network `name` (see `networks`)."""
+    robot_in = _robot_in(name)
     rng = np.random.default_rng(0)
     mask = (rng.random((rows, 8)) < 0.7).astype(np.float32)
     mask[0] = 0.0  # a scene without humans
     mask[1] = 1.0
-    memory = ReplayMemory(rows, 8)
+    memory = ReplayMemory(rows, 8, robot_in)
     memory.push(
-        rng.normal(size=(rows, 7)),
+        rng.normal(size=(rows, robot_in)),
         rng.normal(size=(rows, 8, 7)) * mask[..., None],
         mask,
         rng.normal(size=rows),
@@ -28,7 +35,9 @@ def _memory(rows: int = 300) -> ReplayMemory:
 
 def _twins(name: str) -> tuple[torch.nn.Module, torch.nn.Module]:
     torch.manual_seed(0)
-    a, b = make_network(name), make_network(name)
+    kwargs = {"robot_in": _robot_in(name)}
+    net = name.partition(":")[0]
+    a, b = make_network(net, **kwargs), make_network(net, **kwargs)
     b.load_state_dict(a.state_dict())
     return a, b
 
@@ -43,7 +52,7 @@ def _autograd_grads(net: torch.nn.Module, memory: ReplayMemory, idx: torch.Tenso
 
 @networks
 def test_float32_gradient_equals_autograd(name):
-    memory = _memory()
+    memory = _memory(name)
     fused_net, ref = _twins(name)
     idx = torch.arange(100)
     loss, grad = _autograd_grads(ref, memory, idx)
@@ -55,7 +64,7 @@ def test_float32_gradient_equals_autograd(name):
 
 @networks
 def test_a_batch_split_over_threads_has_the_same_gradient(name):
-    memory = _memory()
+    memory = _memory(name)
     a, b = _twins(name)
     idx = torch.arange(100)[None]
     whole = FusedSGD(a, lr=0.0, momentum=0.9, bf16=False)
@@ -69,7 +78,7 @@ def test_a_batch_split_over_threads_has_the_same_gradient(name):
 
 @networks
 def test_float32_steps_equal_torch_sgd_with_clipping(name):
-    memory = _memory()
+    memory = _memory(name)
     fused_net, ref = _twins(name)
     batches = torch.randint(300, (5, 100), generator=torch.Generator().manual_seed(1))
     ref_opt = torch.optim.SGD(ref.parameters(), lr=0.01, momentum=0.9)
@@ -85,7 +94,7 @@ def test_float32_steps_equal_torch_sgd_with_clipping(name):
 
 @networks
 def test_bfloat16_step_is_close(name):
-    memory = _memory()
+    memory = _memory(name)
     fused_net, ref = _twins(name)
     idx = torch.arange(100, 200)
     loss, grad = _autograd_grads(ref, memory, idx)
@@ -98,7 +107,7 @@ def test_bfloat16_step_is_close(name):
 
 @networks
 def test_state_dict_round_trip_continues_identically(name):
-    memory = _memory()
+    memory = _memory(name)
     a, b = _twins(name)
     batches = torch.randint(300, (6, 100), generator=torch.Generator().manual_seed(2))
     opt_a = FusedSGD(a, lr=0.01, momentum=0.9)
@@ -114,7 +123,7 @@ def test_state_dict_round_trip_continues_identically(name):
 
 @networks
 def test_fused_values_follow_the_network_through_training(name):
-    memory = _memory()
+    memory = _memory(name)
     net, _ = _twins(name)
     values = FusedValue(net)
     robot, humans, mask = (t[:50].numpy() for t in (memory.robot, memory.humans, memory.mask))

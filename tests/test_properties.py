@@ -17,7 +17,7 @@ from elevnav.world.scenarios import Scenario, parse_scenario, random_scenario
 SLOW = settings(max_examples=25, deadline=None)
 
 worlds = st.builds(
-    lambda door, radius, placement, response, compliance, delay, visible: preset(
+    lambda door, radius, placement, response, compliance, delay, visible, kinematics: preset(
         "paper",
         door_width=door,
         human_radius=radius,
@@ -26,6 +26,7 @@ worlds = st.builds(
         compliance=compliance,
         reaction_delay=delay,
         robot_visible=visible,
+        kinematics=kinematics,
     ),
     door=st.floats(2.5, 8.0),
     radius=st.floats(0.5, 1.0),
@@ -34,6 +35,7 @@ worlds = st.builds(
     compliance=st.floats(0.0, 1.0),
     delay=st.sampled_from([0.0, 0.25, 0.5]),
     visible=st.booleans(),
+    kinematics=st.sampled_from(["holonomic", "unicycle"]),
 )
 
 

@@ -163,6 +163,18 @@ def _render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from elevnav.deploy.onnx_model import export_onnx
+
+    info = export_onnx(args.model, args.onnx)
+    print(
+        f"wrote {args.onnx}: {info['network']}, {info['n_actions']} actions, "
+        f"{info['kinematics']} robot, inputs robot (B, {len(info['robot_features'])}), "
+        f"humans (B, N, {len(info['human_features'])}), mask (B, N)"
+    )
+    return 0
+
+
 def _demo(args: argparse.Namespace) -> int:
     from elevnav.demo import run_demo
 
@@ -250,7 +262,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--quiet", action="store_true", help="no progress lines")
     sw.set_defaults(run=_sweep)
     ev = sub.add_parser("evaluate", help="the paper's metrics of a model file or a baseline")
-    ev.add_argument("policy", help="a model file (.zip) or a baseline: orca, orca-beep")
+    ev.add_argument(
+        "policy", help="a model file (.zip or exported .onnx) or a baseline: orca, orca-beep"
+    )
     ev.add_argument(
         "--humans", type=int, nargs="+", default=[5, 6, 7, 8], help="crowd sizes (default 5 6 7 8)"
     )
@@ -299,6 +313,10 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--mp4", action="store_true", help="animate to MP4 (needs ffmpeg)")
     rd.add_argument("--no-animation", action="store_true", help="only the PNG")
     rd.set_defaults(run=_render)
+    ex = sub.add_parser("export", help="write a model's value network as ONNX (onnxruntime)")
+    ex.add_argument("model", help="a model file (.zip)")
+    ex.add_argument("--onnx", required=True, metavar="OUT", help="the .onnx file to write")
+    ex.set_defaults(run=_export)
     dm = sub.add_parser("demo", help="the shipped navformer-beep beside ORCA, and a beep case")
     dm.add_argument("--model", help="model file (default: the shipped navformer-beep)")
     dm.add_argument("--against", default="orca", help="policy to compare with")

@@ -91,14 +91,19 @@ def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdRe
 def load_policy_or_baseline(
     name: str, world_cfg: WorldConfig | None = None, shield: bool = True
 ) -> tuple[Policy, WorldConfig, str]:
-    """A baseline by name (on `world_cfg` or the paper preset) or a model file (on its own
-    world, with or without the safety shield); returns (policy, world config, display
-    name)."""
+    """A baseline by name (on `world_cfg` or the paper preset) or a model file, .zip or an
+    exported .onnx (on its own world, with or without the safety shield); returns (policy,
+    world config, display name)."""
     if name in BASELINES:
         return make_policy(name), world_cfg or preset("paper"), name
-    from elevnav.models import load_policy
+    if name.endswith(".onnx"):
+        from elevnav.deploy.onnx_model import load_onnx_policy
 
-    policy, cfg = load_policy(name, shield=shield)
+        policy, cfg = load_onnx_policy(name, shield=shield)
+    else:
+        from elevnav.models import load_policy
+
+        policy, cfg = load_policy(name, shield=shield)
     return policy, world_cfg or cfg, Path(name).stem
 
 

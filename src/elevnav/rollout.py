@@ -46,6 +46,8 @@ class Episode:
     humans: list[np.ndarray] = field(default_factory=list)
     mask: list[np.ndarray] = field(default_factory=list)
     positions: list[np.ndarray] = field(default_factory=list)
+    headings: list[float] = field(default_factory=list)
+    """The robot's heading at each recorded position (rad from +x)."""
     beeped: list[bool] = field(default_factory=list)
 
     @property
@@ -119,7 +121,10 @@ def run_episodes(
         if record:
             obs = world.observe(sub)
         decision = policy.act(world, sub, rngs)
-        nxt, out = world.step_velocity(sub, decision.velocity, decision.beep)
+        if np.all(decision.action >= 0):  # discrete moves (a unicycle's are only these)
+            nxt, out = world.step(sub, decision.action)
+        else:
+            nxt, out = world.step_velocity(sub, decision.velocity, decision.beep)
         for j, i in enumerate(live):
             slot = slots[i]
             assert slot is not None
@@ -129,6 +134,7 @@ def run_episodes(
                 ep.humans.append(obs.humans[j])
                 ep.mask.append(obs.mask[j])
                 ep.positions.append(np.concatenate([sub.robot_pos[j][None], sub.human_pos[j]]))
+                ep.headings.append(float(sub.robot_heading[j]))
                 ep.beeped.append(bool(out.beeped[j]))
             ep.rewards.append(float(out.reward[j]))
             ep.beeps += int(out.beeped[j])
@@ -145,6 +151,7 @@ def run_episodes(
                 )
                 if record:
                     ep.positions.append(np.concatenate([nxt.robot_pos[j][None], nxt.human_pos[j]]))
+                    ep.headings.append(float(nxt.robot_heading[j]))
                 results[k] = ep
                 if on_episode is not None:
                     on_episode(ep)

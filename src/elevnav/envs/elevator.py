@@ -15,11 +15,13 @@ from elevnav.config import ConfigError, replace
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import (
     EVENTS,
+    HUMAN_FEATURES,
     TERMS,
     Observation,
     World,
     WorldState,
     episode_end,
+    robot_features,
 )
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.scenarios import (
@@ -68,8 +70,10 @@ def _obs_space(cfg: WorldConfig, n_max: int) -> spaces.Dict:
     )
     return spaces.Dict(
         {
-            "robot": spaces.Box(-bound, bound, shape=(7,), dtype=np.float32),
-            "humans": spaces.Box(-bound, bound, shape=(n_max, 7), dtype=np.float32),
+            "robot": spaces.Box(-bound, bound, shape=(len(robot_features(cfg)),), dtype=np.float32),
+            "humans": spaces.Box(
+                -bound, bound, shape=(n_max, len(HUMAN_FEATURES)), dtype=np.float32
+            ),
             "mask": spaces.MultiBinary(n_max),
         }
     )

@@ -6,7 +6,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from elevnav.nets.common import JointMLP
+from elevnav.nets.common import ROBOT_IN, JointMLP
 
 
 class CADRL(nn.Module):
@@ -16,14 +16,15 @@ class CADRL(nn.Module):
     nobody present the robot is valued beside a human row of zeros (weights all zero).
     """
 
-    def __init__(self, sizes: tuple[int, ...] = (150, 100, 100)):
+    def __init__(self, sizes: tuple[int, ...] = (150, 100, 100), robot_in: int = ROBOT_IN):
         super().__init__()
-        self.pair = JointMLP([*sizes, 1], last_relu=False)
+        self.robot_in = robot_in
+        self.pair = JointMLP([*sizes, 1], last_relu=False, robot_in=robot_in)
 
     def forward(
         self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Value (B, 1) and one-hot weights (B, N) of robot (B, 7), humans (B, N, 7) and
+        """Value (B, 1) and one-hot weights (B, N) of robot (B, robot_in), humans (B, N, 7) and
         mask (B, N)."""
         m = mask.to(humans.dtype)
         pair = self.pair(robot, humans)[..., 0]

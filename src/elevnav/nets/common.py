@@ -6,6 +6,8 @@ import torch
 from torch import nn
 
 ROBOT_IN = 7
+"""Robot features of the holonomic robot (a unicycle's have 9: every network takes
+`robot_in`)."""
 HUMAN_IN = 7
 
 
@@ -24,15 +26,15 @@ class JointMLP(nn.Module):
     its first layer split as W_r robot + W_h human so the robot's part is computed once per
     scene instead of once per human (the same function, less work)."""
 
-    def __init__(self, sizes: list[int], last_relu: bool):
+    def __init__(self, sizes: list[int], last_relu: bool, robot_in: int = ROBOT_IN):
         super().__init__()
-        self.robot = nn.Linear(ROBOT_IN, sizes[0])
+        self.robot = nn.Linear(robot_in, sizes[0])
         self.human = nn.Linear(HUMAN_IN, sizes[0], bias=False)
         self.rest = mlp(sizes, last_relu) if len(sizes) > 1 else nn.Identity()
         self.first_relu = len(sizes) > 1 or last_relu
 
     def forward(self, robot: torch.Tensor, humans: torch.Tensor) -> torch.Tensor:
-        """(B, N, sizes[-1]) features of robot (B, 7) and humans (B, N, 7)."""
+        """(B, N, sizes[-1]) features of robot (B, robot_in) and humans (B, N, 7)."""
         x = self.human(humans) + self.robot(robot).unsqueeze(1)
         return self.rest(torch.relu(x) if self.first_relu else x)
 

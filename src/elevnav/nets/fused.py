@@ -568,11 +568,12 @@ def _sarl_forward(
     s = np.empty((n, 1), np.float32)
     _dense(q2, q2b, ws[8], wbs[8], bs[8], s, False)
     p = _scene_softmax(s[:, 0], first)
-    x3 = np.empty((nb, 7 + hf.shape[1]), np.float32)
-    x3[:, :7] = rob
+    k = rob.shape[1]
+    x3 = np.empty((nb, k + hf.shape[1]), np.float32)
+    x3[:, :k] = rob
     crowd = np.empty((nb, hf.shape[1]), np.float32)
     _pool(hf, scene, p, crowd)
-    x3[:, 7:] = crowd
+    x3[:, k:] = crowd
     return SarlPass(
         z0, z0b, e, eb, h1, h1b, hf, q, qb, q2, q2b, p, inv, mean, meanb, x3, _head(x3, ws, bs, 9)
     )
@@ -597,6 +598,7 @@ def _sarl_backward(
     nob = np.empty((0, 0), np.uint16)
     dx3 = _head_back(f.x3, ws, 9, f.head, dws, dbs, dv)
     dh = f.hf.shape[1]
+    k = rob.shape[1]
     dhf, dhfb = _pair(n, dh)
     ds = np.empty((n, 1), np.float32)
     for b in range(nb):
@@ -605,8 +607,8 @@ def _sarl_backward(
         for r in range(lo, hi):
             acc = np.float32(0.0)
             for j in range(dh):
-                dhf[r, j] = f.p[r] * dx3[b, 7 + j]
-                acc += f.hf[r, j] * dx3[b, 7 + j]
+                dhf[r, j] = f.p[r] * dx3[b, k + j]
+                acc += f.hf[r, j] * dx3[b, k + j]
             ds[r, 0] = acc
             dot += f.p[r] * acc
         for r in range(lo, hi):
@@ -927,9 +929,10 @@ def _navformer_forward(
     w = np.empty((n, d), np.float32)
     crowd = np.empty((nb, d), np.float32)
     _channel_pool(c, e, first, w, crowd)
-    x3 = np.empty((nb, 7 + d), np.float32)
-    x3[:, :7] = rob
-    x3[:, 7:] = crowd
+    k = rob.shape[1]
+    x3 = np.empty((nb, k + d), np.float32)
+    x3[:, :k] = rob
+    x3[:, k:] = crowd
     return NavPass(
         z0,
         z0b,
@@ -977,7 +980,7 @@ def _navformer_backward(
     n, d = f.e.shape
     de = np.empty((n, d), np.float32)
     dc, dcb = _pair(n, d)
-    _channel_pool_back(dx3[:, 7:], f.e, f.w, first, de, dc, dcb)
+    _channel_pool_back(dx3[:, dx3.shape[1] - d :], f.e, f.w, first, de, dc, dcb)
     dz = np.empty((n, d), np.float32)
     _dense_back(dc, dcb, f.z, f.zb, ws[7], wbs[7], dws[7], dbs[7], dz, True, low)
     dt2, dt2b = _pair(n, d)
@@ -1158,8 +1161,15 @@ def _heads(net: nn.Module) -> int:
     heads = 0 if kind == "SARL" else encoder[0].heads if len(encoder) == 1 else -1
     # The compiled passes walk the default layer table: any other size or layer count is
     # refused here (FusedValue.supports says no, and the policy traces the network instead).
+    robot_in = getattr(net, "robot_in", 7)
     with torch.device("meta"):  # shapes only: no memory, no draw from torch's generator
-        default = type(net)() if kind == "SARL" else type(net)(heads=heads) if heads > 0 else None
+        default = (
+            type(net)(robot_in=robot_in)
+            if kind == "SARL"
+            else type(net)(heads=heads, robot_in=robot_in)
+            if heads > 0
+            else None
+        )
     shapes = [(name, tuple(p.shape)) for name, p in net.named_parameters()]
     if default is None or shapes != [
         (name, tuple(p.shape)) for name, p in default.named_parameters()
@@ -1293,7 +1303,7 @@ class FusedValue:
         return True
 
     def __call__(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """V (B,) of float32 robot (B, 7), humans (B, N, 7), mask (B, N)."""
+        """V (B,) of float32 robot (B, R), humans (B, N, 7), mask (B, N)."""
         key = tuple(p.data_ptr() for p in self.net.parameters())
         if key != self._key:  # parameters rebound (a new FusedSGD, load_state_dict is in place)
             weights, biases, norms = _parameters(self.net)

@@ -55,19 +55,21 @@ class NavFormer(nn.Module):
         layers: int = 1,
         feedforward: int = 128,
         head: tuple[int, ...] = (150, 100, 100),
+        robot_in: int = ROBOT_IN,
     ):
         super().__init__()
         d = embed[-1]
-        self.embed = JointMLP(list(embed), last_relu=True)
+        self.robot_in = robot_in
+        self.embed = JointMLP(list(embed), last_relu=True, robot_in=robot_in)
         self.encoder = nn.ModuleList(EncoderLayer(d, heads, feedforward) for _ in range(layers))
         self.channel_weights = nn.Linear(d, d)
-        self.head = mlp([d + ROBOT_IN, *head, 1], last_relu=False)
+        self.head = mlp([d + robot_in, *head, 1], last_relu=False)
 
     def forward(
         self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Value (B, 1) and per-human attention (B, N, the mean over channels) of robot (B, 7),
-        humans (B, N, 7) and mask (B, N)."""
+        """Value (B, 1) and per-human attention (B, N, the mean over channels) of robot
+        (B, robot_in), humans (B, N, 7) and mask (B, N)."""
         m = mask.to(humans.dtype)
         e = self.embed(robot, humans)
         # In a scene with no humans every key is masked: the finite fill keeps attention

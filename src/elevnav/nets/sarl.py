@@ -23,21 +23,23 @@ class SARL(nn.Module):
         mlp2: tuple[int, ...] = (100, 50),
         attention: tuple[int, ...] = (100, 100),
         mlp3: tuple[int, ...] = (150, 100, 100),
+        robot_in: int = ROBOT_IN,
     ):
         super().__init__()
-        self.mlp1 = JointMLP(list(mlp1), last_relu=True)
+        self.robot_in = robot_in
+        self.mlp1 = JointMLP(list(mlp1), last_relu=True, robot_in=robot_in)
         self.mlp2 = mlp([mlp1[-1], *mlp2], last_relu=False)
         # The attention's first layer on [e_i, mean_j e_j], split in its two halves so the
         # mean's half runs once per scene.
         self.attention_e = nn.Linear(mlp1[-1], attention[0])
         self.attention_mean = nn.Linear(mlp1[-1], attention[0], bias=False)
         self.attention = mlp([*attention, 1], last_relu=False)
-        self.mlp3 = mlp([mlp2[-1] + ROBOT_IN, *mlp3, 1], last_relu=False)
+        self.mlp3 = mlp([mlp2[-1] + robot_in, *mlp3, 1], last_relu=False)
 
     def forward(
         self, robot: torch.Tensor, humans: torch.Tensor, mask: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Value (B, 1) and attention weights (B, N) of robot (B, 7), humans (B, N, 7) and
+        """Value (B, 1) and attention weights (B, N) of robot (B, robot_in), humans (B, N, 7) and
         mask (B, N)."""
         m = mask.to(humans.dtype)
         e = self.mlp1(robot, humans)

@@ -6,7 +6,22 @@ import numpy as np
 
 from elevnav.policies.base import Decision
 from elevnav.world.dynamics import STILL, World, WorldState
+from elevnav.world.geometry import N_MOVES
 from elevnav.world.orca import build_obstacles, compute_velocities
+
+
+def decide(world: World, state: WorldState, velocity: np.ndarray, beep: np.ndarray) -> Decision:
+    """The decision of a policy that wants `velocity` (B, 2): that velocity itself for a
+    holonomic robot; for a unicycle, the move whose velocity from the robot's heading comes
+    nearest to it (so the ORCA baselines and their demonstrations drive as a unicycle can)."""
+    if world.cfg.kinematics == "holonomic":
+        return Decision(velocity, beep, np.full(len(velocity), -1))
+    b = len(velocity)
+    moves = np.tile(np.arange(N_MOVES), b)
+    reach, _ = world.motion(state.take(np.repeat(np.arange(b), N_MOVES)), moves)
+    reach = reach.reshape(b, N_MOVES, 2)
+    best = np.argmin(np.linalg.norm(reach - velocity[:, None], axis=-1), axis=1)
+    return Decision(reach[np.arange(b), best], beep, best + N_MOVES * beep)
 
 
 def _target(world: World) -> np.ndarray:
@@ -46,8 +61,8 @@ class OrcaPolicy:
     ) -> Decision:
         """ORCA's velocity for every scene, no beep."""
         b = state.mask.shape[0]
-        return Decision(
-            self._velocity(world, state).astype(np.float64), np.zeros(b, dtype=bool), np.full(b, -1)
+        return decide(
+            world, state, self._velocity(world, state).astype(np.float64), np.zeros(b, dtype=bool)
         )
 
 
@@ -82,4 +97,4 @@ class OrcaBeepPolicy(OrcaPolicy):
             )
         )
         blocked = (speed[:, 0] < self.crawl * cfg.robot_v_pref) & in_way.any(1)
-        return Decision(velocity, blocked, np.full(len(velocity), -1))
+        return decide(world, state, velocity, blocked)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -12,6 +13,9 @@ from elevnav.nets.fused import FusedValue
 from elevnav.policies.base import Decision
 from elevnav.world.dynamics import COLLISION, RUNNING, Lookahead, World, WorldState
 from elevnav.world.geometry import N_MOVES
+
+ValueFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+"""V (B,) of float32 robot (B, R), humans (B, N, 7) and mask (B, N) int8."""
 
 
 class ValuePolicy:
@@ -25,33 +29,40 @@ class ValuePolicy:
     collision (with a human or a wall) while one without exists, exploring or not; where
     every action collides it picks among all, as without the shield. `shield=False` is the
     paper's unshielded policy. A non-finite value from the network raises NonFiniteError:
-    the policy refuses to act on it."""
+    the policy refuses to act on it. `value` replaces the network by another function of
+    the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`)."""
 
     name = "value"
 
     def __init__(
         self,
-        net: torch.nn.Module,
+        net: torch.nn.Module | None,
         n_actions: int,
         discount: float,
         epsilon: float = 0.0,
         shield: bool = True,
+        value: ValueFn | None = None,
     ):
+        if (net is None) == (value is None):
+            raise ValueError("a ValuePolicy takes a network or a value function, one of them")
         self.net = net
         self.n_actions = n_actions
         self.discount = discount
         self.epsilon = epsilon
         self.shield = shield
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
-        self._fused = FusedValue(net) if FusedValue.supports(net) else None
+        if value is None and net is not None and FusedValue.supports(net):
+            value = FusedValue(net)
+        self._given = value
 
     def _value(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """V (B,) of a batch: through the network's fused float32 forward where it has one
         (`elevnav.nets.fused.FusedValue`: the same values to ~1e-7, 2-3x faster than
         PyTorch at these sizes), else the network traced for this input shape (traced
         modules share the network's weights and give bit-identical values)."""
-        if self._fused is not None:
-            return self._fused(robot, humans, mask)
+        if self._given is not None:
+            return self._given(robot, humans, mask)
+        assert self.net is not None
         key = tuple(humans.shape)
         fn = self._traced.get(key)
         if fn is None:
@@ -106,5 +117,4 @@ class ValuePolicy:
                 if rng.random() < self.epsilon:
                     choices = np.flatnonzero(allowed[i])
                     actions[i] = choices[rng.integers(len(choices))]
-        moves = actions % N_MOVES
-        return Decision(world.moves[moves], actions >= N_MOVES, actions)
+        return Decision(world.motion(state, actions)[0], actions >= N_MOVES, actions)

@@ -40,7 +40,7 @@ from elevnav.io import (
     write_text_atomic,
 )
 from elevnav.models import save_model
-from elevnav.nets import NonFiniteError, first_nonfinite, make_network
+from elevnav.nets import HUMAN_IN, ROBOT_IN, NonFiniteError, first_nonfinite, make_network
 from elevnav.nets.fused import FusedSGD, native_bf16
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
@@ -59,9 +59,9 @@ VAL_ENVS = 64
 class ReplayMemory:
     """A ring buffer of (robot, humans, mask, value target) rows, as torch tensors."""
 
-    def __init__(self, capacity: int, n_max: int):
-        self.robot = torch.zeros(capacity, 7)
-        self.humans = torch.zeros(capacity, n_max, 7)
+    def __init__(self, capacity: int, n_max: int, robot_in: int = ROBOT_IN):
+        self.robot = torch.zeros(capacity, robot_in)
+        self.humans = torch.zeros(capacity, n_max, HUMAN_IN)
         self.mask = torch.zeros(capacity, n_max)
         self.target = torch.zeros(capacity, 1)
         self.size = 0
@@ -319,12 +319,14 @@ def _train(
         )
     discount = cfg.world.discount
     world = World(cfg.world)
-    net_kwargs: dict[str, Any] = {}
+    robot_in = len(world.robot_features)
+    # A holonomic robot's networks keep the default input (and their files stay as before).
+    net_kwargs: dict[str, Any] = {} if robot_in == ROBOT_IN else {"robot_in": robot_in}
     torch.manual_seed(cfg.seed)
     net = make_network(cfg.network, **net_kwargs)
     target = make_network(cfg.network, **net_kwargs)
     target.load_state_dict(net.state_dict())
-    memory = ReplayMemory(cfg.capacity, cfg.humans_max)
+    memory = ReplayMemory(cfg.capacity, cfg.humans_max, robot_in)
     gen = torch.Generator().manual_seed(cfg.seed)
     state: dict[str, Any] = {
         "phase": "imitation",

@@ -3,6 +3,7 @@ presets (`paper`, `metric`)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -11,7 +12,10 @@ from elevnav.world.crowd import RESPONSES
 from elevnav.world.geometry import robot_position_problem
 from elevnav.world.orca import OrcaParams
 
-__all__ = ["ConfigError", "WorldConfig", "PRESETS", "preset"]
+__all__ = ["ConfigError", "WorldConfig", "PRESETS", "KINEMATICS", "preset"]
+
+KINEMATICS = ("holonomic", "unicycle")
+"""The robot drives `WorldConfig.kinematics` names."""
 
 
 @dataclass(frozen=True)
@@ -58,6 +62,14 @@ class WorldConfig:
     """Robot preferred speed: every move action drives at this speed."""
     robot_start: tuple[float, float] = (0.0, -3.0)
     """Robot start position (at rest)."""
+    kinematics: str = "holonomic"
+    """The robot's drive: `holonomic` (the paper's: any of 16 headings at v_pref, at once) or
+    `unicycle` (differential drive, as a TurtleBot: it turns at most `robot_turn_rate`, then
+    drives along its heading; see elevnav.world.geometry.unicycle_moves)."""
+    robot_turn_rate: float = 1.82
+    """A unicycle robot's largest turn rate (rad/s; TurtleBot 3 Waffle: 1.82)."""
+    robot_start_heading: float = math.pi / 2
+    """The robot's heading at the start (rad from +x; pi / 2 faces the door, +y)."""
     hall_depth: float = 6.0
     """Depth of the landing in front of the door, y in [-hall_depth, 0]: a robot placed by a
     scenario must stand on the landing (or in the cabin); nothing bounds it during an episode."""
@@ -112,6 +124,7 @@ class WorldConfig:
             "time_limit",
             "hearing_range",
             "hall_depth",
+            "robot_turn_rate",
         )
         for name in positive:
             _check(self, name, getattr(self, name) > 0, "must be > 0")
@@ -144,6 +157,15 @@ class WorldConfig:
         _check(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
         _check(
             self, "placement", self.placement in ("uniform", "door"), "must be 'uniform' or 'door'"
+        )
+        _check(
+            self,
+            "kinematics",
+            self.kinematics in KINEMATICS,
+            f"must be one of {list(KINEMATICS)}",
+        )
+        _check(
+            self, "robot_start_heading", math.isfinite(self.robot_start_heading), "must be finite"
         )
         _check(self, "response", self.response in RESPONSES, f"must be one of {list(RESPONSES)}")
         _check(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")

@@ -18,10 +18,11 @@ import numpy as np
 from elevnav.world.config import WorldConfig
 from elevnav.world.crowd import RADIAL, beep_response, response_code
 from elevnav.world.geometry import (
+    MOVE_COLUMNS,
     N_MOVES,
-    action_velocities,
     human_bounds,
     human_walls,
+    move_table,
     point_segment_distance,
     robot_walls,
     segment_distance,
@@ -35,6 +36,8 @@ __all__ = [
     "TERMS",
     "ROBOT_FEATURES",
     "HUMAN_FEATURES",
+    "HEADING_FEATURES",
+    "robot_features",
     "World",
     "WorldState",
     "StepOutcome",
@@ -52,6 +55,16 @@ in, a human walked in."""
 TERMS = ("collision", "timeout", "success", "stay", "discomfort", "step", "beep")
 """Reward terms by column of `StepOutcome.terms`; the reward is their sum."""
 ROBOT_FEATURES = ("d_g", "v_x", "v_y", "v_pref", "r", "offset_x", "door_half_width")
+"""The robot's features (a holonomic robot's); a unicycle's add HEADING_FEATURES."""
+HEADING_FEATURES = ("cos_heading", "sin_heading")
+
+
+def robot_features(cfg: WorldConfig) -> tuple[str, ...]:
+    """The robot's observed features in `cfg`'s world: ROBOT_FEATURES, and for a unicycle
+    robot its heading (cos, sin), which its velocity does not give while it stands."""
+    return ROBOT_FEATURES + (HEADING_FEATURES if cfg.kinematics == "unicycle" else ())
+
+
 HUMAN_FEATURES = ("p_x", "p_y", "v_x", "v_y", "r_i", "d_i", "r_i + r")
 
 
@@ -94,8 +107,11 @@ def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     VISIBLE,
     DOOR_HALF,
     YIELD_TH_OBST,
+    KIN,
     N_PARAMS,
-) = range(32)
+) = range(33)
+HOLONOMIC, UNICYCLE = 0, 1
+"""Codes of WorldConfig.kinematics in the parameter vector."""
 TIME_EPS = 1e-9
 STILL = 0.01
 """Below this fraction of v_pref the robot counts as standing for the beep's heading."""
@@ -106,6 +122,8 @@ class WorldState(NamedTuple):
 
     robot_pos: np.ndarray  # (B, 2)
     robot_vel: np.ndarray  # (B, 2) the velocity of the last step
+    robot_heading: np.ndarray  # (B,) rad from +x: a unicycle's heading; a holonomic
+    # robot's is the direction of its last move (its start heading until it moves)
     step: np.ndarray  # (B,) int64 steps taken; t = step * time_step
     human_pos: np.ndarray  # (B, N, 2)
     human_vel: np.ndarray  # (B, N, 2) the velocity of the last step
@@ -138,7 +156,8 @@ class StepOutcome(NamedTuple):
 
 
 class Observation(NamedTuple):
-    """Robot features (..., 7), human features (..., N, 7) relative to the robot, mask (..., N)."""
+    """Robot features (..., 7, or 9 for a unicycle: `robot_features`), human features
+    (..., N, 7) relative to the robot, mask (..., N)."""
 
     robot: np.ndarray
     humans: np.ndarray
@@ -338,6 +357,30 @@ def _crowd_step(
 
 
 @nb.njit(**_KERNEL)
+def _motion(kin, m0, m1, heading, dt):
+    """The robot's velocity and new heading for move (m0, m1) of the move table: a holonomic
+    robot drives at velocity (m0, m1) and faces where it moves; a unicycle first turns by
+    m1 x dt, then drives at speed m0 along its new heading (kept in [-pi, pi))."""
+    if kin == UNICYCLE:
+        h = heading + m1 * dt
+        h = (h + np.pi) % (2.0 * np.pi) - np.pi
+        return m0 * np.cos(h), m0 * np.sin(h), h
+    if m0 == 0.0 and m1 == 0.0:
+        return m0, m1, heading
+    return m0, m1, np.arctan2(m1, m0)
+
+
+@nb.njit(**_KERNEL)
+def _motions(kin, table, index, heading, dt, out_vel, out_heading):
+    """`_motion` of row index[b] of `table` (B rows, or one per scene where index < 0)."""
+    for b in range(heading.shape[0]):
+        row = index[b] if index[b] >= 0 else b
+        out_vel[b, 0], out_vel[b, 1], out_heading[b] = _motion(
+            kin, table[row, 0], table[row, 1], heading[b], dt
+        )
+
+
+@nb.njit(**_KERNEL)
 def _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv):
     """Human i's new velocity (ORCA's plus any push) and position, kept inside the cabin."""
     nvx = np.float64(anew[i, 0]) + push[i, 0]
@@ -423,6 +466,7 @@ def _robot_outcome(k, rp, vx, vy, beep, hp0, hp1, hr, hm, P, rwalls, out_rp, out
 def _step_scenes(
     rp,
     rv,
+    rh,
     steps,
     hp,
     hv,
@@ -434,6 +478,7 @@ def _step_scenes(
     comp,
     vel,
     beeps,
+    heads,
     P,
     rwalls,
     opoint,
@@ -446,6 +491,7 @@ def _step_scenes(
     node_right,
     o_rp,
     o_rv,
+    o_rh,
     o_steps,
     o_hp,
     o_hv,
@@ -537,6 +583,7 @@ def _step_scenes(
             terms[b],
         )
         beeped[b] = beep
+        o_rh[b] = heads[b]
         o_steps[b] = steps[b] + 1
         for i in range(hm.shape[1]):
             o_hr[b, i] = hr[b, i]
@@ -545,7 +592,7 @@ def _step_scenes(
 
 
 @nb.njit(**_KERNEL)
-def _observe_one(rp, rv, hp, hv, hr, hm, P, robot, humans, mask):
+def _observe_one(rp, rv, rh, hp, hv, hr, hm, P, robot, humans, mask):
     r = P[ROBOT_R]
     robot[0] = abs(rp[1] - P[GOAL_Y])
     robot[1] = rv[0]
@@ -554,6 +601,9 @@ def _observe_one(rp, rv, hp, hv, hr, hm, P, robot, humans, mask):
     robot[4] = r
     robot[5] = rp[0]
     robot[6] = P[DOOR_HALF]
+    if robot.shape[0] > 7:  # a unicycle's heading
+        robot[7] = np.cos(rh)
+        robot[8] = np.sin(rh)
     for i in range(hm.shape[0]):
         if hm[i]:
             qx = hp[i, 0] - rp[0]
@@ -573,15 +623,18 @@ def _observe_one(rp, rv, hp, hv, hr, hm, P, robot, humans, mask):
 
 
 @nb.njit(**_KERNEL)
-def _observe_scenes(rp, rv, hp, hv, hr, hm, P, robot, humans, mask):
+def _observe_scenes(rp, rv, rh, hp, hv, hr, hm, P, robot, humans, mask):
     for b in range(rp.shape[0]):
-        _observe_one(rp[b], rv[b], hp[b], hv[b], hr[b], hm[b], P, robot[b], humans[b], mask[b])
+        _observe_one(
+            rp[b], rv[b], rh[b], hp[b], hv[b], hr[b], hm[b], P, robot[b], humans[b], mask[b]
+        )
 
 
 @nb.njit(**_KERNEL)
 def _lookahead_scenes(
     rp,
     rv,
+    rh,
     steps,
     hp,
     hv,
@@ -637,12 +690,12 @@ def _lookahead_scenes(
     their step is solved once for those actions (crowd variant 0) and once per beep action.
     """
     visible = P[VISIBLE] != 0.0
+    kin = int(P[KIN])
     for b in range(rp.shape[0]):
         for a in range(n_actions):
-            move = a % 17
-            beep = a >= 17
-            vx = moves[move, 0]
-            vy = moves[move, 1]
+            move = a % N_MOVES
+            beep = a >= N_MOVES
+            vx, vy, heading = _motion(kin, moves[move, 0], moves[move, 1], rh[b], P[DT])
             variant = a if visible else (0 if not beep else a - 16)
             if visible or a == 0 or beep:
                 _crowd_step(
@@ -706,6 +759,7 @@ def _lookahead_scenes(
             _observe_one(
                 o_rp,
                 o_rv,
+                heading,
                 n_hp[variant],
                 n_hv[variant],
                 hr[b],
@@ -779,10 +833,14 @@ class World:
             float(cfg.robot_visible),
             cfg.door_width / 2,
         )
+        p[KIN] = UNICYCLE if cfg.kinematics == "unicycle" else HOLONOMIC
         p[[BX0, BX1, BY0, BY1]] = human_bounds(cfg)
         self.params = p
         self.bounds = p[[BX0, BX1, BY0, BY1]].copy()
-        self.moves = action_velocities(cfg.robot_v_pref)
+        self.moves = move_table(cfg)
+        """(17, 2) the move table: velocities, or a unicycle's (speed, turn rate)."""
+        self.move_columns = MOVE_COLUMNS[cfg.kinematics]
+        self.robot_features = robot_features(cfg)
         self.robot_walls = robot_walls(cfg)
         self.obstacles: ObstacleSet = build_obstacles(human_walls(cfg))
         self._local = threading.local()
@@ -798,6 +856,7 @@ class World:
         state = WorldState(
             robot_pos=np.zeros((b, 2)),
             robot_vel=np.zeros((b, 2)),
+            robot_heading=np.full(b, self.cfg.robot_start_heading),
             step=np.zeros(b, dtype=np.int64),
             human_pos=np.zeros((b, n_max, 2)),
             human_vel=np.zeros((b, n_max, 2)),
@@ -844,6 +903,21 @@ class World:
 
     # -- dynamics ------------------------------------------------------------------------------
 
+    def motion(self, state: WorldState, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's velocity (B, 2) and new heading (B,) under each scene's action (the
+        same numbers `lookahead` and `step` use)."""
+        vel, heading = np.empty((len(actions), 2)), np.empty(len(actions))
+        _motions(
+            int(self.params[KIN]),
+            self.moves,
+            np.asarray(actions, dtype=np.int64) % N_MOVES,
+            state.robot_heading,
+            self.cfg.time_step,
+            vel,
+            heading,
+        )
+        return vel, heading
+
     def step(self, state: WorldState, actions: np.ndarray) -> tuple[WorldState, StepOutcome]:
         """Advance every scene by one step with its action (move + 17 * beep)."""
         actions = np.asarray(actions).reshape(-1)
@@ -851,23 +925,48 @@ class World:
             raise ValueError(f"actions must be integers, got dtype {actions.dtype}")
         if actions.size and (actions.min() < 0 or actions.max() >= 2 * N_MOVES):
             raise ValueError(f"actions must be in [0, {2 * N_MOVES}), got {actions}")
-        return self.step_velocity(state, self.moves[actions % N_MOVES], actions >= N_MOVES)
+        if actions.shape != state.step.shape:
+            raise ValueError(
+                f"{len(state.step)} scenes need {len(state.step)} actions, got {actions.shape}"
+            )
+        velocities, headings = self.motion(state, actions)
+        return self._advance(state, velocities, actions >= N_MOVES, headings)
 
     def step_velocity(
         self, state: WorldState, velocities: np.ndarray, beeps: np.ndarray
     ) -> tuple[WorldState, StepOutcome]:
         """Advance every scene by one step with the robot driving at `velocities` (B, 2), any
-        holonomic velocity (the ORCA robot's), beeping where `beeps` (B,) is True."""
-        b, n = state.mask.shape
-        velocities = np.ascontiguousarray(velocities, dtype=np.float64)
-        beeps = np.ascontiguousarray(beeps, dtype=np.bool_)
-        if velocities.shape != (b, 2) or beeps.shape != (b,):
+        holonomic velocity (the ORCA robot's), beeping where `beeps` (B,) is True. A unicycle
+        robot takes only its moves: use `step`."""
+        if self.cfg.kinematics != "holonomic":
             raise ValueError(
-                f"{b} scenes need velocities (B, 2) and beeps (B,), got {velocities.shape} "
-                f"and {beeps.shape}"
+                f"a {self.cfg.kinematics} robot drives only its moves: use World.step(actions)"
             )
+        b = state.mask.shape[0]
+        velocities = np.ascontiguousarray(velocities, dtype=np.float64)
+        if velocities.shape != (b, 2):
+            raise ValueError(f"{b} scenes need velocities (B, 2), got {velocities.shape}")
         if not np.all(np.isfinite(velocities)):
             raise ValueError("robot velocities must be finite")
+        headings = np.empty(b)
+        _motions(
+            HOLONOMIC,
+            velocities,
+            np.full(b, -1),
+            state.robot_heading,
+            0.0,
+            velocities.copy(),
+            headings,
+        )
+        return self._advance(state, velocities, beeps, headings)
+
+    def _advance(
+        self, state: WorldState, velocities: np.ndarray, beeps: np.ndarray, headings: np.ndarray
+    ) -> tuple[WorldState, StepOutcome]:
+        b, n = state.mask.shape
+        beeps = np.ascontiguousarray(beeps, dtype=np.bool_)
+        if beeps.shape != (b,):
+            raise ValueError(f"{b} scenes need beeps (B,), got {beeps.shape}")
         new = WorldState(*(np.empty_like(a) for a in state))
         out = StepOutcome(
             reward=np.empty(b),
@@ -880,6 +979,7 @@ class World:
             *state,
             velocities,
             beeps,
+            headings,
             self.params,
             self.robot_walls,
             *self.obstacles,
@@ -913,13 +1013,14 @@ class World:
         """Observations (float32, mask int8) of every scene."""
         b, n = state.mask.shape
         obs = Observation(
-            robot=np.empty((b, len(ROBOT_FEATURES)), np.float32),
+            robot=np.empty((b, len(self.robot_features)), np.float32),
             humans=np.empty((b, n, len(HUMAN_FEATURES)), np.float32),
             mask=np.empty((b, n), np.int8),
         )
         _observe_scenes(
             state.robot_pos,
             state.robot_vel,
+            state.robot_heading,
             state.human_pos,
             state.human_vel,
             state.human_radius,
@@ -936,7 +1037,7 @@ class World:
             raise ValueError(f"n_actions must be {N_MOVES} or {2 * N_MOVES}, got {n_actions}")
         b, n = state.mask.shape
         out = Lookahead(
-            robot=np.empty((b, n_actions, len(ROBOT_FEATURES)), np.float32),
+            robot=np.empty((b, n_actions, len(self.robot_features)), np.float32),
             humans=np.empty((b, n_actions, n, len(HUMAN_FEATURES)), np.float32),
             mask=np.empty((b, n_actions, n), np.int8),
             reward=np.empty((b, n_actions)),

@@ -14,6 +14,9 @@ __all__ = [
     "N_MOVES",
     "STAY",
     "action_velocities",
+    "unicycle_moves",
+    "move_table",
+    "MOVE_COLUMNS",
     "human_bounds",
     "human_walls",
     "robot_walls",
@@ -35,6 +38,37 @@ def action_velocities(v_pref: float) -> np.ndarray:
     vel[:16, 0] = v_pref * np.cos(theta)
     vel[:16, 1] = v_pref * np.sin(theta)
     return vel
+
+
+TURNS = 7
+"""A unicycle's turn rates per speed: evenly from -max to +max, 0 (straight on) among them."""
+
+
+def unicycle_moves(v_pref: float, turn_rate: float) -> np.ndarray:
+    """(17, 2) (forward speed, turn rate) of each move of a unicycle (differential-drive)
+    robot: moves 0-6 drive at v_pref turning at 7 rates evenly from -turn_rate (right) to
+    +turn_rate (left), 3 straight on; 7-13 the same at v_pref / 2; 14 and 15 turn on the spot
+    (right, left) at turn_rate; 16 stays. No move reverses. A step first turns by
+    rate x time_step, then drives along the new heading (CrowdNav's unicycle)."""
+    rates = np.linspace(-turn_rate, turn_rate, TURNS)
+    moves = np.zeros((N_MOVES, 2))
+    moves[:TURNS] = np.stack([np.full(TURNS, v_pref), rates], 1)
+    moves[TURNS : 2 * TURNS] = np.stack([np.full(TURNS, v_pref / 2), rates], 1)
+    moves[2 * TURNS] = (0.0, -turn_rate)
+    moves[2 * TURNS + 1] = (0.0, turn_rate)
+    return moves
+
+
+MOVE_COLUMNS = {"holonomic": ("v_x", "v_y"), "unicycle": ("speed", "turn_rate")}
+"""What the two columns of `move_table` hold, by kinematics."""
+
+
+def move_table(cfg: WorldConfig) -> np.ndarray:
+    """(17, 2) the robot's moves: velocities (v_x, v_y) for a holonomic robot, (speed, turn
+    rate) for a unicycle; the columns are named by MOVE_COLUMNS."""
+    if cfg.kinematics == "unicycle":
+        return unicycle_moves(cfg.robot_v_pref, cfg.robot_turn_rate)
+    return action_velocities(cfg.robot_v_pref)
 
 
 def human_bounds(cfg: WorldConfig, gap: float = 0.0) -> tuple[float, float, float, float]:

@@ -1,0 +1,1 @@
+"""Deployment: the value network outside PyTorch (ONNX, onnxruntime)."""
