@@ -98,6 +98,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     policy, cfg, name = load_policy_or_baseline(args.policy, shield=not args.no_shield)
     cfg = override(cfg, args.set)
+    humans = args.humans or list(range(cfg.crowd[0], cfg.crowd[1] + 1))
     scenarios = load_scenarios(args.scenarios, cfg) if args.scenarios else None
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
@@ -107,7 +108,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     results = evaluate(
         args.policy if distributed else policy,
         cfg,
-        args.humans,
+        humans,
         args.episodes,
         args.seed,
         args.num_envs,
@@ -142,6 +143,7 @@ def _render(args: argparse.Namespace) -> int:
         if not scenarios:
             raise ValueError(f"{args.scenario} has no scenario number {args.index}")
     runs = {}
+    humans = cfg.crowd[1] if args.humans is None else args.humans
     for policy, _, name in loaded:
         (ep,) = run_episodes(
             world,
@@ -149,8 +151,8 @@ def _render(args: argparse.Namespace) -> int:
             [args.seed],
             0,
             "test",
-            (args.humans, args.humans),
-            max(args.humans, 1),
+            (humans, humans),
+            max(humans, 1),
             1,
             record=True,
             scenarios=scenarios,
@@ -186,6 +188,7 @@ def _demo(args: argparse.Namespace) -> int:
         args.seed,
         args.out,
         progress=not args.quiet,
+        preset=args.preset,
     )
     return 0
 
@@ -266,7 +269,10 @@ def build_parser() -> argparse.ArgumentParser:
         "policy", help="a model file (.zip or exported .onnx) or a baseline: orca, orca-beep"
     )
     ev.add_argument(
-        "--humans", type=int, nargs="+", default=[5, 6, 7, 8], help="crowd sizes (default 5 6 7 8)"
+        "--humans",
+        type=int,
+        nargs="+",
+        help="crowd sizes (default: each of the world's crowd, 5 6 7 8 in the paper's)",
     )
     ev.add_argument("--episodes", type=int, default=1000, help="test cases per crowd size")
     ev.add_argument("--seed", type=int, default=0, help="seed of the test cases")
@@ -299,7 +305,9 @@ def build_parser() -> argparse.ArgumentParser:
     rd = sub.add_parser("render", help="draw an episode (PNG) and animate it (GIF or MP4)")
     rd.add_argument("policy", nargs="+", help="one or two model files or baselines")
     rd.add_argument("--seed", type=int, default=0, help="the test case to draw")
-    rd.add_argument("--humans", type=int, default=8, help="crowd size of a random case")
+    rd.add_argument(
+        "--humans", type=int, help="crowd size of a random case (default: the world's largest)"
+    )
     rd.add_argument("--scenario", metavar="FILE", help="draw this scenario file's case instead")
     rd.add_argument("--index", type=int, default=0, help="which scenario of the file")
     rd.add_argument(
@@ -319,9 +327,15 @@ def build_parser() -> argparse.ArgumentParser:
     ex.set_defaults(run=_export)
     dm = sub.add_parser("demo", help="the shipped navformer-beep beside ORCA, and a beep case")
     dm.add_argument("--model", help="model file (default: the shipped navformer-beep)")
+    dm.add_argument(
+        "--preset",
+        default="paper",
+        choices=["paper", "metric"],
+        help="whose shipped model: the paper's world, or the metric one's unicycle TurtleBot",
+    )
     dm.add_argument("--against", default="orca", help="policy to compare with")
     dm.add_argument("--episodes", type=int, default=200, help="test cases")
-    dm.add_argument("--humans", type=int, default=8, help="crowd size")
+    dm.add_argument("--humans", type=int, help="crowd size (default: the world's largest)")
     dm.add_argument("--seed", type=int, default=0, help="seed of the test cases")
     dm.add_argument("--out", default="elevnav-demo", help="folder for the figure and animation")
     dm.add_argument("--quiet", action="store_true", help="no progress")

@@ -28,15 +28,17 @@ def run_demo(
     model: str | None = None,
     against: str = "orca",
     episodes: int = 200,
-    humans: int = 8,
+    humans: int | None = None,
     seed: int = 0,
     out: str | Path = "elevnav-demo",
     progress: bool = True,
+    preset: str = "paper",
 ) -> dict[str, Path]:
     """Run the demo; returns the files it wrote."""
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
-    path = Path(model) if model else models_dir() / "navformer-beep.zip"
+    shipped = models_dir() if preset == "paper" else models_dir() / preset
+    path = Path(model) if model else shipped / "navformer-beep.zip"
     if not path.is_file():
         raise FileNotFoundError(
             f"no model at {path}: train one with `elevnav train navformer-beep` and pass "
@@ -44,6 +46,7 @@ def run_demo(
         )
     ours, cfg, name = load_policy_or_baseline(str(path))
     other, _, other_name = load_policy_or_baseline(against, cfg)
+    humans = cfg.crowd[1] if humans is None else humans
     rows, runs = {}, {}
     for label, policy in ((name, ours), (other_name, other)):
         runs[label] = run_test_cases(policy, cfg, humans, episodes, seed)

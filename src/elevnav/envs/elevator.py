@@ -85,7 +85,7 @@ class _Episodes:
     def __init__(self, humans, beep, preset_name, n_max, config, overrides):
         self.cfg = make_world_config(preset_name, config, **overrides)
         self.preset = preset_name if config is None else None
-        self.humans = _humans_range(humans)
+        self.humans = _humans_range(self.cfg.crowd if humans is None else humans)
         # At least one row, so an empty cabin still has a well-formed observation space.
         self.n_max = max(1, self.humans[1]) if n_max is None else int(n_max)
         if self.n_max < max(1, self.humans[1]):
@@ -161,7 +161,8 @@ class ElevatorEntryEnv(gym.Env):
     success, as the reward table orders them, so a success on the very last step is a timeout.
 
     ## Arguments
-    `humans` (int or (min, max), drawn per episode; default (5, 8)), `beep` (default True),
+    `humans` (int or (min, max), drawn per episode; default the world's `crowd`, (5, 8) in
+    the paper's, (1, 4) in the `metric` one), `beep` (default True),
     `preset` (`paper` or `metric`), `n_max` (rows of `humans`, default the largest crowd),
     `config` (a WorldConfig replacing the preset), `render_mode` (`rgb_array` or `human`), and
     any WorldConfig field as a keyword (e.g. `placement="door"`, `robot_visible=True`).
@@ -176,7 +177,7 @@ class ElevatorEntryEnv(gym.Env):
 
     def __init__(
         self,
-        humans: int | tuple[int, int] = (5, 8),
+        humans: int | tuple[int, int] | None = None,
         beep: bool = True,
         preset: str = "paper",
         n_max: int | None = None,
@@ -281,7 +282,7 @@ class ElevatorEntryVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        humans: int | tuple[int, int] = (5, 8),
+        humans: int | tuple[int, int] | None = None,
         beep: bool = True,
         preset: str = "paper",
         n_max: int | None = None,

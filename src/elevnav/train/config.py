@@ -15,8 +15,10 @@ __all__ = ["TrainConfig", "load_train_config", "VARIANTS", "CONFIGS"]
 
 VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
 """The paper's four runs."""
-CONFIGS = (*VARIANTS, "cadrl")
-"""Every shipped config: the paper's runs and the CADRL baseline."""
+METRIC = ("metric-navformer-beep", "metric-navformer")
+"""The metric world's runs: NavFormer for the unicycle TurtleBot, with and without the beep."""
+CONFIGS = (*VARIANTS, "cadrl", *METRIC)
+"""Every shipped config: the paper's runs, the CADRL baseline and the metric world's runs."""
 
 
 SGD_KINDS = ("fused", "fused-fp32", "autograd")
@@ -191,5 +193,9 @@ def load_train_config(name_or_path: str, overrides: list[str] | None = None) -> 
             data["preset"] = parse_value(text)
     base = preset(data.get("preset", "paper"))
     data["world"] = from_dict(WorldConfig, world, base=base, where="world")
+    # Unless the file says otherwise, train and validate on the crowd the world is made for.
+    lo, hi = data["world"].crowd
+    for key, value in (("humans_min", lo), ("humans_max", hi), ("val_humans", hi)):
+        data.setdefault(key, value)
     cfg = from_dict(TrainConfig, data, where=path.name)
     return override(cfg, overrides or [])

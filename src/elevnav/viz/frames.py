@@ -8,7 +8,7 @@ from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import WorldState
 from elevnav.world.geometry import robot_walls
 
-__all__ = ["FrameRenderer", "draw_cabin", "draw_scene"]
+__all__ = ["FrameRenderer", "draw_cabin", "draw_robot", "draw_scene", "margin"]
 
 
 def _pyplot(interactive: bool):
@@ -31,6 +31,22 @@ def draw_cabin(ax, cfg: WorldConfig) -> None:
     ax.plot([-hd, hd], [0, 0], color="tab:green", lw=1, ls="--")
 
 
+def draw_robot(ax, cfg: WorldConfig, position: np.ndarray, heading: float) -> None:
+    """The robot's disc, and for a unicycle robot a line from its centre along its heading."""
+    from matplotlib.patches import Circle
+
+    xy = (float(position[0]), float(position[1]))
+    ax.add_patch(Circle(xy, cfg.robot_radius, fc="tab:orange", ec="k", alpha=0.9))
+    if cfg.kinematics == "unicycle":
+        tip = position + cfg.robot_radius * np.array([np.cos(heading), np.sin(heading)])
+        ax.plot([position[0], tip[0]], [position[1], tip[1]], color="k", lw=1.2)
+
+
+def margin(cfg: WorldConfig) -> float:
+    """Room left around the cabin in a figure (half a unit in the paper's 8-wide cabin)."""
+    return cfg.cabin_width / 16
+
+
 def draw_scene(
     ax, cfg: WorldConfig, state: WorldState, trail: np.ndarray, beeps: np.ndarray
 ) -> None:
@@ -50,12 +66,15 @@ def draw_scene(
     if len(trail) > 1:
         ax.plot(trail[:, 0], trail[:, 1], color="tab:orange", lw=1.2)
     rp = state.robot_pos[0]
-    ax.add_patch(Circle(rp, cfg.robot_radius, fc="tab:orange", ec="k"))
+    draw_robot(ax, cfg, rp, float(state.robot_heading[0]))
     for b in beeps:
         ax.add_patch(Circle(b, 0.15 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
     ax.axhline(cfg.goal_y, color="tab:green", lw=0.5, alpha=0.5)
     ax.set_xlim(-hx - 0.5 * cfg.robot_radius, hx + 0.5 * cfg.robot_radius)
-    ax.set_ylim(min(-cfg.hall_depth / 1.5, rp[1] - 1.5 * cfg.robot_radius), cfg.cabin_depth + 0.3)
+    ax.set_ylim(
+        min(-cfg.hall_depth / 1.5, rp[1] - 1.5 * cfg.robot_radius),
+        cfg.cabin_depth + 0.6 * margin(cfg),
+    )
     ax.set_aspect("equal")
     t = state.step[0] * cfg.time_step
     ax.set_title(f"t = {t:.2f} s", fontsize=9)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from elevnav.rollout import Episode
-from elevnav.viz.frames import _pyplot, draw_cabin
+from elevnav.viz.frames import _pyplot, draw_cabin, draw_robot, margin
 from elevnav.world.config import WorldConfig
 
 __all__ = ["draw_cases", "animate"]
@@ -23,8 +23,8 @@ __all__ = ["draw_cases", "animate"]
 def _cabin(ax, cfg: WorldConfig, ymin: float) -> None:
     draw_cabin(ax, cfg)
     hx = cfg.cabin_width / 2
-    ax.set_xlim(-hx - 0.5, hx + 0.5)
-    ax.set_ylim(ymin, cfg.cabin_depth + 0.3)
+    ax.set_xlim(-hx - margin(cfg), hx + margin(cfg))
+    ax.set_ylim(ymin, cfg.cabin_depth + 0.6 * margin(cfg))
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
@@ -46,7 +46,7 @@ def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str, upto: int | Non
         if np.hypot(*(now - start)) > 1e-3:
             ax.plot(pos[: k + 1, 1 + i, 0], pos[: k + 1, 1 + i, 1], color="#3182bd", lw=0.8)
     ax.plot(pos[: k + 1, 0, 0], pos[: k + 1, 0, 1], color="tab:orange", lw=1.5)
-    ax.add_patch(Circle(pos[k, 0], cfg.robot_radius, fc="tab:orange", ec="k", alpha=0.9))
+    draw_robot(ax, cfg, pos[k, 0], ep.headings[k] if ep.headings else np.pi / 2)
     for t in np.flatnonzero(ep.beeped[:k]):
         ax.add_patch(Circle(pos[t, 0], 0.12 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
     t_now = k * cfg.time_step

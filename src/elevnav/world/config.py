@@ -32,6 +32,9 @@ class WorldConfig:
     """Radius of every human."""
     human_max_speed: float = 1.0
     """Humans' ORCA max speed."""
+    crowd: tuple[int, int] = (5, 8)
+    """The crowd sizes (min, max) this world is made for: the defaults of training (n drawn
+    from them), evaluation (each size), the env and the demo (the largest)."""
     safety_space: float = 0.2
     """Smallest gap between humans (and to the walls) at placement; ORCA keeps it too."""
     placement: str = "uniform"
@@ -154,6 +157,12 @@ class WorldConfig:
             self.door_width > 2 * self.robot_radius,
             f"must be wider than the robot (2 x robot_radius = {2 * self.robot_radius})",
         )
+        _check(
+            self,
+            "crowd",
+            0 <= self.crowd[0] <= self.crowd[1],
+            "must be (min, max) with 0 <= min <= max",
+        )
         _check(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
         _check(
             self, "placement", self.placement in ("uniform", "door"), "must be 'uniform' or 'door'"
@@ -216,13 +225,17 @@ PRESETS: dict[str, WorldConfig] = {
     "paper": WorldConfig(),
     # The paper's real elevator (sec. V-C) in metres: a 1.5 m x 2.0 m cabin with a 0.9 m door,
     # shoulder-width humans (radius 0.25 m) walking at up to 0.5 m/s, and a TurtleBot3 Waffle Pi
-    # (footprint radius about 0.2 m, top speed 0.26 m/s) starting three radii before the door.
+    # (differential drive, footprint radius about 0.2 m, top speed 0.26 m/s, 1.82 rad/s)
+    # starting three radii before the door. 1 to 4 people: 5 fit only uniformly placed, with the
+    # door blocked in 47 % of cases, 6 in 82 %, 7 never (`python benchmarks/metric_world.py`).
+    # gamma 0.667 keeps the paper's discount per step: 0.667 ** (0.25 * 0.26) = 0.9 ** 0.25.
     "metric": WorldConfig(
         cabin_width=1.5,
         cabin_depth=2.0,
         door_width=0.9,
         human_radius=0.25,
         human_max_speed=0.5,
+        crowd=(1, 4),
         safety_space=0.05,
         door_zone=0.6,
         neighbor_dist=2.0,
@@ -230,12 +243,14 @@ PRESETS: dict[str, WorldConfig] = {
         time_horizon_obst=2.0,
         robot_radius=0.2,
         robot_v_pref=0.26,
+        kinematics="unicycle",
         robot_start=(0.0, -0.6),
         hall_depth=1.2,
         hearing_range=1.5,
         clearance=0.05,
         discomfort_dist=0.05,
         discomfort_slope=2.0,
+        gamma=0.667,
     ),
 }
 
