@@ -144,3 +144,17 @@ def test_training_a_unicycle_robot_fused(tmp_path):
     assert policy.net.robot_in == 9
     result = evaluate(policy, world, [5], 8, 0, progress=False)[0]
     assert result.success + result.collision + result.timeout == pytest.approx(1.0)
+
+
+def test_render_draws_a_unicycle_episode(tmp_path):
+    from elevnav.cli import main
+
+    out = tmp_path / "case"
+    args = ["render", "orca-beep", "--preset", "metric", "--out", str(out), "--no-animation"]
+    assert main(args) == 0
+    assert (tmp_path / "case.png").stat().st_size > 0
+    env = gym.make("elevnav/ElevatorEntry-v0", preset="metric", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(6)
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3

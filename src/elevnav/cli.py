@@ -91,12 +91,30 @@ def _sweep(args: argparse.Namespace) -> int:
     return 1 if any(t["status"] != "done" for t in doc["trials"]) else 0
 
 
+def _baseline_world(args: argparse.Namespace, policies: list[str]):
+    """The world of `--preset` for baselines; None (each model's own) without it."""
+    from elevnav.policies import BASELINES
+    from elevnav.world.config import preset
+
+    if args.preset is None:
+        return None
+    models = [p for p in policies if p not in BASELINES]
+    if models:
+        raise ValueError(
+            f"--preset is for baselines: the model file {models[0]} brings its own world "
+            f"(change it with --set)"
+        )
+    return preset(args.preset)
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     from elevnav.config import override
     from elevnav.evaluation import evaluate, load_policy_or_baseline, tables_markdown, write_outputs
     from elevnav.world.scenarios import load_scenarios
 
-    policy, cfg, name = load_policy_or_baseline(args.policy, shield=not args.no_shield)
+    policy, cfg, name = load_policy_or_baseline(
+        args.policy, _baseline_world(args, [args.policy]), shield=not args.no_shield
+    )
     cfg = override(cfg, args.set)
     humans = args.humans or list(range(cfg.crowd[0], cfg.crowd[1] + 1))
     scenarios = load_scenarios(args.scenarios, cfg) if args.scenarios else None
@@ -134,7 +152,8 @@ def _render(args: argparse.Namespace) -> int:
 
     if len(args.policy) > 2:
         raise ValueError("render draws one policy, or two side by side")
-    loaded = [load_policy_or_baseline(p) for p in args.policy]
+    world = _baseline_world(args, args.policy)
+    loaded = [load_policy_or_baseline(p, world) for p in args.policy]
     cfg = override(loaded[0][1], args.set)
     world = World(cfg)
     scenarios = None
@@ -275,6 +294,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="crowd sizes (default: each of the world's crowd, 5 6 7 8 in the paper's)",
     )
     ev.add_argument("--episodes", type=int, default=1000, help="test cases per crowd size")
+    ev.add_argument(
+        "--preset", choices=["paper", "metric"], help="a baseline's world (default: paper)"
+    )
     ev.add_argument("--seed", type=int, default=0, help="seed of the test cases")
     ev.add_argument("--scenarios", metavar="FILE", help="evaluate on these scenarios instead")
     ev.add_argument(
@@ -305,6 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
     rd = sub.add_parser("render", help="draw an episode (PNG) and animate it (GIF or MP4)")
     rd.add_argument("policy", nargs="+", help="one or two model files or baselines")
     rd.add_argument("--seed", type=int, default=0, help="the test case to draw")
+    rd.add_argument(
+        "--preset", choices=["paper", "metric"], help="a baseline's world (default: paper)"
+    )
     rd.add_argument(
         "--humans", type=int, help="crowd size of a random case (default: the world's largest)"
     )

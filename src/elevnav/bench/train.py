@@ -26,7 +26,7 @@ from elevnav.world.config import preset
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import random_scenario
 
-__all__ = ["run_train_bench", "format_train_bench"]
+__all__ = ["run_train_bench", "format_train_bench", "decision_ms"]
 
 
 def _sgd(name: str, threads: int, steps: int, seed: int) -> dict[str, float]:
@@ -65,12 +65,12 @@ def _sgd(name: str, threads: int, steps: int, seed: int) -> dict[str, float]:
     return out
 
 
-def _decision_ms(net: torch.nn.Module, repeats: int = 300) -> float:
+def decision_ms(policy: ValuePolicy, world: World, humans: int = 8, repeats: int = 300) -> float:
+    """The best mean time (ms, one thread) of one decision of `policy`: one scene of `humans`
+    humans (seed 0), its lookahead and the values of every action."""
     torch.set_num_threads(1)
-    world = World(preset("paper"))
-    sc = random_scenario(world.cfg, 8, np.random.default_rng(0))
-    state = world.initial_state([sc], 8, [np.random.default_rng(0)])
-    policy = ValuePolicy(net.eval(), 34, world.cfg.discount)
+    sc = random_scenario(world.cfg, humans, np.random.default_rng(0))
+    state = world.initial_state([sc], humans, [np.random.default_rng(0)])
     for _ in range(50):
         policy.act(world, state)
     best = np.inf
@@ -104,7 +104,7 @@ def run_train_bench(
         ep_rate = episodes / (time.perf_counter() - t0)
         steps = sum(e.steps for e in eps)
         sgd = _sgd(name, threads, sgd_steps, seed)
-        decision = _decision_ms(net)
+        decision = decision_ms(ValuePolicy(net.eval(), 34, world.cfg.discount), world)
         schedule_min = (10000 * 100 / sgd["sgd_steps_per_s[fused]"] + 10000 / ep_rate) / 60
         results.append(
             {

@@ -30,7 +30,8 @@ class ValuePolicy:
     every action collides it picks among all, as without the shield. `shield=False` is the
     paper's unshielded policy. A non-finite value from the network raises NonFiniteError:
     the policy refuses to act on it. `value` replaces the network by another function of
-    the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`)."""
+    the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`); `fused=False` runs
+    the network traced by PyTorch even where it has a fused forward."""
 
     name = "value"
 
@@ -42,6 +43,7 @@ class ValuePolicy:
         epsilon: float = 0.0,
         shield: bool = True,
         value: ValueFn | None = None,
+        fused: bool = True,
     ):
         if (net is None) == (value is None):
             raise ValueError("a ValuePolicy takes a network or a value function, one of them")
@@ -51,7 +53,7 @@ class ValuePolicy:
         self.epsilon = epsilon
         self.shield = shield
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
-        if value is None and net is not None and FusedValue.supports(net):
+        if value is None and net is not None and fused and FusedValue.supports(net):
             value = FusedValue(net)
         self._given = value
 

@@ -1,0 +1,64 @@
+"""Decision time of a value policy run by onnxruntime, beside the fused and PyTorch ones.
+
+For each model (the shipped paper navformer-beep, 8 humans; the shipped metric
+navformer-beep, 4 humans, when present): the time of one decision (one scene, its lookahead
+over every action and the values of the next states; one thread), with the value network
+evaluated by the fused float32 forward (the default), by the traced PyTorch module, and by
+onnxruntime from the exported file. Writes docs/bench-onnx.json and prints a table. Run it on
+an idle machine.
+
+Run: python benchmarks/onnx.py
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import tempfile
+from pathlib import Path
+
+from elevnav.bench.train import decision_ms
+from elevnav.config import from_dict
+from elevnav.deploy.onnx_model import export_onnx, load_onnx_policy
+from elevnav.io import write_text_atomic
+from elevnav.models import load_model
+from elevnav.policies import ValuePolicy
+from elevnav.world.config import WorldConfig
+from elevnav.world.dynamics import World
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = {"navformer-beep": ROOT / "models", "metric/navformer-beep": ROOT / "models" / "metric"}
+
+
+def main() -> None:
+    rows = []
+    print("| model | humans | fused (ms) | PyTorch traced (ms) | onnxruntime (ms) |")
+    print("|---|---:|---:|---:|---:|")
+    for name, folder in MODELS.items():
+        path = folder / "navformer-beep.zip"
+        if not path.is_file():
+            continue
+        net, meta = load_model(path)
+        cfg = from_dict(WorldConfig, meta["world"])
+        world = World(cfg)
+        n = cfg.crowd[1]
+        times = {}
+        with tempfile.TemporaryDirectory() as tmp:
+            export_onnx(path, Path(tmp) / "m.onnx")
+            onnx_policy, _ = load_onnx_policy(Path(tmp) / "m.onnx", threads=1)
+            fused = ValuePolicy(net, meta["n_actions"], cfg.discount)
+            traced = ValuePolicy(net, meta["n_actions"], cfg.discount, fused=False)
+            for kind, policy in (("fused", fused), ("torch", traced), ("onnxruntime", onnx_policy)):
+                times[kind] = decision_ms(policy, world, n)
+        rows.append({"model": name, "humans": n, "decision_ms": times})
+        print(
+            f"| {name} | {n} | {times['fused']:.3f} | {times['torch']:.3f} | "
+            f"{times['onnxruntime']:.3f} |"
+        )
+    out = {"cpu": platform.processor() or platform.machine(), "threads": 1, "results": rows}
+    write_text_atomic(ROOT / "docs" / "bench-onnx.json", json.dumps(out, indent=2) + "\n")
+    print("wrote docs/bench-onnx.json")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,71 @@
+"""The metric world (the paper's real elevator) and the blocked-door flood fill."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import elevnav  # noqa: F401  (registers the env)
+from elevnav.cli import main
+from elevnav.train import load_train_config
+from elevnav.world.config import preset
+from elevnav.world.reach import blocked_fraction, door_blocked
+from elevnav.world.scenarios import Scenario
+
+METRIC = preset("metric")
+
+
+def _scene(cfg, humans):
+    return Scenario(np.array(humans, dtype=float).reshape(-1, 2), np.array(cfg.robot_start))
+
+
+def test_the_metric_preset_is_a_turtlebot_in_the_real_elevator():
+    assert (METRIC.cabin_width, METRIC.cabin_depth, METRIC.door_width) == (1.5, 2.0, 0.9)
+    assert METRIC.kinematics == "unicycle"
+    assert (METRIC.robot_v_pref, METRIC.robot_turn_rate, METRIC.robot_radius) == (0.26, 1.82, 0.2)
+    assert METRIC.crowd == (1, 4)
+    # The paper's discount per step, in metres and seconds.
+    assert METRIC.discount == pytest.approx(preset("paper").discount, abs=1e-4)
+
+
+def test_an_empty_cabin_is_open_and_a_row_at_the_door_blocks_it():
+    paper = preset("paper")
+    assert not door_blocked(paper, _scene(paper, []))
+    row = [[-3.0, 1.2], [-1.0, 1.2], [1.0, 1.2], [3.0, 1.2]]  # shoulder to shoulder
+    assert door_blocked(paper, _scene(paper, row))
+    assert not door_blocked(paper, _scene(paper, row[:3]))  # a gap of 2 at x = 3
+    # The metric door is 0.9 m wide: one person in its middle leaves 0.2 m either side of a
+    # robot 0.4 m wide; the same person at the side leaves 0.4 m and the way is open.
+    assert door_blocked(METRIC, _scene(METRIC, [[0.0, 0.3]]))
+    assert not door_blocked(METRIC, _scene(METRIC, [[0.45, 0.3]]))
+    # Standing deep in the cabin, behind the goal line, blocks nothing.
+    assert not door_blocked(METRIC, _scene(METRIC, [[0.0, 1.5]]))
+
+
+def test_the_blocked_fraction_grows_with_the_crowd_and_is_deterministic():
+    few, many = (blocked_fraction(METRIC, n, 60, seed=3) for n in (1, 4))
+    assert few < many
+    assert blocked_fraction(METRIC, 4, 60, seed=3) == many
+
+
+def test_the_crowd_sets_the_defaults(capsys, tmp_path):
+    cfg = load_train_config("metric-navformer-beep")
+    assert (cfg.humans_min, cfg.humans_max, cfg.val_humans) == (1, 4, 4)
+    assert (
+        load_train_config("metric-navformer-beep", ["humans_max=3", "val_humans=3"]).humans_max == 3
+    )
+    paper = load_train_config("navformer-beep")
+    assert (paper.humans_min, paper.humans_max, paper.val_humans) == (5, 8, 8)
+    env = gym.make("elevnav/ElevatorEntry-v0", preset="metric")
+    assert env.unwrapped._ep.humans == (1, 4)
+    out = tmp_path / "orca.json"
+    args = ["evaluate", "orca", "--episodes", "2", "--quiet", "--json", str(out)]
+    assert main(args) == 0
+    assert [r["humans"] for r in json.loads(out.read_text())["results"]] == [5, 6, 7, 8]
+    assert main([*args, "--preset", "metric"]) == 0
+    assert [r["humans"] for r in json.loads(out.read_text())["results"]] == [1, 2, 3, 4]
+    assert main(["evaluate", "models/sarl.zip", "--preset", "metric", "--quiet"]) == 2
+    assert "brings its own world" in capsys.readouterr().err
