@@ -8,6 +8,7 @@ beep where the comparison policy fails) and draws it and animates it, side by si
 from __future__ import annotations
 
 import os
+import time
 from importlib import resources
 from pathlib import Path
 
@@ -47,9 +48,19 @@ def run_demo(
     ours, cfg, name = load_policy_or_baseline(str(path))
     other, _, other_name = load_policy_or_baseline(against, cfg)
     humans = cfg.crowd[1] if humans is None else humans
+    if progress:
+        print(
+            f"running {name} and {other_name} on {episodes} test cases with {humans} humans "
+            f"(the first run on a machine also compiles the simulator's kernels: about a "
+            f"minute; later runs load them from numba's cache)",
+            flush=True,
+        )
     rows, runs = {}, {}
     for label, policy in ((name, ours), (other_name, other)):
+        t0 = time.perf_counter()
         runs[label] = run_test_cases(policy, cfg, humans, episodes, seed)
+        if progress:
+            print(f"  {label}: {time.perf_counter() - t0:.1f} s", flush=True)
         rows[label] = [summarize(humans, runs[label], cfg)]
     print(f"{episodes} test cases with {humans} humans (seed {seed}):\n")
     print(tables_markdown(rows))

@@ -5,6 +5,10 @@ humans' response and ORCA, the episode event and the reward table of SPEC.md); t
 the vector environment both call it, and `World.lookahead` calls the same compiled pieces for
 every candidate action of every scene at once (one call per decision). Nothing here keeps
 state between calls: a `WorldState` goes in, a new one comes out.
+
+The compiled kernels take the NamedTuples themselves (numba types them field by field): the
+`WorldState`, the world's `Params`, the walls' `ObstacleSet`, the `Crowd` rows a crowd step
+writes, the `StepOutcome` or `Lookahead` it fills and a scene's `_Scratch`.
 """
 
 from __future__ import annotations
@@ -27,7 +31,14 @@ from elevnav.world.geometry import (
     robot_walls,
     segment_distance,
 )
-from elevnav.world.orca import ObstacleSet, build_obstacles, solve_scene, workspace
+from elevnav.world.orca import (
+    ObstacleSet,
+    OrcaParams,
+    build_obstacles,
+    exact,
+    solve_scene,
+    workspace,
+)
 from elevnav.world.scenarios import Scenario
 
 __all__ = [
@@ -40,6 +51,8 @@ __all__ = [
     "robot_features",
     "World",
     "WorldState",
+    "Params",
+    "Crowd",
     "StepOutcome",
     "Observation",
     "Lookahead",
@@ -74,47 +87,79 @@ def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (event == SUCCESS) | (event == COLLISION), event == TIMEOUT
 
 
-# Indices into the parameter vector the compiled code reads.
-(
-    DT,
-    T_LIMIT,
-    GOAL_Y,
-    ROBOT_R,
-    V_PREF,
-    H_SPEED,
-    ORCA_PAD,
-    HEARING,
-    CLEARANCE,
-    DELAY,
-    R_COLL,
-    R_TIMEOUT,
-    R_SUCC,
-    R_SUCC_T,
-    DISC_D,
-    DISC_BASE,
-    DISC_SLOPE,
-    R_STEP,
-    R_BEEP,
-    NB_DIST,
-    TH,
-    TH_OBST,
-    BX0,
-    BX1,
-    BY0,
-    BY1,
-    MAX_NB,
-    MODEL,
-    VISIBLE,
-    DOOR_HALF,
-    YIELD_TH_OBST,
-    KIN,
-    N_PARAMS,
-) = range(33)
 HOLONOMIC, UNICYCLE = 0, 1
-"""Codes of WorldConfig.kinematics in the parameter vector."""
+"""Codes of WorldConfig.kinematics in `Params`."""
 TIME_EPS = 1e-9
 STILL = 0.01
 """Below this fraction of v_pref the robot counts as standing for the beep's heading."""
+
+
+class Params(NamedTuple):
+    """A world config as the compiled code reads it (`World.params`)."""
+
+    dt: float
+    time_limit: float
+    goal_y: float
+    robot_radius: float
+    v_pref: float
+    human_speed: float
+    orca_pad: float
+    """Added to every ORCA radius: half the safety space."""
+    hearing: float
+    clearance: float
+    delay: float
+    r_collision: float
+    r_timeout: float
+    r_success: float
+    r_success_time: float
+    discomfort_dist: float
+    discomfort_base: float
+    discomfort_slope: float
+    r_step: float
+    r_beep: float
+    orca: OrcaParams
+    yield_time_horizon_obst: float
+    response: int
+    """`elevnav.world.crowd.response_code` of the beep response."""
+    visible: bool
+    door_half_width: float
+    kinematics: int
+    """HOLONOMIC or UNICYCLE."""
+
+    @staticmethod
+    def of(cfg: WorldConfig) -> Params:
+        """The parameters of `cfg`."""
+        return Params(
+            dt=float(cfg.time_step),
+            time_limit=float(cfg.time_limit),
+            goal_y=float(cfg.goal_y),
+            robot_radius=float(cfg.robot_radius),
+            v_pref=float(cfg.robot_v_pref),
+            human_speed=float(cfg.human_max_speed),
+            orca_pad=float(cfg.safety_space / 2),
+            hearing=float(cfg.hearing_range),
+            clearance=float(cfg.clearance),
+            delay=float(cfg.reaction_delay),
+            r_collision=float(cfg.reward_collision),
+            r_timeout=float(cfg.reward_timeout),
+            r_success=float(cfg.reward_success),
+            r_success_time=float(cfg.reward_success_time),
+            discomfort_dist=float(cfg.discomfort_dist),
+            discomfort_base=float(cfg.discomfort_base),
+            discomfort_slope=float(cfg.discomfort_slope),
+            r_step=float(cfg.reward_step),
+            r_beep=float(cfg.reward_beep),
+            orca=exact(cfg.orca),
+            yield_time_horizon_obst=float(
+                cfg.time_horizon_obst
+                if cfg.yield_time_horizon_obst is None
+                else cfg.yield_time_horizon_obst
+            ),
+            response=int(response_code(cfg.response)),
+            visible=bool(cfg.robot_visible),
+            door_half_width=float(cfg.door_width / 2),
+            kinematics=UNICYCLE if cfg.kinematics == "unicycle" else HOLONOMIC,
+        )
 
 
 class WorldState(NamedTuple):
@@ -181,187 +226,176 @@ class Lookahead(NamedTuple):
 _KERNEL = dict(cache=True, error_model="numpy", _nrt=False)
 
 
+class Crowd(NamedTuple):
+    """Where a crowd step writes the humans' new state: row `j` of each array (the scene in
+    `World.step`, the crowd variant in `World.lookahead`)."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    goal: np.ndarray
+    pending: np.ndarray
+    react_at: np.ndarray
+
+
+class _Scratch(NamedTuple):
+    """One scene's working memory: ORCA's agents (the humans, then the robot), the push of
+    the radial response, a beep's target and the humans' bounds, ORCA's own buffers."""
+
+    agent_pos: np.ndarray
+    agent_vel: np.ndarray
+    agent_pref: np.ndarray
+    agent_radius: np.ndarray
+    agent_max_speed: np.ndarray
+    agent_present: np.ndarray
+    agent_yields: np.ndarray
+    agent_new_vel: np.ndarray
+    push: np.ndarray
+    target: np.ndarray
+    bounds: np.ndarray
+    orca_floats: np.ndarray
+    orca_ints: np.ndarray
+
+
 @nb.njit(**_KERNEL)
-def _crowd_step(
-    k,
-    hp,
-    hv,
-    hg,
-    hr,
-    hm,
-    pend,
-    react,
-    comp,
-    rp,
-    vx,
-    vy,
-    beep,
-    P,
-    opoint,
-    odir,
-    onext,
-    oprev,
-    oconvex,
-    node_edge,
-    node_left,
-    node_right,
-    out_hp,
-    out_hv,
-    out_hg,
-    out_pend,
-    out_react,
-    apos,
-    avel,
-    apref,
-    arad,
-    amax,
-    amask,
-    ayield,
-    anew,
-    push,
-    target,
-    bounds,
-    fbuf,
-    ibuf,
-):
-    """Move one scene's humans through one step while the robot drives at (vx, vy)."""
-    n = hm.shape[0]
-    dt = P[DT]
-    t = k * dt
-    model = int(P[MODEL])
+def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
+    """Move scene b's humans through one step while the robot drives at (vx, vy) (beeping
+    if `beep`), into row j of `out` (a Crowd)."""
+    pos = state.human_pos[b]
+    vel = state.human_vel[b]
+    radius = state.human_radius[b]
+    present = state.mask[b]
+    robot = state.robot_pos[b]
+    new_pos = out.pos[j]
+    new_vel = out.vel[j]
+    goal = out.goal[j]
+    pending = out.pending[j]
+    react_at = out.react_at[j]
+    push = s.push
+    n = present.shape[0]
+    dt = p.dt
+    t = state.step[b] * dt
     for i in range(n):
-        out_hg[i, 0] = hg[i, 0]
-        out_hg[i, 1] = hg[i, 1]
-        out_pend[i, 0] = pend[i, 0]
-        out_pend[i, 1] = pend[i, 1]
-        out_react[i] = react[i]
+        goal[i, 0] = state.human_goal[b, i, 0]
+        goal[i, 1] = state.human_goal[b, i, 1]
+        pending[i, 0] = state.pending[b, i, 0]
+        pending[i, 1] = state.pending[b, i, 1]
+        react_at[i] = state.react_at[b, i]
         push[i, 0] = 0.0
         push[i, 1] = 0.0
     if beep:
         # The heading of the robot's velocity; a robot that (nearly) stands still faces the
         # door (+y), so a creeping ORCA robot does not beep along a random direction.
         speed = np.sqrt(vx * vx + vy * vy)
-        moving = speed > STILL * P[V_PREF]
+        moving = speed > STILL * p.v_pref
         ux = vx / speed if moving else 0.0
         uy = vy / speed if moving else 1.0
         for i in range(n):
             if (
-                hm[i]
-                and comp[i]
+                present[i]
+                and state.complies[b, i]
                 and beep_response(
-                    model,
-                    hp[i, 0],
-                    hp[i, 1],
-                    hr[i],
-                    rp[0],
-                    rp[1],
-                    P[ROBOT_R],
+                    p.response,
+                    pos[i, 0],
+                    pos[i, 1],
+                    radius[i],
+                    robot[0],
+                    robot[1],
+                    p.robot_radius,
                     ux,
                     uy,
-                    P[HEARING],
-                    P[CLEARANCE],
-                    bounds,
-                    target,
+                    p.hearing,
+                    p.clearance,
+                    s.bounds,
+                    s.target,
                 )
             ):
-                out_pend[i, 0] = target[0]
-                out_pend[i, 1] = target[1]
-                out_react[i] = t + P[DELAY]
+                pending[i, 0] = s.target[0]
+                pending[i, 1] = s.target[1]
+                react_at[i] = t + p.delay
     for i in range(n):
-        if hm[i] and -np.inf < out_react[i] <= t + TIME_EPS:
-            if model == RADIAL:
-                push[i, 0] = out_pend[i, 0]
-                push[i, 1] = out_pend[i, 1]
+        if present[i] and -np.inf < react_at[i] <= t + TIME_EPS:
+            if p.response == RADIAL:
+                push[i, 0] = pending[i, 0]
+                push[i, 1] = pending[i, 1]
             else:
-                out_hg[i, 0] = out_pend[i, 0]
-                out_hg[i, 1] = out_pend[i, 1]
-            out_react[i] = -np.inf  # responded: no response pending, and it yields
-    vmax = P[H_SPEED]
+                goal[i, 0] = pending[i, 0]
+                goal[i, 1] = pending[i, 1]
+            react_at[i] = -np.inf  # responded: no response pending, and it yields
+    vmax = p.human_speed
     for i in range(n):
-        apos[i, 0] = hp[i, 0]
-        apos[i, 1] = hp[i, 1]
-        avel[i, 0] = hv[i, 0]
-        avel[i, 1] = hv[i, 1]
-        px = (out_hg[i, 0] - hp[i, 0]) / dt
-        py = (out_hg[i, 1] - hp[i, 1]) / dt
+        s.agent_pos[i, 0] = pos[i, 0]
+        s.agent_pos[i, 1] = pos[i, 1]
+        s.agent_vel[i, 0] = vel[i, 0]
+        s.agent_vel[i, 1] = vel[i, 1]
+        px = (goal[i, 0] - pos[i, 0]) / dt
+        py = (goal[i, 1] - pos[i, 1]) / dt
         norm = np.sqrt(px * px + py * py)
         if norm > vmax:
             px *= vmax / norm
             py *= vmax / norm
-        apref[i, 0] = px
-        apref[i, 1] = py
-        arad[i] = hr[i] + P[ORCA_PAD]
-        amax[i] = vmax
-        amask[i] = hm[i]
-        ayield[i] = out_react[i] == -np.inf
+        s.agent_pref[i, 0] = px
+        s.agent_pref[i, 1] = py
+        s.agent_radius[i] = radius[i] + p.orca_pad
+        s.agent_max_speed[i] = vmax
+        s.agent_present[i] = present[i]
+        s.agent_yields[i] = react_at[i] == -np.inf
     # The robot is agent n: present only when humans can see it; it keeps its own velocity.
-    apos[n, 0] = rp[0]
-    apos[n, 1] = rp[1]
-    avel[n, 0] = vx
-    avel[n, 1] = vy
-    apref[n, 0] = vx
-    apref[n, 1] = vy
-    arad[n] = P[ROBOT_R] + P[ORCA_PAD]
-    amax[n] = P[V_PREF]
-    amask[n] = P[VISIBLE] != 0.0
-    ayield[n] = False
+    s.agent_pos[n, 0] = robot[0]
+    s.agent_pos[n, 1] = robot[1]
+    s.agent_vel[n, 0] = vx
+    s.agent_vel[n, 1] = vy
+    s.agent_pref[n, 0] = vx
+    s.agent_pref[n, 1] = vy
+    s.agent_radius[n] = p.robot_radius + p.orca_pad
+    s.agent_max_speed[n] = p.v_pref
+    s.agent_present[n] = p.visible
+    s.agent_yields[n] = False
     solve_scene(
-        apos,
-        avel,
-        apref,
-        arad,
-        amax,
-        amask,
-        anew,
-        dt,
-        P[NB_DIST],
-        int(P[MAX_NB]),
-        P[TH],
-        P[TH_OBST],
-        ayield,
-        P[YIELD_TH_OBST],
-        opoint,
-        odir,
-        onext,
-        oprev,
-        oconvex,
-        node_edge,
-        node_left,
-        node_right,
-        fbuf,
-        ibuf,
+        s.agent_pos,
+        s.agent_vel,
+        s.agent_pref,
+        s.agent_radius,
+        s.agent_max_speed,
+        s.agent_present,
+        s.agent_new_vel,
+        p.orca,
+        s.agent_yields,
+        p.yield_time_horizon_obst,
+        obstacles,
+        s.orca_floats,
+        s.orca_ints,
     )
     for i in range(n):
-        if not hm[i]:
-            out_hp[i, 0] = hp[i, 0]
-            out_hp[i, 1] = hp[i, 1]
-            out_hv[i, 0] = 0.0
-            out_hv[i, 1] = 0.0
+        if not present[i]:
+            new_pos[i, 0] = pos[i, 0]
+            new_pos[i, 1] = pos[i, 1]
+            new_vel[i, 0] = 0.0
+            new_vel[i, 1] = 0.0
             continue
-        _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv)
+        _integrate(i, pos, s.agent_new_vel, push, dt, s.bounds, new_pos, new_vel)
     # A push (radial model) comes on top of ORCA, so it could walk a human into another: such
     # a push is dropped. A pushed human stays where it ends up.
     for i in range(n):
-        if hm[i] and (push[i, 0] != 0.0 or push[i, 1] != 0.0):
-            for j in range(n):
-                if j != i and hm[j]:
-                    dx = out_hp[i, 0] - out_hp[j, 0]
-                    dy = out_hp[i, 1] - out_hp[j, 1]
-                    if dx * dx + dy * dy < (hr[i] + hr[j]) ** 2:
+        if present[i] and (push[i, 0] != 0.0 or push[i, 1] != 0.0):
+            for k in range(n):
+                if k != i and present[k]:
+                    dx = new_pos[i, 0] - new_pos[k, 0]
+                    dy = new_pos[i, 1] - new_pos[k, 1]
+                    if dx * dx + dy * dy < (radius[i] + radius[k]) ** 2:
                         push[i, 0] = 0.0
                         push[i, 1] = 0.0
-                        _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv)
+                        _integrate(i, pos, s.agent_new_vel, push, dt, s.bounds, new_pos, new_vel)
                         break
-            out_hg[i, 0] = out_hp[i, 0]
-            out_hg[i, 1] = out_hp[i, 1]
+            goal[i, 0] = new_pos[i, 0]
+            goal[i, 1] = new_pos[i, 1]
 
 
 @nb.njit(**_KERNEL)
-def _motion(kin, m0, m1, heading, dt):
+def _motion(kinematics, m0, m1, heading, dt):
     """The robot's velocity and new heading for move (m0, m1) of the move table: a holonomic
     robot drives at velocity (m0, m1) and faces where it moves; a unicycle first turns by
     m1 x dt, then drives at speed m0 along its new heading (kept in [-pi, pi))."""
-    if kin == UNICYCLE:
+    if kinematics == UNICYCLE:
         h = heading + m1 * dt
         h = (h + np.pi) % (2.0 * np.pi) - np.pi
         return m0 * np.cos(h), m0 * np.sin(h), h
@@ -371,423 +405,222 @@ def _motion(kin, m0, m1, heading, dt):
 
 
 @nb.njit(**_KERNEL)
-def _motions(kin, table, index, heading, dt, out_vel, out_heading):
+def _motions(kinematics, table, index, heading, dt, out_vel, out_heading):
     """`_motion` of row index[b] of `table` (B rows, or one per scene where index < 0)."""
     for b in range(heading.shape[0]):
         row = index[b] if index[b] >= 0 else b
         out_vel[b, 0], out_vel[b, 1], out_heading[b] = _motion(
-            kin, table[row, 0], table[row, 1], heading[b], dt
+            kinematics, table[row, 0], table[row, 1], heading[b], dt
         )
 
 
 @nb.njit(**_KERNEL)
-def _integrate(i, hp, anew, push, dt, bounds, out_hp, out_hv):
+def _integrate(i, pos, orca_vel, push, dt, bounds, new_pos, new_vel):
     """Human i's new velocity (ORCA's plus any push) and position, kept inside the cabin."""
-    nvx = np.float64(anew[i, 0]) + push[i, 0]
-    nvy = np.float64(anew[i, 1]) + push[i, 1]
-    out_hv[i, 0] = nvx
-    out_hv[i, 1] = nvy
-    out_hp[i, 0] = min(bounds[1], max(bounds[0], hp[i, 0] + nvx * dt))
-    out_hp[i, 1] = min(bounds[3], max(bounds[2], hp[i, 1] + nvy * dt))
+    nvx = np.float64(orca_vel[i, 0]) + push[i, 0]
+    nvy = np.float64(orca_vel[i, 1]) + push[i, 1]
+    new_vel[i, 0] = nvx
+    new_vel[i, 1] = nvy
+    new_pos[i, 0] = min(bounds[1], max(bounds[0], pos[i, 0] + nvx * dt))
+    new_pos[i, 1] = min(bounds[3], max(bounds[2], pos[i, 1] + nvy * dt))
 
 
 @nb.njit(**_KERNEL)
-def _robot_outcome(k, rp, vx, vy, beep, hp0, hp1, hr, hm, P, rwalls, out_rp, out_rv, terms):
-    """The robot's move, the step's event and reward terms; returns (reward, event, d_t)."""
-    dt = P[DT]
-    r = P[ROBOT_R]
+def _robot_outcome(p, state, b, vx, vy, beep, humans_after, walls, new_pos, new_vel, terms):
+    """Scene b's robot move at (vx, vy) while its humans move to `humans_after`: the robot's
+    new position and velocity, the step's reward terms; returns (reward, event, d_t)."""
+    dt = p.dt
+    r = p.robot_radius
+    rp = state.robot_pos[b]
+    before = state.human_pos[b]
+    radius = state.human_radius[b]
+    present = state.mask[b]
     nx = rp[0] + vx * dt
     ny = rp[1] + vy * dt
-    out_rp[0] = nx
-    out_rp[1] = ny
-    out_rv[0] = vx
-    out_rv[1] = vy
+    new_pos[0] = nx
+    new_pos[1] = ny
+    new_vel[0] = vx
+    new_vel[1] = vy
     d_t = np.inf
-    for i in range(hm.shape[0]):
-        if not hm[i]:
+    for i in range(present.shape[0]):
+        if not present[i]:
             continue
         # Closest approach of the two straight-line motions during the step.
-        d0x = hp0[i, 0] - rp[0]
-        d0y = hp0[i, 1] - rp[1]
-        ex = (hp1[i, 0] - nx) - d0x
-        ey = (hp1[i, 1] - ny) - d0y
+        d0x = before[i, 0] - rp[0]
+        d0y = before[i, 1] - rp[1]
+        ex = (humans_after[i, 0] - nx) - d0x
+        ey = (humans_after[i, 1] - ny) - d0y
         ee = ex * ex + ey * ey
         s = 0.0 if ee == 0.0 else min(1.0, max(0.0, -(d0x * ex + d0y * ey) / ee))
         cx = d0x + s * ex
         cy = d0y + s * ey
-        gap = np.sqrt(cx * cx + cy * cy) - hr[i] - r
+        gap = np.sqrt(cx * cx + cy * cy) - radius[i] - r
         d_t = min(d_t, gap)
     hit_wall = False
-    for w in range(rwalls.shape[0]):
+    for w in range(walls.shape[0]):
         if (
             segment_distance(
                 rp[0],
                 rp[1],
                 nx,
                 ny,
-                rwalls[w, 0, 0],
-                rwalls[w, 0, 1],
-                rwalls[w, 1, 0],
-                rwalls[w, 1, 1],
+                walls[w, 0, 0],
+                walls[w, 0, 1],
+                walls[w, 1, 0],
+                walls[w, 1, 1],
             )
             < r
         ):
             hit_wall = True
-    for j in range(terms.shape[0]):
-        terms[j] = 0.0
-    t_next = (k + 1) * dt
+    for k in range(terms.shape[0]):
+        terms[k] = 0.0
+    t_next = (state.step[b] + 1) * dt
     if d_t < 0.0 or hit_wall:
         event = COLLISION
-        terms[0] = P[R_COLL]
-    elif t_next >= P[T_LIMIT] - TIME_EPS:
+        terms[0] = p.r_collision
+    elif t_next >= p.time_limit - TIME_EPS:
         event = TIMEOUT
-        terms[1] = P[R_TIMEOUT]
-    elif ny >= P[GOAL_Y]:
+        terms[1] = p.r_timeout
+    elif ny >= p.goal_y:
         event = SUCCESS
-        terms[2] = P[R_SUCC] + (P[T_LIMIT] - t_next) * P[R_SUCC_T]
+        terms[2] = p.r_success + (p.time_limit - t_next) * p.r_success_time
     elif vx == 0.0 and vy == 0.0:  # stay
         event = RUNNING
         terms[3] = 0.0
-    elif d_t < P[DISC_D]:
+    elif d_t < p.discomfort_dist:
         event = RUNNING
-        terms[4] = P[DISC_BASE] + d_t * P[DISC_SLOPE]
+        terms[4] = p.discomfort_base + d_t * p.discomfort_slope
     else:
         event = RUNNING
-        terms[5] = P[R_STEP]
+        terms[5] = p.r_step
     if beep:
-        terms[6] = P[R_BEEP]
+        terms[6] = p.r_beep
     reward = 0.0
-    for j in range(terms.shape[0]):
-        reward += terms[j]
+    for k in range(terms.shape[0]):
+        reward += terms[k]
     return reward, event, d_t
 
 
 @nb.njit(**_KERNEL)
-def _step_scenes(
-    rp,
-    rv,
-    rh,
-    steps,
-    hp,
-    hv,
-    hg,
-    hr,
-    hm,
-    pend,
-    react,
-    comp,
-    vel,
-    beeps,
-    heads,
-    P,
-    rwalls,
-    opoint,
-    odir,
-    onext,
-    oprev,
-    oconvex,
-    node_edge,
-    node_left,
-    node_right,
-    o_rp,
-    o_rv,
-    o_rh,
-    o_steps,
-    o_hp,
-    o_hv,
-    o_hg,
-    o_hr,
-    o_hm,
-    o_pend,
-    o_react,
-    o_comp,
-    reward,
-    event,
-    terms,
-    d_t,
-    beeped,
-    apos,
-    avel,
-    apref,
-    arad,
-    amax,
-    amask,
-    ayield,
-    anew,
-    push,
-    target,
-    bounds,
-    fbuf,
-    ibuf,
-):
+def _step_scenes(state, vel, beeps, headings, p, walls, obstacles, new, out, s):
+    """Every scene of `state` one step on, the robot driving at vel[b] (beeping where
+    beeps[b], then facing headings[b]), into `new` (a WorldState) and `out` (a StepOutcome)."""
+    crowd = Crowd(new.human_pos, new.human_vel, new.human_goal, new.pending, new.react_at)
     for b in range(vel.shape[0]):
         beep = beeps[b]
         vx = vel[b, 0]
         vy = vel[b, 1]
-        _crowd_step(
-            steps[b],
-            hp[b],
-            hv[b],
-            hg[b],
-            hr[b],
-            hm[b],
-            pend[b],
-            react[b],
-            comp[b],
-            rp[b],
+        _crowd_step(state, b, vx, vy, beep, p, obstacles, crowd, b, s)
+        out.reward[b], out.event[b], out.d_t[b] = _robot_outcome(
+            p,
+            state,
+            b,
             vx,
             vy,
             beep,
-            P,
-            opoint,
-            odir,
-            onext,
-            oprev,
-            oconvex,
-            node_edge,
-            node_left,
-            node_right,
-            o_hp[b],
-            o_hv[b],
-            o_hg[b],
-            o_pend[b],
-            o_react[b],
-            apos,
-            avel,
-            apref,
-            arad,
-            amax,
-            amask,
-            ayield,
-            anew,
-            push,
-            target,
-            bounds,
-            fbuf,
-            ibuf,
+            new.human_pos[b],
+            walls,
+            new.robot_pos[b],
+            new.robot_vel[b],
+            out.terms[b],
         )
-        reward[b], event[b], d_t[b] = _robot_outcome(
-            steps[b],
-            rp[b],
-            vx,
-            vy,
-            beep,
-            hp[b],
-            o_hp[b],
-            hr[b],
-            hm[b],
-            P,
-            rwalls,
-            o_rp[b],
-            o_rv[b],
-            terms[b],
-        )
-        beeped[b] = beep
-        o_rh[b] = heads[b]
-        o_steps[b] = steps[b] + 1
-        for i in range(hm.shape[1]):
-            o_hr[b, i] = hr[b, i]
-            o_hm[b, i] = hm[b, i]
-            o_comp[b, i] = comp[b, i]
+        out.beeped[b] = beep
+        new.robot_heading[b] = headings[b]
+        new.step[b] = state.step[b] + 1
+        for i in range(state.mask.shape[1]):
+            new.human_radius[b, i] = state.human_radius[b, i]
+            new.mask[b, i] = state.mask[b, i]
+            new.complies[b, i] = state.complies[b, i]
 
 
 @nb.njit(**_KERNEL)
-def _observe_one(rp, rv, rh, hp, hv, hr, hm, P, robot, humans, mask):
-    r = P[ROBOT_R]
-    robot[0] = abs(rp[1] - P[GOAL_Y])
-    robot[1] = rv[0]
-    robot[2] = rv[1]
-    robot[3] = P[V_PREF]
+def _observe_one(
+    p, pos, vel, heading, humans_pos, humans_vel, radius, present, robot, humans, mask
+):
+    """One scene's observation: the robot's features (with a unicycle's heading where `robot`
+    has room for it) and the humans' relative to it."""
+    r = p.robot_radius
+    robot[0] = abs(pos[1] - p.goal_y)
+    robot[1] = vel[0]
+    robot[2] = vel[1]
+    robot[3] = p.v_pref
     robot[4] = r
-    robot[5] = rp[0]
-    robot[6] = P[DOOR_HALF]
+    robot[5] = pos[0]
+    robot[6] = p.door_half_width
     if robot.shape[0] > 7:  # a unicycle's heading
-        robot[7] = np.cos(rh)
-        robot[8] = np.sin(rh)
-    for i in range(hm.shape[0]):
-        if hm[i]:
-            qx = hp[i, 0] - rp[0]
-            qy = hp[i, 1] - rp[1]
+        robot[7] = np.cos(heading)
+        robot[8] = np.sin(heading)
+    for i in range(present.shape[0]):
+        if present[i]:
+            qx = humans_pos[i, 0] - pos[0]
+            qy = humans_pos[i, 1] - pos[1]
             humans[i, 0] = qx
             humans[i, 1] = qy
-            humans[i, 2] = hv[i, 0]
-            humans[i, 3] = hv[i, 1]
-            humans[i, 4] = hr[i]
+            humans[i, 2] = humans_vel[i, 0]
+            humans[i, 3] = humans_vel[i, 1]
+            humans[i, 4] = radius[i]
             humans[i, 5] = np.sqrt(qx * qx + qy * qy)
-            humans[i, 6] = hr[i] + r
+            humans[i, 6] = radius[i] + r
             mask[i] = 1
         else:
-            for c in range(7):
+            for c in range(humans.shape[1]):
                 humans[i, c] = 0.0
             mask[i] = 0
 
 
 @nb.njit(**_KERNEL)
-def _observe_scenes(rp, rv, rh, hp, hv, hr, hm, P, robot, humans, mask):
-    for b in range(rp.shape[0]):
+def _observe_scenes(p, state, obs):
+    for b in range(state.mask.shape[0]):
         _observe_one(
-            rp[b], rv[b], rh[b], hp[b], hv[b], hr[b], hm[b], P, robot[b], humans[b], mask[b]
+            p,
+            state.robot_pos[b],
+            state.robot_vel[b],
+            state.robot_heading[b],
+            state.human_pos[b],
+            state.human_vel[b],
+            state.human_radius[b],
+            state.mask[b],
+            obs.robot[b],
+            obs.humans[b],
+            obs.mask[b],
         )
 
 
 @nb.njit(**_KERNEL)
-def _lookahead_scenes(
-    rp,
-    rv,
-    rh,
-    steps,
-    hp,
-    hv,
-    hg,
-    hr,
-    hm,
-    pend,
-    react,
-    comp,
-    n_actions,
-    moves,
-    P,
-    rwalls,
-    opoint,
-    odir,
-    onext,
-    oprev,
-    oconvex,
-    node_edge,
-    node_left,
-    node_right,
-    robot,
-    humans,
-    mask,
-    reward,
-    event,
-    d_t,
-    n_hp,
-    n_hv,
-    n_hg,
-    n_pend,
-    n_react,
-    o_rp,
-    o_rv,
-    terms,
-    apos,
-    avel,
-    apref,
-    arad,
-    amax,
-    amask,
-    ayield,
-    anew,
-    push,
-    target,
-    bounds,
-    fbuf,
-    ibuf,
-):
-    """Next observation, reward, event and d_t of every action of every scene.
+def _lookahead_scenes(state, n_actions, moves, p, walls, obstacles, look, crowd, robot, terms, s):
+    """Next observation, reward, event and d_t of every action of every scene into `look`.
 
     Humans who cannot see the robot move the same way under every move without a beep, so
-    their step is solved once for those actions (crowd variant 0) and once per beep action.
+    their step is solved once for those actions (crowd variant 0) and once per beep action;
+    `crowd` holds the variants, `robot` (new position, new velocity) and `terms` one
+    action's robot outcome.
     """
-    visible = P[VISIBLE] != 0.0
-    kin = int(P[KIN])
-    for b in range(rp.shape[0]):
+    for b in range(state.mask.shape[0]):
         for a in range(n_actions):
             move = a % N_MOVES
             beep = a >= N_MOVES
-            vx, vy, heading = _motion(kin, moves[move, 0], moves[move, 1], rh[b], P[DT])
-            variant = a if visible else (0 if not beep else a - 16)
-            if visible or a == 0 or beep:
-                _crowd_step(
-                    steps[b],
-                    hp[b],
-                    hv[b],
-                    hg[b],
-                    hr[b],
-                    hm[b],
-                    pend[b],
-                    react[b],
-                    comp[b],
-                    rp[b],
-                    vx,
-                    vy,
-                    beep,
-                    P,
-                    opoint,
-                    odir,
-                    onext,
-                    oprev,
-                    oconvex,
-                    node_edge,
-                    node_left,
-                    node_right,
-                    n_hp[variant],
-                    n_hv[variant],
-                    n_hg[variant],
-                    n_pend[variant],
-                    n_react[variant],
-                    apos,
-                    avel,
-                    apref,
-                    arad,
-                    amax,
-                    amask,
-                    ayield,
-                    anew,
-                    push,
-                    target,
-                    bounds,
-                    fbuf,
-                    ibuf,
-                )
-            reward[b, a], event[b, a], d_t[b, a] = _robot_outcome(
-                steps[b],
-                rp[b],
-                vx,
-                vy,
-                beep,
-                hp[b],
-                n_hp[variant],
-                hr[b],
-                hm[b],
-                P,
-                rwalls,
-                o_rp,
-                o_rv,
-                terms,
+            vx, vy, heading = _motion(
+                p.kinematics, moves[move, 0], moves[move, 1], state.robot_heading[b], p.dt
+            )
+            variant = a if p.visible else (0 if not beep else a - N_MOVES + 1)
+            if p.visible or a == 0 or beep:
+                _crowd_step(state, b, vx, vy, beep, p, obstacles, crowd, variant, s)
+            look.reward[b, a], look.event[b, a], look.d_t[b, a] = _robot_outcome(
+                p, state, b, vx, vy, beep, crowd.pos[variant], walls, robot[0], robot[1], terms
             )
             _observe_one(
-                o_rp,
-                o_rv,
+                p,
+                robot[0],
+                robot[1],
                 heading,
-                n_hp[variant],
-                n_hv[variant],
-                hr[b],
-                hm[b],
-                P,
-                robot[b, a],
-                humans[b, a],
-                mask[b, a],
+                crowd.pos[variant],
+                crowd.vel[variant],
+                state.human_radius[b],
+                state.mask[b],
+                look.robot[b, a],
+                look.humans[b, a],
+                look.mask[b, a],
             )
-
-
-# ---------------------------------------------------------------------------------------------
-
-
-class _Scratch(NamedTuple):
-    apos: np.ndarray
-    avel: np.ndarray
-    apref: np.ndarray
-    arad: np.ndarray
-    amax: np.ndarray
-    amask: np.ndarray
-    ayield: np.ndarray
-    anew: np.ndarray
-    push: np.ndarray
-    target: np.ndarray
-    bounds: np.ndarray
-    fbuf: np.ndarray
-    ibuf: np.ndarray
 
 
 class World:
@@ -795,48 +628,9 @@ class World:
 
     def __init__(self, cfg: WorldConfig):
         self.cfg = cfg
-        p = np.zeros(N_PARAMS)
-        p[[DT, T_LIMIT, GOAL_Y, ROBOT_R, V_PREF, H_SPEED, ORCA_PAD, HEARING, CLEARANCE, DELAY]] = (
-            cfg.time_step,
-            cfg.time_limit,
-            cfg.goal_y,
-            cfg.robot_radius,
-            cfg.robot_v_pref,
-            cfg.human_max_speed,
-            cfg.safety_space / 2,
-            cfg.hearing_range,
-            cfg.clearance,
-            cfg.reaction_delay,
-        )
-        p[[R_COLL, R_TIMEOUT, R_SUCC, R_SUCC_T, DISC_D, DISC_BASE, DISC_SLOPE, R_STEP, R_BEEP]] = (
-            cfg.reward_collision,
-            cfg.reward_timeout,
-            cfg.reward_success,
-            cfg.reward_success_time,
-            cfg.discomfort_dist,
-            cfg.discomfort_base,
-            cfg.discomfort_slope,
-            cfg.reward_step,
-            cfg.reward_beep,
-        )
-        p[YIELD_TH_OBST] = (
-            cfg.time_horizon_obst
-            if cfg.yield_time_horizon_obst is None
-            else cfg.yield_time_horizon_obst
-        )
-        p[[NB_DIST, TH, TH_OBST, MAX_NB, MODEL, VISIBLE, DOOR_HALF]] = (
-            cfg.neighbor_dist,
-            cfg.time_horizon,
-            cfg.time_horizon_obst,
-            cfg.max_neighbors,
-            response_code(cfg.response),
-            float(cfg.robot_visible),
-            cfg.door_width / 2,
-        )
-        p[KIN] = UNICYCLE if cfg.kinematics == "unicycle" else HOLONOMIC
-        p[[BX0, BX1, BY0, BY1]] = human_bounds(cfg)
-        self.params = p
-        self.bounds = p[[BX0, BX1, BY0, BY1]].copy()
+        self.params = Params.of(cfg)
+        self.bounds = np.array(human_bounds(cfg))
+        """Where the humans' centres may be: [x0, x1, y0, y1]."""
         self.moves = move_table(cfg)
         """(17, 2) the move table: velocities, or a unicycle's (speed, turn rate)."""
         self.move_columns = MOVE_COLUMNS[cfg.kinematics]
@@ -883,21 +677,21 @@ class World:
         if cache is None:
             cache = self._local.scratch = {}
         if n not in cache:
-            fbuf, ibuf = workspace(n + 1, self.obstacles, int(self.cfg.max_neighbors))
+            floats, ints = workspace(n + 1, self.obstacles, int(self.cfg.max_neighbors))
             cache[n] = _Scratch(
-                apos=np.zeros((n + 1, 2)),
-                avel=np.zeros((n + 1, 2)),
-                apref=np.zeros((n + 1, 2)),
-                arad=np.zeros(n + 1),
-                amax=np.zeros(n + 1),
-                amask=np.zeros(n + 1, dtype=np.bool_),
-                ayield=np.zeros(n + 1, dtype=np.bool_),
-                anew=np.zeros((n + 1, 2), np.float32),
+                agent_pos=np.zeros((n + 1, 2)),
+                agent_vel=np.zeros((n + 1, 2)),
+                agent_pref=np.zeros((n + 1, 2)),
+                agent_radius=np.zeros(n + 1),
+                agent_max_speed=np.zeros(n + 1),
+                agent_present=np.zeros(n + 1, dtype=np.bool_),
+                agent_yields=np.zeros(n + 1, dtype=np.bool_),
+                agent_new_vel=np.zeros((n + 1, 2), np.float32),
                 push=np.zeros((n, 2)),
                 target=np.zeros(2),
                 bounds=self.bounds.copy(),
-                fbuf=fbuf,
-                ibuf=ibuf,
+                orca_floats=floats,
+                orca_ints=ints,
             )
         return cache[n]
 
@@ -908,7 +702,7 @@ class World:
         same numbers `lookahead` and `step` use)."""
         vel, heading = np.empty((len(actions), 2)), np.empty(len(actions))
         _motions(
-            int(self.params[KIN]),
+            self.params.kinematics,
             self.moves,
             np.asarray(actions, dtype=np.int64) % N_MOVES,
             state.robot_heading,
@@ -976,16 +770,16 @@ class World:
             beeped=np.empty(b, dtype=np.bool_),
         )
         _step_scenes(
-            *state,
+            state,
             velocities,
             beeps,
             headings,
             self.params,
             self.robot_walls,
-            *self.obstacles,
-            *new,
-            *out,
-            *self._scratch(n),
+            self.obstacles,
+            new,
+            out,
+            self._scratch(n),
         )
         return new, out
 
@@ -1017,17 +811,7 @@ class World:
             humans=np.empty((b, n, len(HUMAN_FEATURES)), np.float32),
             mask=np.empty((b, n), np.int8),
         )
-        _observe_scenes(
-            state.robot_pos,
-            state.robot_vel,
-            state.robot_heading,
-            state.human_pos,
-            state.human_vel,
-            state.human_radius,
-            state.mask,
-            self.params,
-            *obs,
-        )
+        _observe_scenes(self.params, state, obs)
         return obs
 
     def lookahead(self, state: WorldState, n_actions: int) -> Lookahead:
@@ -1044,26 +828,24 @@ class World:
             event=np.empty((b, n_actions), np.int8),
             d_t=np.empty((b, n_actions)),
         )
-        variants = n_actions
-        crowd = (
-            np.empty((variants, n, 2)),
-            np.empty((variants, n, 2)),
-            np.empty((variants, n, 2)),
-            np.empty((variants, n, 2)),
-            np.empty((variants, n)),
+        crowd = Crowd(  # a variant per action at most
+            pos=np.empty((n_actions, n, 2)),
+            vel=np.empty((n_actions, n, 2)),
+            goal=np.empty((n_actions, n, 2)),
+            pending=np.empty((n_actions, n, 2)),
+            react_at=np.empty((n_actions, n)),
         )
         _lookahead_scenes(
-            *state,
+            state,
             n_actions,
             self.moves,
             self.params,
             self.robot_walls,
-            *self.obstacles,
-            *out,
-            *crowd,
-            np.empty(2),
-            np.empty(2),
+            self.obstacles,
+            out,
+            crowd,
+            np.empty((2, 2)),
             np.empty(len(TERMS)),
-            *self._scratch(n),
+            self._scratch(n),
         )
         return out

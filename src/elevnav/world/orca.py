@@ -41,6 +41,17 @@ class OrcaParams(NamedTuple):
     time_horizon_obst: float = 5.0
 
 
+def exact(params: OrcaParams) -> OrcaParams:
+    """`params` with each field of its declared type (what the compiled code is built for)."""
+    return OrcaParams(
+        float(params.time_step),
+        float(params.neighbor_dist),
+        int(params.max_neighbors),
+        float(params.time_horizon),
+        float(params.time_horizon_obst),
+    )
+
+
 class ObstacleSet(NamedTuple):
     """RVO2's obstacle edges and obstacle tree for a fixed set of wall segments.
 
@@ -610,30 +621,22 @@ def solve_scene(
     max_speeds,
     mask,
     out,
-    time_step,
-    neighbor_dist,
-    max_neighbors,
-    time_horizon,
-    time_horizon_obst,
+    params,
     yielding,
     yield_horizon_obst,
-    opoint,
-    odir,
-    onext,
-    oprev,
-    oconvex,
-    node_edge,
-    node_left,
-    node_right,
+    obst,
     fbuf,
     ibuf,
 ):
-    """New velocities `out` (N, 2) of one scene's present agents; buffers from `workspace`.
-    Agents where `yielding` is True look `yield_horizon_obst` ahead for walls instead of
-    `time_horizon_obst` (RVO2's per-agent timeHorizonObst).
+    """New velocities `out` (N, 2) of one scene's present agents under `params` (an
+    OrcaParams) among the walls `obst` (an ObstacleSet); buffers from `workspace`. Agents
+    where `yielding` is True look `yield_horizon_obst` ahead for walls instead of
+    `params.time_horizon_obst` (RVO2's per-agent timeHorizonObst).
 
     Callable from other compiled code: the world dynamics solve their crowds with it.
     """
+    time_step, neighbor_dist, max_neighbors, time_horizon, time_horizon_obst = params
+    opoint, odir, onext, oprev, oconvex, node_edge, node_left, node_right = obst
     n_agents = mask.shape[0]
     n_edges = opoint.shape[0]
     max_lines = n_edges + max_neighbors
@@ -780,30 +783,7 @@ def solve_scene(
 
 
 @nb.njit(**_KERNEL)
-def _solve_scenes(
-    pos,
-    vel,
-    pref,
-    radii,
-    max_speeds,
-    mask,
-    time_step,
-    neighbor_dist,
-    max_neighbors,
-    time_horizon,
-    time_horizon_obst,
-    opoint,
-    odir,
-    onext,
-    oprev,
-    oconvex,
-    node_edge,
-    node_left,
-    node_right,
-    out,
-    fbuf,
-    ibuf,
-):
+def _solve_scenes(pos, vel, pref, radii, max_speeds, mask, params, obst, out, fbuf, ibuf):
     for b in range(mask.shape[0]):
         solve_scene(
             pos[b],
@@ -813,21 +793,10 @@ def _solve_scenes(
             max_speeds[b],
             mask[b],
             out[b],
-            time_step,
-            neighbor_dist,
-            max_neighbors,
-            time_horizon,
-            time_horizon_obst,
+            params,
             mask[b],  # nobody yields here: every agent's wall horizon is time_horizon_obst
-            time_horizon_obst,
-            opoint,
-            odir,
-            onext,
-            oprev,
-            oconvex,
-            node_edge,
-            node_left,
-            node_right,
+            params.time_horizon_obst,
+            obst,
             fbuf,
             ibuf,
         )
@@ -893,12 +862,8 @@ def compute_velocities(
         radii,
         max_speeds,
         mask,
-        float(params.time_step),
-        float(params.neighbor_dist),
-        int(params.max_neighbors),
-        float(params.time_horizon),
-        float(params.time_horizon_obst),
-        *obst,
+        exact(params),
+        obst,
         out,
         fbuf,
         ibuf,

@@ -1,0 +1,103 @@
+"""The metric world's learned models over seeds, beside the baselines (issue: a TurtleBot in
+the paper's real elevator).
+
+Each group is a sweep folder's trials (one per training seed): every trial's best.zip is
+evaluated on the same 1000 test cases per crowd size (1-4 humans, test seed 0), and each
+figure is reported as the mean over the training seeds with its 95 % interval (Student's t).
+Writes docs/metric-results.json and docs/metric-results.md.
+
+Run: python benchmarks/metric_models.py [--episodes 1000]
+The groups come from (docs/experiments.md, "metric"):
+  elevnav sweep metric-navformer-beep --seeds 0,1,2 --set world.kinematics=unicycle,holonomic \
+      --out sweeps/metric-nb
+  elevnav sweep metric-navformer --seeds 0,1,2 --out sweeps/metric-n
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from elevnav.evaluation import evaluate, load_policy_or_baseline
+from elevnav.io import write_text_atomic
+from elevnav.train.sweep import mean_ci95
+from elevnav.world.config import preset
+
+ROOT = Path(__file__).resolve().parents[1]
+METRICS = ("success", "collision", "timeout", "time", "beeps", "reward")
+RATES = ("success", "collision", "timeout")
+GROUPS = {
+    "navformer-beep, unicycle": ("metric-nb", "world.kinematics=unicycle"),
+    "navformer-beep, holonomic": ("metric-nb", "world.kinematics=holonomic"),
+    "navformer, unicycle": ("metric-n", ""),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--sweeps", default=str(ROOT / "sweeps"))
+    args = parser.parse_args()
+    sizes = list(range(preset("metric").crowd[0], preset("metric").crowd[1] + 1))
+    rows: list[dict] = []
+    for label, (folder, tag) in GROUPS.items():
+        runs = sorted(
+            p for p in (Path(args.sweeps) / folder / "trials").glob("*") if p.name.endswith(tag)
+        )
+        per_seed = []
+        for run in runs:
+            policy, cfg, _ = load_policy_or_baseline(str(run / "best.zip"))
+            per_seed.append(evaluate(policy, cfg, sizes, args.episodes, 0, progress=False))
+            print(f"{label}: {run.name} evaluated", flush=True)
+        for k, n in enumerate(sizes):
+            row = {
+                "policy": label,
+                "humans": n,
+                "seeds": len(per_seed),
+                "runs": [r.name for r in runs],
+            }
+            for m in METRICS:
+                mean, ci = mean_ci95([getattr(s[k], m) for s in per_seed])
+                if m in RATES:  # an interval of a rate stays within [0, 1]
+                    ci = [max(0.0, ci[0]), min(1.0, ci[1])]
+                row[m], row[f"{m}_ci95"] = mean, ci
+                row[f"{m}_by_seed"] = [getattr(s[k], m) for s in per_seed]
+            rows.append(row)
+    for kinematics in ("unicycle", "holonomic"):
+        cfg = preset("metric", kinematics=kinematics)
+        for name in ("orca", "orca-beep"):
+            policy, _, _ = load_policy_or_baseline(name, cfg)
+            for r in evaluate(policy, cfg, sizes, args.episodes, 0, progress=False):
+                rows.append(
+                    {"policy": f"{name}, {kinematics}", "humans": r.humans, "seeds": 0}
+                    | {m: getattr(r, m) for m in METRICS}
+                )
+    doc = {"episodes": args.episodes, "test_seed": 0, "rows": rows}
+    write_text_atomic(ROOT / "docs" / "metric-results.json", json.dumps(doc, indent=2) + "\n")
+    lines = [
+        f"Metric world, {args.episodes} test cases per crowd size (test seed 0). Learned "
+        "models: mean over 3 training seeds [95 % interval]; baselines: one deterministic run.",
+        "",
+        "| policy | humans | success | collision | timeout | time (s) | beeps |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+
+    def cell(row: dict, m: str, digits: int) -> str:
+        ci = row.get(f"{m}_ci95")
+        text = f"{row[m]:.{digits}f}"
+        return text if not ci else f"{text} [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+
+    for row in rows:
+        lines.append(
+            f"| {row['policy']} | {row['humans']} | {cell(row, 'success', 3)} | "
+            f"{cell(row, 'collision', 3)} | {cell(row, 'timeout', 3)} | {cell(row, 'time', 2)} | "
+            f"{cell(row, 'beeps', 2)} |"
+        )
+    text = "\n".join(lines) + "\n"
+    write_text_atomic(ROOT / "docs" / "metric-results.md", text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
