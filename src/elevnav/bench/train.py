@@ -24,6 +24,7 @@ from elevnav.train.config import SGD_KINDS
 from elevnav.train.trainer import ReplayMemory, fit_batches, make_optimizer
 from elevnav.world.config import preset
 from elevnav.world.dynamics import World
+from elevnav.world.geometry import N_MOVES
 from elevnav.world.scenarios import random_scenario
 
 __all__ = ["run_train_bench", "format_train_bench", "decision_ms"]
@@ -97,14 +98,14 @@ def run_train_bench(
         torch.manual_seed(seed)
         net = make_network(name)
         torch.set_num_threads(threads)
-        policy = ValuePolicy(net.eval(), 34, world.cfg.discount, epsilon=0.1)
+        policy = ValuePolicy(net.eval(), 2 * N_MOVES, world.cfg.discount, epsilon=0.1)
         run_episodes(world, policy, range(num_envs), seed, "train", (5, 8), 8, num_envs)
         t0 = time.perf_counter()
         eps = run_episodes(world, policy, range(episodes), seed, "train", (5, 8), 8, num_envs)
         ep_rate = episodes / (time.perf_counter() - t0)
         steps = sum(e.steps for e in eps)
         sgd = _sgd(name, threads, sgd_steps, seed)
-        decision = decision_ms(ValuePolicy(net.eval(), 34, world.cfg.discount), world)
+        decision = decision_ms(ValuePolicy(net.eval(), 2 * N_MOVES, world.cfg.discount), world)
         schedule_min = (10000 * 100 / sgd["sgd_steps_per_s[fused]"] + 10000 / ep_rate) / 60
         results.append(
             {

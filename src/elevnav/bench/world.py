@@ -164,7 +164,7 @@ def run_bench(
     # Environment steps.
     env = elevator.ElevatorEntryEnv(humans=8, beep=True)
     env.reset(seed=seed)
-    actions = np.random.default_rng(seed).integers(0, 34, 4096)
+    actions = np.random.default_rng(seed).integers(0, 2 * N_MOVES, 4096)
     counter = {"k": 0}
 
     def env_steps() -> int:
@@ -199,15 +199,15 @@ def run_bench(
         )
 
         def ref_decision() -> int:
-            for a in range(34):
-                ref1(hp[:1], hv[:1], hg[:1], rp[:1], world.moves[a % 17])
+            for a in range(2 * N_MOVES):
+                ref1(hp[:1], hv[:1], hg[:1], rp[:1], world.moves[a % N_MOVES])
             return 1
 
         ref_look = _best_rate(ref_decision, repeats, min_time)
     record("env steps/s, single env", "steps/s", ours_single, ref_single)
     record(f"env steps/s, batched B={batch}", "steps/s", ours_batch, ref_batch)
     one = state.take(slice(0, 1))
-    ours_look = _best_rate(lambda: (world.lookahead(one, 34), 1)[1], repeats, min_time)
+    ours_look = _best_rate(lambda: (world.lookahead(one, 2 * N_MOVES), 1)[1], repeats, min_time)
     record("lookahead decisions/s, 34 actions, 8 humans", "decisions/s", ours_look, ref_look)
     return {
         "machine": {

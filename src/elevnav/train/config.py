@@ -10,6 +10,7 @@ from pathlib import Path
 from elevnav.config import ConfigError, from_dict, override, parse_value
 from elevnav.nets import FUSED, NETWORKS
 from elevnav.world.config import WorldConfig, preset
+from elevnav.world.geometry import N_MOVES
 
 __all__ = ["TrainConfig", "load_train_config", "VARIANTS", "CONFIGS"]
 
@@ -156,7 +157,7 @@ class TrainConfig:
     @property
     def n_actions(self) -> int:
         """17 moves, or 34 with the beep."""
-        return 34 if self.beep else 17
+        return 2 * N_MOVES if self.beep else N_MOVES
 
     def epsilon(self, episode: int) -> float:
         """Exploration rate of RL episode `episode`."""
