@@ -11,9 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
+
+import numpy as np
+
+from elevnav.io import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results"
@@ -81,31 +86,88 @@ def evaluate_all() -> None:
             )
 
 
-def table(placement: str) -> str:
-    lines = [
-        "| method | "
-        + " | ".join(
-            f"{n} humans: success / collision / timeout / time (s) / reward / beeps"
-            for n in (5, 6, 7, 8)
-        )
-        + " |",
-        "|---|" + "---|" * 4,
-    ]
+SIZES = (5, 6, 7, 8)
+
+
+def _results(policy: str, placement: str) -> list[dict]:
+    return json.loads(_json(policy, placement).read_text())["results"]
+
+
+def _table(placement: str, columns: list[tuple[str, str, int]], paper: dict[str, int]) -> str:
+    """One row per method, a group of `columns` (header, result key, digits) per crowd size,
+    one figure a cell; the paper's rows (its columns `paper`: name -> index) in italics."""
+    head = " | ".join(f"{n} humans: {h}" for n in SIZES for h, _, _ in columns)
+    lines = [f"| method | {head} |", "|---|" + "---:|" * (len(SIZES) * len(columns))]
     for label, policy in POLICIES.items():
-        res = json.loads(_json(policy, placement).read_text())["results"]
-        cells = [
-            f"{r['success']:.2f} / {r['collision']:.2f} / {r['timeout']:.2f} / "
-            f"{r['time']:.2f} / {r['reward']:.2f} / {r['beeps']:.2f}"
-            for r in res
-        ]
+        res = _results(policy, placement)
+        cells = [f"{r[key]:.{d}f}" for r in res for _, key, d in columns]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
         if placement == "uniform" and label in PAPER:
-            paper = ["-"] + [
-                f"{s:.2f} / {c:.2f} / {t:.2f} / {tm:.2f} / {rw:.2f} / -"
-                for s, t, tm, c, rw in PAPER[label]
+            rows = [None] + PAPER[label]  # the paper has no 5-human column
+            cells = [
+                "-" if row is None or key not in paper else f"{row[paper[key]]:.{d}f}"
+                for row in rows
+                for _, key, d in columns
             ]
-            lines.append(f"| *paper: {label}* | " + " | ".join(paper) + " |")
+            lines.append(f"| *paper: {label}* | " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+# The paper's tuples are (success, timeout, time, collision, reward).
+PAPER_COLUMNS = {"success": 0, "timeout": 1, "time": 2, "collision": 3, "reward": 4}
+
+
+def tables(placement: str) -> str:
+    """Table I (efficiency), Table II (safety and reward) and the beeps, in the paper's shape."""
+    efficiency = [("success", "success", 2), ("timeout", "timeout", 2), ("time (s)", "time", 2)]
+    safety = [("collision", "collision", 2), ("reward", "reward", 2)]
+    beeps = [("beeps", "beeps", 2), ("closest approach", "closest_approach", 2)]
+    return "\n\n".join(
+        [
+            "**Table I: efficiency** (success and timeout rate, mean time of the successes)",
+            _table(placement, efficiency, PAPER_COLUMNS),
+            "**Table II: safety and reward** (collision rate, mean discounted total reward)",
+            _table(placement, safety, PAPER_COLUMNS),
+            "**Beeps per episode and the closest approach** (ours; the paper has neither)",
+            _table(placement, beeps, {}),
+        ]
+    )
+
+
+def wilson(p: float, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson interval of a rate p observed over n cases."""
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return centre - half, centre + half
+
+
+def plot_success(path: Path) -> Path:
+    """Success against crowd size, each point with its 95 % interval over the test cases."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, placement in zip(axes, ("uniform", "door")):
+        for k, (label, policy) in enumerate(POLICIES.items()):
+            if "full schedule" in label:
+                continue
+            res = _results(policy, placement)
+            x = np.array([r["humans"] for r in res]) + (k - 2.5) * 0.05
+            y = np.array([r["success"] for r in res])
+            lo, hi = np.array([wilson(r["success"], r["episodes"]) for r in res]).T
+            ax.errorbar(x, y, yerr=[y - lo, hi - y], marker="o", ms=4, capsize=3, label=label)
+        ax.set_title(f"{placement} placement")
+        ax.set_xlabel("humans")
+        ax.set_xticks(SIZES)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("success rate (95 % interval over 1000 test cases)")
+    axes[0].legend(fontsize=8, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def main() -> None:
@@ -114,9 +176,9 @@ def main() -> None:
     if not parser.parse_args().reuse:
         evaluate_all()
     text = (ROOT / "docs" / "results.template.md").read_text()
-    text = text.replace("{{UNIFORM}}", table("uniform")).replace("{{DOOR}}", table("door"))
-    (ROOT / "docs" / "results.md").write_text(text)
-    print(f"wrote {ROOT / 'docs' / 'results.md'}")
+    text = text.replace("{{UNIFORM}}", tables("uniform")).replace("{{DOOR}}", tables("door"))
+    write_text_atomic(ROOT / "docs" / "results.md", text)
+    print(f"wrote {ROOT / 'docs' / 'results.md'} and {plot_success(OUT / 'success.png')}")
 
 
 if __name__ == "__main__":
