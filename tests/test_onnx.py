@@ -13,6 +13,7 @@ import torch
 from elevnav.cli import main
 from elevnav.deploy.onnx_model import (
     TOLERANCE,
+    OnnxValue,
     export_onnx,
     load_onnx_policy,
     mismatch,
@@ -58,7 +59,7 @@ def exported(tmp_path_factory):
 def test_onnxruntime_equals_pytorch_on_random_states(exported, name):
     model, onnx_file = exported[name]
     net, _ = load_model(model)
-    session = load_onnx_policy(onnx_file)[0]._given.session
+    session = OnnxValue(onnx_file).session
     rng = np.random.default_rng(1)
     for b, n in [(1, 1), (7, 5), (300, 8), (16, 12)]:  # the batch and the crowd are dynamic
         robot = rng.normal(size=(b, net.robot_in))
@@ -84,6 +85,7 @@ def test_onnxruntime_equals_pytorch_on_real_states(exported, name):
     model, onnx_file = exported[name]
     net, meta = load_model(model)
     policy, cfg = load_onnx_policy(onnx_file)
+    session = OnnxValue(onnx_file).session
     world = World(cfg)
     rng = np.random.default_rng(2)
     scs = [random_scenario(cfg, int(rng.integers(5, 9)), rng) for _ in range(16)]
@@ -93,7 +95,7 @@ def test_onnxruntime_equals_pytorch_on_real_states(exported, name):
         robot = look.robot.reshape(-1, look.robot.shape[-1])
         humans = look.humans.reshape(-1, 8, 7)
         mask = look.mask.reshape(-1, 8)
-        got = _values(policy._given.session, robot, humans, mask)
+        got = _values(session, robot, humans, mask)
         with torch.no_grad():
             want = net(torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask))
         assert np.abs(got[0] - want[0].numpy()).max() <= 1e-5

@@ -55,15 +55,15 @@ class ValuePolicy:
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
         if value is None and net is not None and fused and FusedValue.supports(net):
             value = FusedValue(net)
-        self._given = value
+        self._value_fn = value
 
     def _value(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """V (B,) of a batch: through the network's fused float32 forward where it has one
         (`elevnav.nets.fused.FusedValue`: the same values to ~1e-7, 2-3x faster than
         PyTorch at these sizes), else the network traced for this input shape (traced
         modules share the network's weights and give bit-identical values)."""
-        if self._given is not None:
-            return self._given(robot, humans, mask)
+        if self._value_fn is not None:
+            return self._value_fn(robot, humans, mask)
         assert self.net is not None
         key = tuple(humans.shape)
         fn = self._traced.get(key)

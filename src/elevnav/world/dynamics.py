@@ -405,12 +405,11 @@ def _motion(kinematics, m0, m1, heading, dt):
 
 
 @nb.njit(**_KERNEL)
-def _motions(kinematics, table, index, heading, dt, out_vel, out_heading):
-    """`_motion` of row index[b] of `table` (B rows, or one per scene where index < 0)."""
+def _motions(kinematics, moves, index, heading, dt, out_vel, out_heading):
+    """`_motion` of move index[b] of the move table from heading[b], for every scene b."""
     for b in range(heading.shape[0]):
-        row = index[b] if index[b] >= 0 else b
         out_vel[b, 0], out_vel[b, 1], out_heading[b] = _motion(
-            kinematics, table[row, 0], table[row, 1], heading[b], dt
+            kinematics, moves[index[b], 0], moves[index[b], 1], heading[b], dt
         )
 
 
@@ -742,16 +741,10 @@ class World:
             raise ValueError(f"{b} scenes need velocities (B, 2), got {velocities.shape}")
         if not np.all(np.isfinite(velocities)):
             raise ValueError("robot velocities must be finite")
-        headings = np.empty(b)
-        _motions(
-            HOLONOMIC,
-            velocities,
-            np.full(b, -1),
-            state.robot_heading,
-            0.0,
-            velocities.copy(),
-            headings,
-        )
+        # It faces where it moves (a holonomic robot's heading is only drawn, never observed).
+        moving = np.any(velocities != 0.0, axis=1)
+        angle = np.arctan2(velocities[:, 1], velocities[:, 0])
+        headings = np.where(moving, angle, state.robot_heading)
         return self._advance(state, velocities, beeps, headings)
 
     def _advance(
