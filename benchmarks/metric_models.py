@@ -6,7 +6,11 @@ evaluated on the same 1000 test cases per crowd size (1-4 humans, test seed 0), 
 figure is reported as the mean over the training seeds with its 95 % interval (Student's t).
 Writes docs/metric-results.json and docs/metric-results.md.
 
-Run: python benchmarks/metric_models.py [--episodes 1000]
+With --ship, the best seed's best.zip of the two unicycle groups (highest best validation
+success in its summary.json) becomes models/metric/navformer-beep.zip and navformer.zip, with
+its summary beside it.
+
+Run: python benchmarks/metric_models.py [--episodes 1000] [--ship]
 The groups come from (docs/experiments.md, "metric"):
   elevnav sweep metric-navformer-beep --seeds 0,1,2 --set world.kinematics=unicycle,holonomic \
       --out sweeps/metric-nb
@@ -20,13 +24,14 @@ import json
 from pathlib import Path
 
 from elevnav.evaluation import evaluate, load_policy_or_baseline
-from elevnav.io import write_text_atomic
+from elevnav.io import write_bytes_atomic, write_text_atomic
 from elevnav.train.sweep import mean_ci95
 from elevnav.world.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 METRICS = ("success", "collision", "timeout", "time", "beeps", "reward")
 RATES = ("success", "collision", "timeout")
+SHIPPED = {"navformer-beep, unicycle": "navformer-beep", "navformer, unicycle": "navformer"}
 GROUPS = {
     "navformer-beep, unicycle": ("metric-nb", "world.kinematics=unicycle"),
     "navformer-beep, holonomic": ("metric-nb", "world.kinematics=holonomic"),
@@ -34,10 +39,23 @@ GROUPS = {
 }
 
 
+def ship(runs: list[Path], name: str) -> None:
+    """models/metric/NAME.zip: the best.zip of the run with the best validation success."""
+    summaries = {run: json.loads((run / "summary.json").read_text()) for run in runs}
+    best = max(runs, key=lambda run: summaries[run]["best"]["success"])
+    folder = ROOT / "models" / "metric"
+    folder.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(folder / f"{name}.zip", (best / "best.zip").read_bytes())
+    text = json.dumps(summaries[best] | {"run": best.name}, indent=2) + "\n"
+    write_text_atomic(folder / f"{name}.summary.json", text)
+    print(f"shipped {best.name} as models/metric/{name}.zip", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--sweeps", default=str(ROOT / "sweeps"))
+    parser.add_argument("--ship", action="store_true", help="copy the best seeds to models/")
     args = parser.parse_args()
     sizes = list(range(preset("metric").crowd[0], preset("metric").crowd[1] + 1))
     rows: list[dict] = []
@@ -45,6 +63,8 @@ def main() -> None:
         runs = sorted(
             p for p in (Path(args.sweeps) / folder / "trials").glob("*") if p.name.endswith(tag)
         )
+        if args.ship and label in SHIPPED:
+            ship(runs, SHIPPED[label])
         per_seed = []
         for run in runs:
             policy, cfg, _ = load_policy_or_baseline(str(run / "best.zip"))
