@@ -43,6 +43,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cases", type=int, default=200)
     parser.add_argument("--no-shield", action="store_true")
+    parser.add_argument("--json", default=str(ROOT / "docs" / "free-door-beeps.json"))
     args = parser.parse_args()
     cfg = preset("paper")
     sizes = (5, 6, 7, 8)
@@ -73,8 +74,8 @@ def main() -> None:
                 f"{got['blocked'].beeps:.2f} | {got['blocked'].success:.3f} |"
             )
     out = {"cases": args.cases, "seed": 0, "shield": not args.no_shield, "rows": rows}
-    write_text_atomic(ROOT / "docs" / "free-door-beeps.json", json.dumps(out, indent=2) + "\n")
-    print("wrote docs/free-door-beeps.json")
+    write_text_atomic(Path(args.json), json.dumps(out, indent=2) + "\n")
+    print(f"wrote {args.json}")
 
 
 if __name__ == "__main__":

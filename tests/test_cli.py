@@ -100,6 +100,8 @@ def test_the_wheel_carries_the_shipped_models(tmp_path):
     for variant in ("sarl", "sarl-beep", "navformer", "navformer-beep"):
         assert f"elevnav/shipped/{variant}.zip" in names
         assert f"elevnav/shipped/full/{variant}.zip" in names
+    for variant in ("navformer", "navformer-beep"):
+        assert f"elevnav/shipped/metric/{variant}.zip" in names
 
 
 @pytest.mark.slow
@@ -128,6 +130,9 @@ def test_bench_train_prints_and_writes_json(tmp_path):
     [
         ("validation.py", ["--episodes", "4"]),
         ("shield.py", ["--episodes", "4", "--humans", "5"]),
+        ("metric_world.py", ["--cases", "3", "--episodes", "2"]),
+        ("free_door_beeps.py", ["--cases", "2"]),
+        ("onnx_decision.py", ["--repeats", "2"]),
     ],
 )
 def test_benchmark_scripts_run(tmp_path, script, args):
@@ -142,4 +147,5 @@ def test_benchmark_scripts_run(tmp_path, script, args):
         timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert json.loads(out.read_text())["results"]
+    report = json.loads(out.read_text())
+    assert report.get("results") or report.get("rows") or report.get("placement")

@@ -193,6 +193,18 @@ def test_demo_draws_a_beep_case(tmp_path):
         assert (tmp_path / "demo" / name).stat().st_size > 10_000
 
 
+@pytest.mark.slow
+def test_demo_of_the_metric_world(tmp_path):
+    out = tmp_path / "demo"
+    args = ["demo", "--preset", "metric", "--episodes", "40", "--out", str(out), "--quiet"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "elevnav", *args], capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "40 test cases with 4 humans" in proc.stdout
+    assert (out / "beep-case.png").stat().st_size > 10_000
+
+
 def test_damaged_checkpoints_and_models_are_refused(tmp_path):
     from elevnav.io import DamagedFileError
 

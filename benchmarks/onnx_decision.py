@@ -7,11 +7,12 @@ evaluated by the fused float32 forward (the default), by the traced PyTorch modu
 onnxruntime from the exported file. Writes docs/bench-onnx.json and prints a table. Run it on
 an idle machine.
 
-Run: python benchmarks/onnx.py
+Run: python benchmarks/onnx_decision.py
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import tempfile
@@ -31,6 +32,10 @@ MODELS = {"navformer-beep": ROOT / "models", "metric/navformer-beep": ROOT / "mo
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=300, help="decisions per timed run")
+    parser.add_argument("--json", default=str(ROOT / "docs" / "bench-onnx.json"))
+    args = parser.parse_args()
     rows = []
     print("| model | humans | fused (ms) | PyTorch traced (ms) | onnxruntime (ms) |")
     print("|---|---:|---:|---:|---:|")
@@ -49,15 +54,15 @@ def main() -> None:
             fused = ValuePolicy(net, meta["n_actions"], cfg.discount)
             traced = ValuePolicy(net, meta["n_actions"], cfg.discount, fused=False)
             for kind, policy in (("fused", fused), ("torch", traced), ("onnxruntime", onnx_policy)):
-                times[kind] = decision_ms(policy, world, n)
+                times[kind] = decision_ms(policy, world, n, args.repeats)
         rows.append({"model": name, "humans": n, "decision_ms": times})
         print(
             f"| {name} | {n} | {times['fused']:.3f} | {times['torch']:.3f} | "
             f"{times['onnxruntime']:.3f} |"
         )
     out = {"cpu": platform.processor() or platform.machine(), "threads": 1, "results": rows}
-    write_text_atomic(ROOT / "docs" / "bench-onnx.json", json.dumps(out, indent=2) + "\n")
-    print("wrote docs/bench-onnx.json")
+    write_text_atomic(Path(args.json), json.dumps(out, indent=2) + "\n")
+    print(f"wrote {args.json}")
 
 
 if __name__ == "__main__":
