@@ -177,6 +177,8 @@ def main() -> None:
         evaluate_all()
     text = (ROOT / "docs" / "results.template.md").read_text()
     text = text.replace("{{UNIFORM}}", tables("uniform")).replace("{{DOOR}}", tables("door"))
+    metric = ROOT / "docs" / "metric-results.md"  # python benchmarks/metric_models.py
+    text = text.replace("{{METRIC}}", metric.read_text() if metric.is_file() else "(not run)")
     write_text_atomic(ROOT / "docs" / "results.md", text)
     print(f"wrote {ROOT / 'docs' / 'results.md'} and {plot_success(OUT / 'success.png')}")
 
