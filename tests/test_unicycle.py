@@ -64,7 +64,7 @@ def test_a_step_turns_then_drives_along_the_new_heading():
 
 def test_it_cannot_step_sideways():
     world, state = _alone()  # facing the door, +y
-    reach, _ = world.motion(state.take(np.zeros(17, int)), np.arange(17))
+    reach, _ = world.motion(np.repeat(state.robot_heading, 17), np.arange(17))
     # The holonomic robot's move 0 drives along +x at full speed; no unicycle move gets
     # further sideways than the hardest turn's sin(0.455) of v_pref.
     assert np.abs(reach[:, 0]).max() == pytest.approx(math.sin(1.82 * 0.25))
@@ -119,7 +119,9 @@ def test_the_orca_baselines_drive_unicycle_moves(name):
         decision = policy.act(world, state)
         assert np.all(decision.action >= 0)
         np.testing.assert_array_equal(decision.beep, decision.action >= 17)
-        np.testing.assert_array_equal(decision.velocity, world.motion(state, decision.action)[0])
+        np.testing.assert_array_equal(
+            decision.velocity, world.motion(state.robot_heading, decision.action)[0]
+        )
         state, _ = world.step(state, decision.action)
     result = evaluate(policy, UNICYCLE, [5], 40, 0, progress=False)[0]
     assert result.success + result.collision + result.timeout == pytest.approx(1.0)

@@ -26,7 +26,8 @@ from elevnav.io import write_bytes_atomic
 from elevnav.models import ModelFileError, load_model
 from elevnav.policies.value import ValuePolicy
 from elevnav.world.config import WorldConfig
-from elevnav.world.dynamics import HUMAN_FEATURES, World, robot_features
+from elevnav.world.dynamics import HUMAN_FEATURES, robot_features
+from elevnav.world.geometry import MOVE_COLUMNS, move_table
 
 __all__ = [
     "FORMAT",
@@ -114,8 +115,8 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
         "discount": world.discount,
         "world": meta["world"],
         "kinematics": world.kinematics,
-        "moves": World(world).moves.tolist(),
-        "move_columns": list(World(world).move_columns),
+        "moves": move_table(world).tolist(),
+        "move_columns": list(MOVE_COLUMNS[world.kinematics]),
         "actions": "action a = move + 17 * beep; a move's row of `moves` as `move_columns`",
         "robot_features": list(features),
         "human_features": list(HUMAN_FEATURES),

@@ -18,7 +18,7 @@ def decide(world: World, state: WorldState, velocity: np.ndarray, beep: np.ndarr
         return Decision(velocity, beep, np.full(len(velocity), -1))
     b = len(velocity)
     moves = np.tile(np.arange(N_MOVES), b)
-    reach, _ = world.motion(state.take(np.repeat(np.arange(b), N_MOVES)), moves)
+    reach, _ = world.motion(np.repeat(state.robot_heading, N_MOVES), moves)
     reach = reach.reshape(b, N_MOVES, 2)
     best = np.argmin(np.linalg.norm(reach - velocity[:, None], axis=-1), axis=1)
     return Decision(reach[np.arange(b), best], beep, best + N_MOVES * beep)

@@ -119,4 +119,4 @@ class ValuePolicy:
                 if rng.random() < self.epsilon:
                     choices = np.flatnonzero(allowed[i])
                     actions[i] = choices[rng.integers(len(choices))]
-        return Decision(world.motion(state, actions)[0], actions >= N_MOVES, actions)
+        return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)

@@ -696,15 +696,15 @@ class World:
 
     # -- dynamics ------------------------------------------------------------------------------
 
-    def motion(self, state: WorldState, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The robot's velocity (B, 2) and new heading (B,) under each scene's action (the
+    def motion(self, headings: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's velocity (B, 2) and new heading (B,) under action b from heading b (the
         same numbers `lookahead` and `step` use)."""
         vel, heading = np.empty((len(actions), 2)), np.empty(len(actions))
         _motions(
             self.params.kinematics,
             self.moves,
             np.asarray(actions, dtype=np.int64) % N_MOVES,
-            state.robot_heading,
+            np.ascontiguousarray(headings, dtype=np.float64),
             self.cfg.time_step,
             vel,
             heading,
@@ -722,7 +722,7 @@ class World:
             raise ValueError(
                 f"{len(state.step)} scenes need {len(state.step)} actions, got {actions.shape}"
             )
-        velocities, headings = self.motion(state, actions)
+        velocities, headings = self.motion(state.robot_heading, actions)
         return self._advance(state, velocities, actions >= N_MOVES, headings)
 
     def step_velocity(

@@ -38,8 +38,8 @@ def door_blocked(cfg: WorldConfig, scenario: Scenario, resolution: float = 0.05)
     ys = np.arange(-cfg.hall_depth, cfg.goal_y + 2 * h, h)  # a row past the goal line
     px, py = np.meshgrid(xs, ys, indexing="ij")
     free = _segment_distances(px, py, robot_walls(cfg)) >= r
-    for (x, y), hr in zip(scenario.humans, np.full(len(scenario.humans), cfg.human_radius)):
-        free &= np.hypot(px - x, py - y) >= hr + r
+    for x, y in scenario.humans:
+        free &= np.hypot(px - x, py - y) >= cfg.human_radius + r
     i = int(np.argmin(np.abs(xs - scenario.robot[0])))
     j = int(np.argmin(np.abs(ys - scenario.robot[1])))
     if not free[i, j]:

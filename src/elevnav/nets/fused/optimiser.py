@@ -12,6 +12,7 @@ from numba import prange
 from numba.typed import List
 from torch import nn
 
+from elevnav.nets.common import ROBOT_IN
 from elevnav.nets.fused.blas import _JIT, _MKL, _mkl_threads_local, _to_bf16
 from elevnav.nets.fused.navformer import _navformer_backward, _navformer_forward
 from elevnav.nets.fused.primitives import _clip_and_step, _gather, _squared_error
@@ -174,7 +175,7 @@ def _heads(net: nn.Module) -> int:
     heads = 0 if kind == "SARL" else encoder[0].heads if len(encoder) == 1 else -1
     # The compiled passes walk the default layer table: any other size or layer count is
     # refused here (FusedValue.supports says no, and the policy traces the network instead).
-    robot_in = getattr(net, "robot_in", 7)
+    robot_in = getattr(net, "robot_in", ROBOT_IN)
     with torch.device("meta"):  # shapes only: no memory, no draw from torch's generator
         default = (
             type(net)(robot_in=robot_in)
