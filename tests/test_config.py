@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from elevnav.config import ConfigError, from_dict, override, to_dict
-from elevnav.world.config import WorldConfig, preset
+from elevnav.world.config import PLACEMENTS, WorldConfig, preset
 from elevnav.world.scenarios import load_scenarios, parse_scenario, random_scenario
 
 
 def test_presets_are_valid_and_placeable():
     for name, n in (("paper", 8), ("metric", 4)):
         cfg = preset(name)
-        for placement in ("uniform", "door"):
+        for placement in PLACEMENTS:
             sc = random_scenario(preset(name, placement=placement), n, np.random.default_rng(0))
             assert sc.humans.shape == (n, 2)
         assert from_dict(WorldConfig, to_dict(cfg)) == cfg
@@ -23,6 +23,27 @@ def test_door_placement_puts_half_by_the_door():
     cfg = preset("paper", placement="door")
     sc = random_scenario(cfg, 8, np.random.default_rng(1))
     assert np.all(sc.humans[:4, 1] <= cfg.door_zone)
+
+
+def test_mixed_placement_draws_each_half_the_time():
+    cfg = preset("paper", placement="mixed")
+    rng = np.random.default_rng(2)
+    by_door = [
+        bool(np.all(random_scenario(cfg, 8, rng).humans[:4, 1] <= cfg.door_zone))
+        for _ in range(400)
+    ]
+    # A uniform crowd of 8 almost never has its first four by the door: about half are.
+    assert 0.4 < np.mean(by_door) < 0.6
+    uniform = preset("paper")
+    assert (
+        np.mean(
+            [
+                np.all(random_scenario(uniform, 8, rng).humans[:4, 1] <= cfg.door_zone)
+                for _ in range(400)
+            ]
+        )
+        < 0.05
+    )
 
 
 def test_overrides():

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from elevnav.config import from_dict, override, to_dict
-from elevnav.world.config import WorldConfig, preset
+from elevnav.world.config import PLACEMENTS, WorldConfig, preset
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import Scenario, parse_scenario, random_scenario
 
@@ -30,7 +30,7 @@ worlds = st.builds(
     ),
     door=st.floats(2.5, 8.0),
     radius=st.floats(0.5, 1.0),
-    placement=st.sampled_from(["uniform", "door"]),
+    placement=st.sampled_from(PLACEMENTS),
     response=st.sampled_from(["none", "lateral", "radial"]),
     compliance=st.floats(0.0, 1.0),
     delay=st.sampled_from([0.0, 0.25, 0.5]),

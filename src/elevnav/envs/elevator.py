@@ -152,7 +152,7 @@ class ElevatorEntryEnv(gym.Env):
 
     ## Starting State
     The robot at rest at `robot_start` ((0, -3) in the `paper` preset), the humans standing at
-    random without overlap (`uniform` or `door` placement), or where `options["scenario"]`
+    random without overlap (`uniform`, `door` or `mixed` placement), or where `options["scenario"]`
     puts them.
 
     ## Episode End

@@ -12,10 +12,12 @@ from elevnav.world.crowd import RESPONSES
 from elevnav.world.geometry import robot_position_problem
 from elevnav.world.orca import OrcaParams
 
-__all__ = ["ConfigError", "WorldConfig", "PRESETS", "KINEMATICS", "preset"]
+__all__ = ["ConfigError", "WorldConfig", "PRESETS", "KINEMATICS", "PLACEMENTS", "preset"]
 
 KINEMATICS = ("holonomic", "unicycle")
 """The robot drives `WorldConfig.kinematics` names."""
+PLACEMENTS = ("uniform", "door", "mixed")
+"""The random crowds `WorldConfig.placement` names."""
 
 
 @dataclass(frozen=True)
@@ -38,7 +40,8 @@ class WorldConfig:
     safety_space: float = 0.2
     """Smallest gap between humans (and to the walls) at placement; ORCA keeps it too."""
     placement: str = "uniform"
-    """Random placement: `uniform` in the cabin, or `door` (half the crowd near the door)."""
+    """Random placement: `uniform` in the cabin, `door` (half the crowd near the door), or
+    `mixed` (each scene one of the two, with probability 1/2)."""
     door_zone: float = 4.0
     """For `door` placement: that half stands within this distance of the door line."""
     placement_tries: int = 2000
@@ -165,7 +168,7 @@ class WorldConfig:
         )
         _check(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
         _check(
-            self, "placement", self.placement in ("uniform", "door"), "must be 'uniform' or 'door'"
+            self, "placement", self.placement in PLACEMENTS, f"must be one of {list(PLACEMENTS)}"
         )
         _check(
             self,

@@ -1,7 +1,7 @@
 """Scenarios: where the humans stand and where the robot starts.
 
-A scenario is random (`random_scenario`: n humans placed without overlap, `uniform` or `door`
-placement) or explicit, from the JSON form of SPEC.md section 5::
+A scenario is random (`random_scenario`: n humans placed without overlap, `uniform`, `door`
+or `mixed` placement) or explicit, from the JSON form of SPEC.md section 5::
 
     {"preset": "paper", "humans": [[x, y], ...], "robot": [x, y]}
 
@@ -62,8 +62,9 @@ class Scenario:
 def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scenario:
     """n humans placed at random without overlap, each at least `safety_space` from the others
     and from the walls; with `door` placement the first ceil(n / 2) stand within `door_zone` of
-    the door line. Fails with a clear error when the crowd cannot be placed in
-    `placement_tries` attempts per human and RESTARTS restarts of the whole crowd."""
+    the door line; `mixed` draws one of the two per scene, each with probability 1/2. Fails
+    with a clear error when the crowd cannot be placed in `placement_tries` attempts per human
+    and RESTARTS restarts of the whole crowd."""
     if n < 0:
         raise ScenarioError(f"the number of humans must be >= 0, got {n}")
     s = cfg.safety_space
@@ -75,7 +76,10 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
             f"{cfg.cabin_width} x {cfg.cabin_depth} cabin"
         )
     min_dist_sq = (2 * r + s) ** 2
-    n_door = math.ceil(n / 2) if cfg.placement == "door" else 0
+    placement = cfg.placement
+    if placement == "mixed":
+        placement = "door" if rng.random() < 0.5 else "uniform"
+    n_door = math.ceil(n / 2) if placement == "door" else 0
     y_door = min(y1, cfg.door_zone)
     if n_door and y_door < y0:
         raise ScenarioError(
@@ -100,7 +104,7 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
             return Scenario(humans=placed, robot=np.array(cfg.robot_start, dtype=float))
     raise ScenarioError(
         f"could not place {n} humans of radius {r} with gap {s} in a {cfg.cabin_width} x "
-        f"{cfg.cabin_depth} cabin ({cfg.placement} placement) after {cfg.placement_tries} "
+        f"{cfg.cabin_depth} cabin ({placement} placement) after {cfg.placement_tries} "
         f"tries per human and {RESTARTS} restarts; use fewer humans"
     )
 
