@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 
@@ -10,7 +11,8 @@ from PIL import Image
 
 from elevnav.policies import make_policy
 from elevnav.rollout import run_episodes
-from elevnav.viz.trajectory import animate, draw_cases
+from elevnav.viz.frames import _pyplot
+from elevnav.viz.trajectory import _draw_episode, animate, draw_cases
 from elevnav.world.config import preset
 from elevnav.world.dynamics import World
 
@@ -33,6 +35,35 @@ def test_trajectory_png_and_gif(tmp_path):
     gif = animate(tmp_path / "case.gif", cfg, runs)
     with Image.open(gif) as im:
         assert im.n_frames == max(len(ep.positions) for ep in runs.values())
+
+
+def test_animation_frames_equal_drawing_each_step_afresh():
+    """An animation moves its artists from frame to frame; every frame must show what a
+    panel drawn from scratch at that step shows (paths, beeps, humans, the title)."""
+    cfg, runs = _runs()
+    ep = runs["orca-beep"]
+    plt = _pyplot(False)
+
+    def pixels(steps, episode=ep):
+        fig, ax = plt.subplots(figsize=(3.2, 5.2), dpi=40)
+        show = _draw_episode(ax, cfg, episode, "orca-beep")
+        for k in steps:
+            show(k)
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba()).copy()
+        plt.close(fig)
+        return img
+
+    last = len(ep.positions) - 1
+    first_beep = int(np.flatnonzero(ep.beeped)[0])
+    for k in (0, first_beep + 1, last // 2, last):
+        assert np.array_equal(pixels(range(k + 1)), pixels([k])), k
+    assert np.array_equal(pixels([last, 0]), pixels([0]))  # beeps and paths go away again
+    # Until the first beep's step is over, the frame is the one of an episode without beeps.
+    silent = dataclasses.replace(ep, beeped=[False] * len(ep.beeped), beeps=0)
+    for k in (0, first_beep):
+        assert np.array_equal(pixels([k]), pixels([k], silent)), k
+    assert not np.array_equal(pixels([first_beep + 1]), pixels([first_beep + 1], silent))
 
 
 def test_render_cli(tmp_path):

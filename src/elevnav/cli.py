@@ -359,7 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="whose shipped model: the paper's world, or the metric one's unicycle TurtleBot",
     )
     dm.add_argument("--against", default="orca", help="policy to compare with")
-    dm.add_argument("--episodes", type=int, default=200, help="test cases")
+    dm.add_argument("--episodes", type=int, help="test cases (default: 100)")
     dm.add_argument("--humans", type=int, help="crowd size (default: the world's largest)")
     dm.add_argument("--seed", type=int, default=0, help="seed of the test cases")
     dm.add_argument("--out", default="elevnav-demo", help="folder for the figure and animation")

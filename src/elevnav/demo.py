@@ -1,6 +1,6 @@
 """`elevnav demo`: the shipped NavFormer-with-beep model on the default elevator.
 
-It evaluates the model beside ORCA on a few hundred test cases, prints the paper's two tables
+It evaluates the model beside ORCA on 100 test cases (`--episodes`), prints the paper's two tables
 for them, then finds a case where the beep made the difference (the model succeeds with a
 beep where the comparison policy fails) and draws it and animates it, side by side.
 """
@@ -15,7 +15,11 @@ from pathlib import Path
 from elevnav.evaluation import load_policy_or_baseline, run_test_cases, summarize, tables_markdown
 from elevnav.viz.trajectory import animate, draw_cases
 
-__all__ = ["models_dir", "run_demo"]
+__all__ = ["DEMO_EPISODES", "models_dir", "run_demo"]
+
+DEMO_EPISODES = 100
+"""Test cases the demo runs: a warm demo takes about 13 s here (README), and 100 cases give
+each success rate a standard error of at most 0.05. `elevnav evaluate` is for precise figures."""
 
 
 def models_dir() -> Path:
@@ -28,14 +32,16 @@ def models_dir() -> Path:
 def run_demo(
     model: str | None = None,
     against: str = "orca",
-    episodes: int = 200,
+    episodes: int | None = None,
     humans: int | None = None,
     seed: int = 0,
     out: str | Path = "elevnav-demo",
     progress: bool = True,
     preset: str = "paper",
 ) -> dict[str, Path]:
-    """Run the demo; returns the files it wrote."""
+    """Run the demo on `episodes` test cases (default DEMO_EPISODES); returns the files it
+    wrote."""
+    episodes = DEMO_EPISODES if episodes is None else episodes
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     shipped = models_dir() if preset == "paper" else models_dir() / preset
@@ -79,16 +85,18 @@ def run_demo(
         label: run_test_cases(policy, cfg, humans, 1, seed, 1, record=True, first=case)[0]
         for label, policy in ((other_name, other), (name, ours))
     }
-    out = Path(out)
-    files = {
-        "figure": draw_cases(out / "beep-case.png", cfg, shown),
-        "animation": animate(out / "beep-case.gif", cfg, shown),
-    }
     print(
         f"a case where the beep made the difference (test case {case}): "
         f"{other_name} {shown[other_name].event}, {name} {shown[name].event} with "
         f"{shown[name].beeps} beeps"
     )
-    for kind, file in files.items():
-        print(f"wrote the {kind}: {file}")
+    out = Path(out)
+    files = {}
+    for kind, draw, file in (
+        ("figure", draw_cases, out / "beep-case.png"),
+        ("animation", animate, out / "beep-case.gif"),
+    ):
+        t0 = time.perf_counter()
+        files[kind] = draw(file, cfg, shown)
+        print(f"wrote the {kind}: {file}" + (f" ({time.perf_counter() - t0:.1f} s)" * progress))
     return files

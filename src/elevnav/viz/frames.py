@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from elevnav.world.config import WorldConfig
@@ -31,15 +33,24 @@ def draw_cabin(ax, cfg: WorldConfig) -> None:
     ax.plot([-hd, hd], [0, 0], color="tab:green", lw=1, ls="--")
 
 
-def draw_robot(ax, cfg: WorldConfig, position: np.ndarray, heading: float) -> None:
-    """The robot's disc, and for a unicycle robot a line from its centre along its heading."""
+def draw_robot(
+    ax, cfg: WorldConfig, position: np.ndarray, heading: float
+) -> Callable[[np.ndarray, float], None]:
+    """The robot's disc, and for a unicycle robot a line from its centre along its heading;
+    returns a function that moves both to another position and heading."""
     from matplotlib.patches import Circle
 
-    xy = (float(position[0]), float(position[1]))
-    ax.add_patch(Circle(xy, cfg.robot_radius, fc="tab:orange", ec="k", alpha=0.9))
-    if cfg.kinematics == "unicycle":
-        tip = position + cfg.robot_radius * np.array([np.cos(heading), np.sin(heading)])
-        ax.plot([position[0], tip[0]], [position[1], tip[1]], color="k", lw=1.2)
+    disc = ax.add_patch(Circle((0.0, 0.0), cfg.robot_radius, fc="tab:orange", ec="k", alpha=0.9))
+    line = ax.plot([], [], color="k", lw=1.2)[0] if cfg.kinematics == "unicycle" else None
+
+    def move(position: np.ndarray, heading: float) -> None:
+        disc.center = (float(position[0]), float(position[1]))
+        if line is not None:
+            tip = position + cfg.robot_radius * np.array([np.cos(heading), np.sin(heading)])
+            line.set_data([position[0], tip[0]], [position[1], tip[1]])
+
+    move(position, heading)
+    return move
 
 
 def margin(cfg: WorldConfig) -> float:

@@ -9,6 +9,7 @@ or, where ffmpeg is installed, an MP4.
 from __future__ import annotations
 
 import shutil
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -30,33 +31,51 @@ def _cabin(ax, cfg: WorldConfig, ymin: float) -> None:
     ax.set_yticks([])
 
 
-def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str, upto: int | None = None):
+def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str) -> Callable[[int | None], None]:
+    """Draw what does not move (the cabin, each human where it started) and return a function
+    that shows step k of the episode, or its end with the outcome for None. An animation calls
+    it once a frame: it moves the artists drawn here instead of drawing them again."""
     from matplotlib.patches import Circle
 
     pos = np.array(ep.positions)  # (T + 1, 1 + N, 2)
-    k = len(pos) - 1 if upto is None else upto
-    mask = ep.mask[0].astype(bool)
+    last = len(pos) - 1
     ymin = min(-cfg.hall_depth / 1.5, float(pos[:, 0, 1].min()) - 1.5 * cfg.robot_radius)
     _cabin(ax, cfg, ymin)
-    for i in np.flatnonzero(mask):
+    humans = np.flatnonzero(ep.mask[0].astype(bool))
+    bodies, trails = [], []
+    for i in humans:
         start = pos[0, 1 + i]
-        now = pos[k, 1 + i]
         ax.add_patch(Circle(start, cfg.human_radius, fc="none", ec="#3182bd", ls="--", lw=0.8))
-        ax.add_patch(Circle(now, cfg.human_radius, fc="#9ecae1", ec="#3182bd", alpha=0.9))
-        if np.hypot(*(now - start)) > 1e-3:
-            ax.plot(pos[: k + 1, 1 + i, 0], pos[: k + 1, 1 + i, 1], color="#3182bd", lw=0.8)
-    ax.plot(pos[: k + 1, 0, 0], pos[: k + 1, 0, 1], color="tab:orange", lw=1.5)
-    draw_robot(ax, cfg, pos[k, 0], ep.headings[k] if ep.headings else np.pi / 2)
-    for t in np.flatnonzero(ep.beeped[:k]):
+        bodies.append(
+            ax.add_patch(Circle(start, cfg.human_radius, fc="#9ecae1", ec="#3182bd", alpha=0.9))
+        )
+        trails.append(ax.plot([], [], color="#3182bd", lw=0.8)[0])
+    path = ax.plot([], [], color="tab:orange", lw=1.5)[0]
+    heading = (lambda k: ep.headings[k]) if ep.headings else (lambda k: np.pi / 2)
+    robot = draw_robot(ax, cfg, pos[0, 0], heading(0))
+    beep_steps = np.flatnonzero(ep.beeped)
+    beeps = [
         ax.add_patch(Circle(pos[t, 0], 0.12 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
-    t_now = k * cfg.time_step
-    outcome = ep.event if upto is None or k == len(pos) - 1 else f"t = {t_now:.2f} s"
-    ax.set_title(
-        f"{title}\n{outcome}, {ep.steps * cfg.time_step:.2f} s, {ep.beeps} beeps"
-        if upto is None
-        else f"{title}\n{outcome}",
-        fontsize=9,
-    )
+        for t in beep_steps
+    ]
+
+    def show(step: int | None) -> None:
+        k = last if step is None else min(step, last)
+        for i, body, trail in zip(humans, bodies, trails):
+            body.center = tuple(pos[k, 1 + i])
+            moved = np.hypot(*(pos[k, 1 + i] - pos[0, 1 + i])) > 1e-3
+            trail.set_data(*(pos[: k + 1, 1 + i].T if moved else ([], [])))
+        path.set_data(pos[: k + 1, 0, 0], pos[: k + 1, 0, 1])
+        robot(pos[k, 0], heading(k))
+        for t, beep in zip(beep_steps, beeps):
+            beep.set_visible(bool(t < k))
+        if step is None:
+            outcome = f"{ep.event}, {ep.steps * cfg.time_step:.2f} s, {ep.beeps} beeps"
+        else:
+            outcome = ep.event if k == last else f"t = {k * cfg.time_step:.2f} s"
+        ax.set_title(f"{title}\n{outcome}", fontsize=9)
+
+    return show
 
 
 def draw_cases(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode]) -> Path:
@@ -64,7 +83,7 @@ def draw_cases(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode]) -> 
     plt = _pyplot(False)
     fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 5.2), squeeze=False)
     for ax, (name, ep) in zip(axes[0], runs.items()):
-        _draw_episode(ax, cfg, ep, name)
+        _draw_episode(ax, cfg, ep, name)(None)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -73,35 +92,56 @@ def draw_cases(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode]) -> 
     return path
 
 
-def animate(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode], fps: int = 8) -> Path:
+def animate(
+    path: str | Path, cfg: WorldConfig, runs: dict[str, Episode], fps: int = 8, dpi: int = 80
+) -> Path:
     """An animation of the runs side by side: MP4 if `path` ends in .mp4 (needs ffmpeg),
     else a GIF."""
     from matplotlib import animation
 
     plt = _pyplot(False)
     path = Path(path)
-    if path.suffix == ".mp4" and shutil.which("ffmpeg") is None:
+    mp4 = path.suffix == ".mp4"
+    if mp4 and shutil.which("ffmpeg") is None:
         raise RuntimeError(
             "an MP4 needs ffmpeg on the PATH (apt-get install ffmpeg); write a .gif instead"
         )
-    fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 5.2), squeeze=False)
-    frames = max(len(ep.positions) for ep in runs.values())
+    fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 5.2), dpi=dpi, squeeze=False)
+    panels = [_draw_episode(ax, cfg, ep, name) for ax, (name, ep) in zip(axes[0], runs.items())]
 
-    def draw(k: int):
-        for ax, (name, ep) in zip(axes[0], runs.items()):
-            ax.clear()
-            _draw_episode(ax, cfg, ep, name, upto=min(k, len(ep.positions) - 1))
-        return []
+    def frames() -> Iterator[None]:
+        for k in range(max(len(ep.positions) for ep in runs.values())):
+            for show in panels:
+                show(k)
+            yield
 
-    anim = animation.FuncAnimation(fig, draw, frames=frames, interval=1000 / fps)
-    writer = (
-        animation.FFMpegWriter(fps=fps)
-        if path.suffix == ".mp4"
-        else animation.PillowWriter(fps=fps)
-    )
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    anim.save(str(tmp), writer=writer)
+    if mp4:
+        writer = animation.FFMpegWriter(fps=fps)
+        with writer.saving(fig, str(tmp), dpi=dpi):
+            for _ in frames():
+                writer.grab_frame()
+    else:
+        images = []
+        for _ in frames():
+            fig.canvas.draw()
+            images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
+        _write_gif(tmp, images, fps)
     tmp.replace(path)
     plt.close(fig)
     return path
+
+
+def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """An RGB (H, W, 3) frame list as a looping GIF with one palette, made from the first and
+    the last frame (between them they hold every colour an episode draws): a quarter of the
+    time Pillow takes to choose a palette per frame."""
+    from PIL import Image
+
+    both = Image.fromarray(np.concatenate([frames[0], frames[-1]]))
+    palette = both.quantize(255, method=Image.Quantize.MEDIANCUT)
+    images = [
+        Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames
+    ]
+    images[0].save(path, save_all=True, append_images=images[1:], duration=1000 / fps, loop=0)
