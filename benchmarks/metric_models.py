@@ -23,14 +23,12 @@ import argparse
 import json
 from pathlib import Path
 
-from elevnav.evaluation import evaluate, load_policy_or_baseline
+from elevnav.evaluation import SEED_METRICS, evaluate, load_policy_or_baseline, over_seeds
 from elevnav.io import write_bytes_atomic, write_text_atomic
-from elevnav.train.sweep import mean_ci95
+from elevnav.stats import ci_text
 from elevnav.world.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
-METRICS = ("success", "collision", "timeout", "time", "beeps", "reward")
-RATES = ("success", "collision", "timeout")
 SHIPPED = {"navformer-beep, unicycle": "navformer-beep", "navformer, unicycle": "navformer"}
 GROUPS = {
     "navformer-beep, unicycle": ("metric-nb", "world.kinematics=unicycle"),
@@ -70,20 +68,8 @@ def main() -> None:
             policy, cfg, _ = load_policy_or_baseline(str(run / "best.zip"))
             per_seed.append(evaluate(policy, cfg, sizes, args.episodes, 0, progress=False))
             print(f"{label}: {run.name} evaluated", flush=True)
-        for k, n in enumerate(sizes):
-            row = {
-                "policy": label,
-                "humans": n,
-                "seeds": len(per_seed),
-                "runs": [r.name for r in runs],
-            }
-            for m in METRICS:
-                mean, ci = mean_ci95([getattr(s[k], m) for s in per_seed])
-                if m in RATES:  # an interval of a rate stays within [0, 1]
-                    ci = [max(0.0, ci[0]), min(1.0, ci[1])]
-                row[m], row[f"{m}_ci95"] = mean, ci
-                row[f"{m}_by_seed"] = [getattr(s[k], m) for s in per_seed]
-            rows.append(row)
+        for row in over_seeds(per_seed):
+            rows.append({"policy": label, **row, "runs": [r.name for r in runs]})
     for kinematics in ("unicycle", "holonomic"):
         cfg = preset("metric", kinematics=kinematics)
         for name in ("orca", "orca-beep"):
@@ -91,7 +77,7 @@ def main() -> None:
             for r in evaluate(policy, cfg, sizes, args.episodes, 0, progress=False):
                 rows.append(
                     {"policy": f"{name}, {kinematics}", "humans": r.humans, "seeds": 0}
-                    | {m: getattr(r, m) for m in METRICS}
+                    | {m: getattr(r, m) for m in SEED_METRICS}
                 )
     doc = {"episodes": args.episodes, "test_seed": 0, "rows": rows}
     write_text_atomic(ROOT / "docs" / "metric-results.json", json.dumps(doc, indent=2) + "\n")
@@ -104,9 +90,7 @@ def main() -> None:
     ]
 
     def cell(row: dict, m: str, digits: int) -> str:
-        ci = row.get(f"{m}_ci95")
-        text = f"{row[m]:.{digits}f}"
-        return text if not ci else f"{text} [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+        return ci_text(row[m], row.get(f"{m}_ci95"), digits, row["seeds"])
 
     for row in rows:
         lines.append(

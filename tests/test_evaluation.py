@@ -6,9 +6,16 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from elevnav.evaluation import evaluate, results_csv, results_json, tables_markdown
+from elevnav.evaluation import (
+    evaluate,
+    over_seeds,
+    results_csv,
+    results_json,
+    tables_markdown,
+)
 from elevnav.policies import make_policy
 from elevnav.world.config import preset
 from elevnav.world.scenarios import Scenario
@@ -25,6 +32,25 @@ def test_metrics_are_consistent_and_deterministic():
         assert r.beeps > 0 and r.path_length > 0
     c = evaluate(make_policy("orca-beep"), cfg, [5, 8], 12, seed=2, num_envs=5, progress=False)
     assert a != c
+
+
+def test_over_seeds_gives_the_mean_and_interval_of_each_size():
+    cfg = preset("paper")
+    # Three "seeds": the same policy on three disjoint sets of test cases.
+    per_seed = [
+        evaluate(make_policy("orca-beep"), cfg, [5, 8], 10, seed=s, progress=False)
+        for s in (0, 1, 2)
+    ]
+    rows = over_seeds(per_seed)
+    assert [r["humans"] for r in rows] == [5, 8] and rows[0]["seeds"] == 3
+    for row, k in zip(rows, (0, 1)):
+        values = [s[k].success for s in per_seed]
+        assert row["success_by_seed"] == values
+        assert row["success"] == pytest.approx(sum(values) / 3)
+        lo, hi = row["success_ci95"]
+        assert 0.0 <= lo <= row["success"] <= hi <= 1.0
+        half = 4.303 * float(np.std(values, ddof=1)) / 3**0.5
+        assert hi == pytest.approx(min(1.0, row["success"] + half))
 
 
 def test_empty_cabin_scenario_row():

@@ -13,7 +13,7 @@ import json
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, make_policy
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, run_episodes
+from elevnav.stats import RATES, mean_ci95
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import COLLISION_CAUSES, World
 from elevnav.world.scenarios import Scenario
@@ -35,6 +36,8 @@ __all__ = [
     "results_json",
     "results_csv",
     "summarize",
+    "over_seeds",
+    "SEED_METRICS",
 ]
 
 
@@ -86,6 +89,25 @@ def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdRe
         path_length=float(np.mean([e.path_length for e in episodes])),
         **{f"collision_{c}": sum(e.cause == c for e in episodes) / n for c in COLLISION_CAUSES},
     )
+
+
+SEED_METRICS = ("success", "collision", "timeout", "time", "beeps", "reward")
+"""What `over_seeds` reports."""
+
+
+def over_seeds(per_seed: list[list[CrowdResult]]) -> list[dict[str, Any]]:
+    """Results of several training seeds on the same test cases (one list of crowd sizes per
+    seed) as one row per crowd size: each of SEED_METRICS as its mean over the seeds, its 95 %
+    interval (Student's t; rates within [0, 1]) and its value for each seed."""
+    rows = []
+    for sizes in zip(*per_seed):
+        row: dict[str, Any] = {"humans": sizes[0].humans, "seeds": len(sizes)}
+        for m in SEED_METRICS:
+            values = [getattr(r, m) for r in sizes]
+            row[m], row[f"{m}_ci95"] = mean_ci95(values, rate=m in RATES)
+            row[f"{m}_by_seed"] = values
+        rows.append(row)
+    return rows
 
 
 def load_policy_or_baseline(

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import math
 import os
 import re
 import shutil
@@ -33,6 +32,7 @@ import numpy as np
 from elevnav.config import ConfigError, from_dict, parse_value, to_dict
 from elevnav.io import write_text_atomic
 from elevnav.process import keep_freed_memory
+from elevnav.stats import RATES, mean_ci95
 from elevnav.train.config import TrainConfig, load_train_config
 
 __all__ = [
@@ -42,14 +42,12 @@ __all__ = [
     "run_trial",
     "run_sweep",
     "aggregate",
-    "mean_ci95",
     "sweep_markdown",
     "plot_sweep",
 ]
 
 METRICS = ("success", "collision", "timeout", "reward", "time", "beeps")
 """Validation metrics a sweep aggregates over seeds (those a trial's best validation has)."""
-RATES = ("success", "collision", "timeout")
 
 
 @dataclass
@@ -178,53 +176,6 @@ def _tune_trial(params: dict[str, Any], trials: list[dict[str, Any]]) -> None:
     )
 
 
-def mean_ci95(values: list[float]) -> tuple[float, list[float]]:
-    """The mean and its 95 % interval (Student's t; a single value has a zero-width one)."""
-    x = np.asarray(values, dtype=float)
-    mean = float(x.mean())
-    if len(x) < 2:
-        return mean, [mean, mean]
-    half = _t975(len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
-    return mean, [mean - half, mean + half]
-
-
-def _t975(df: int) -> float:
-    """The 0.975 quantile of Student's t with `df` degrees of freedom."""
-    table = (
-        12.706,
-        4.303,
-        3.182,
-        2.776,
-        2.571,
-        2.447,
-        2.365,
-        2.306,
-        2.262,
-        2.228,
-        2.201,
-        2.179,
-        2.160,
-        2.145,
-        2.131,
-        2.120,
-        2.110,
-        2.101,
-        2.093,
-        2.086,
-        2.080,
-        2.074,
-        2.069,
-        2.064,
-        2.060,
-        2.056,
-        2.052,
-        2.048,
-        2.045,
-        2.042,
-    )
-    return table[df - 1] if df <= len(table) else 1.96 + 2.4 / df
-
-
 def _trial_entry(trial: Trial, status: str) -> dict[str, Any]:
     summary = trial.summary()
     best = (summary or {}).get("best") or {}
@@ -259,9 +210,7 @@ def aggregate(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
             ]
             vals = [v for v in vals if v is not None]
             if vals:
-                mean, ci = mean_ci95(vals)
-                if key in RATES:  # a rate's interval stops at its bounds
-                    ci = [max(0.0, ci[0]), min(1.0, ci[1])]
+                mean, ci = mean_ci95(vals, rate=key in RATES)
                 row[f"{key}_mean"], row[f"{key}_ci95"] = mean, ci
             else:
                 row[f"{key}_mean"], row[f"{key}_ci95"] = None, None

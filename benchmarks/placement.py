@@ -1,0 +1,86 @@
+"""Training for the crowd by the door too (issue: learning you can trust, step 5; E3).
+
+Every model is evaluated on the same 1000 test cases per crowd size (5-8 humans, test seed 0)
+twice: with the paper's uniform placement and with the crowd by the door (`placement=door`:
+half the crowd within `door_zone` of the door). A group of training seeds (a sweep folder's
+trials, each trial's best.zip) is reported as the mean over the seeds with its 95 % interval
+(Student's t); a single model file or a baseline as its one deterministic run.
+Writes docs/placement.json and docs/placement.md.
+
+Run: python benchmarks/placement.py [--episodes 1000] [--workers 2]
+The groups come from (docs/experiments.md, E3):
+  elevnav sweep navformer-beep --seeds 0,1,2 --set world.placement=mixed \
+      --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-mixed
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from elevnav.evaluation import SEED_METRICS, evaluate, over_seeds
+from elevnav.io import write_text_atomic
+from elevnav.stats import ci_text
+from elevnav.world.config import preset
+
+ROOT = Path(__file__).resolve().parents[1]
+PLACEMENTS = ("uniform", "door")
+SIZES = [5, 6, 7, 8]
+
+
+def groups(sweeps: Path) -> dict[str, list[str]]:
+    """Label -> the model files (or the baseline) it stands for."""
+    return {
+        "navformer-beep, mixed placement (E3, seeds 0-2)": sorted(
+            str(p / "best.zip") for p in (sweeps / "e3-mixed" / "trials").glob("*")
+        ),
+        "navformer-beep, uniform placement (shipped, seed 0)": [
+            str(ROOT / "models" / "navformer-beep.zip")
+        ],
+        "orca-beep": ["orca-beep"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--sweeps", default=str(ROOT / "sweeps"))
+    parser.add_argument("--workers", type=int, help="Ray workers on this machine")
+    parser.add_argument("--out", default=str(ROOT / "docs" / "placement"))
+    args = parser.parse_args()
+    rows: list[dict] = []
+    for label, models in groups(Path(args.sweeps)).items():
+        for placement in PLACEMENTS:
+            cfg = preset("paper", placement=placement)
+            per_seed = [
+                evaluate(m, cfg, SIZES, args.episodes, 0, progress=False, workers=args.workers)
+                for m in models
+            ]
+            for row in over_seeds(per_seed):
+                rows.append({"policy": label, "placement": placement, **row, "models": models})
+            print(f"{label}, {placement} placement: done", flush=True)
+    doc = {"episodes": args.episodes, "test_seed": 0, "metrics": SEED_METRICS, "rows": rows}
+    write_text_atomic(Path(args.out + ".json"), json.dumps(doc, indent=2) + "\n")
+    lines = [
+        f"{args.episodes} test cases per crowd size and placement (test seed 0), shielded. "
+        "Groups of seeds: mean [95 % interval over the training seeds].",
+        "",
+        "| policy | test placement | humans | success | collision | time (s) | beeps |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        cells = [
+            ci_text(r[m], r[f"{m}_ci95"], d, r["seeds"])
+            for m, d in (("success", 3), ("collision", 3), ("time", 2), ("beeps", 2))
+        ]
+        lines.append(
+            f"| {r['policy']} | {r['placement']} | {r['humans']} | " + " | ".join(cells) + " |"
+        )
+    text = "\n".join(lines) + "\n"
+    write_text_atomic(Path(args.out + ".md"), text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,67 @@
+"""Intervals for results over seeds: what every learned figure reports (mean and 95 %)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["RATES", "ci_text", "mean_ci95"]
+
+RATES = ("success", "collision", "timeout")
+"""The metrics that are fractions of episodes: their intervals stop at 0 and 1."""
+
+
+def mean_ci95(values: list[float], rate: bool = False) -> tuple[float, list[float]]:
+    """The mean of `values` (one per training seed, say) and its 95 % interval (Student's t;
+    a single value has a zero-width one). For a rate the interval stops at 0 and 1."""
+    x = np.asarray(values, dtype=float)
+    mean = float(x.mean())
+    if len(x) < 2:
+        return mean, [mean, mean]
+    half = _t975(len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
+    lo, hi = mean - half, mean + half
+    return mean, [max(0.0, lo), min(1.0, hi)] if rate else [lo, hi]
+
+
+def _t975(df: int) -> float:
+    """The 0.975 quantile of Student's t with `df` degrees of freedom."""
+    table = (
+        12.706,
+        4.303,
+        3.182,
+        2.776,
+        2.571,
+        2.447,
+        2.365,
+        2.306,
+        2.262,
+        2.228,
+        2.201,
+        2.179,
+        2.160,
+        2.145,
+        2.131,
+        2.120,
+        2.110,
+        2.101,
+        2.093,
+        2.086,
+        2.080,
+        2.074,
+        2.069,
+        2.064,
+        2.060,
+        2.056,
+        2.052,
+        2.048,
+        2.045,
+        2.042,
+    )
+    return table[df - 1] if df <= len(table) else 1.96 + 2.4 / df
+
+
+def ci_text(mean: float, ci: list[float] | None, digits: int, n: int) -> str:
+    """`mean [lo, hi]` for a figure over n >= 2 seeds, the bare number for one run."""
+    text = f"{mean:.{digits}f}"
+    return f"{text} [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]" if ci and n >= 2 else text
