@@ -21,7 +21,17 @@ from elevnav.nets.fused.primitives import (
 from elevnav.nets.fused.sarl import _embed, _embed_back
 
 # ----------------------------------------------------------------------------------------------
-# NavFormer
+# NavFormer's layer table (as SARL's, `_bf` names the bfloat16 copies): layers 0-2 are the
+# joint MLP it shares with SARL (`sarl.EMBED_*`); its norms are norm1 and norm2 (weight, bias).
+
+QKV, ATTN_OUT = 3, 4
+"""The encoder's attention: the query-key-value projection and the output projection."""
+FF_IN, FF_OUT = 5, 6
+"""The encoder's feed-forward layers."""
+CHANNELS = 7
+"""channel_weights: the scores of the pooling over the humans."""
+NAV_HEAD = 8
+"""The head, layers 8-11: the value."""
 
 _LN_EPS = 1e-5  # nn.LayerNorm's default
 
@@ -32,7 +42,7 @@ def _layer_norm(
     g: np.ndarray,
     beta: np.ndarray,
     y: np.ndarray,
-    yb: np.ndarray,
+    y_bf: np.ndarray,
     xhat: np.ndarray,
     rstd: np.ndarray,
 ) -> None:
@@ -52,7 +62,7 @@ def _layer_norm(
         for j in range(d):
             xhat[r, j] = (x[r, j] - mu) * rs
             y[r, j] = xhat[r, j] * g[j] + beta[j]
-    _to_bf16(y, yb)
+    _to_bf16(y, y_bf)
 
 
 @numba.njit(**_JIT)
@@ -90,7 +100,7 @@ def _attend(
     heads: int,
     attn: np.ndarray,
     mixed: np.ndarray,
-    mixedb: np.ndarray,
+    mixed_bf: np.ndarray,
 ) -> None:
     """Multi-head self-attention of each scene's tokens among themselves: qkv (R, 3 d) holds
     q, k, v (heads side by side); attn (heads, R, n_max) receives row r's weights over its
@@ -128,7 +138,7 @@ def _attend(
                 vh = qkv[lo + c, 2 * d + h * dh : 2 * d + (h + 1) * dh]
                 for j in range(dh):
                     oh[j] += a[c] * vh[j]
-    _to_bf16(mixed, mixedb)
+    _to_bf16(mixed, mixed_bf)
 
 
 @numba.njit(**_JIT)
@@ -140,7 +150,7 @@ def _attend_back(
     heads: int,
     attn: np.ndarray,
     dqkv: np.ndarray,
-    dqkvb: np.ndarray,
+    dqkv_bf: np.ndarray,
 ) -> None:
     """dqkv from dmixed through `_attend` (and its bfloat16 copy)."""
     d = dmixed.shape[1]
@@ -172,7 +182,7 @@ def _attend_back(
                 for j in range(dh):
                     dqh[j] += gs * kh[j]
                     dkh[j] += gs * qh[j]
-    _to_bf16(dqkv, dqkvb)
+    _to_bf16(dqkv, dqkv_bf)
 
 
 @numba.njit(**_JIT)
@@ -218,7 +228,7 @@ def _channel_pool_back(
     first: np.ndarray,
     de: np.ndarray,
     dc: np.ndarray,
-    dcb: np.ndarray,
+    dc_bf: np.ndarray,
 ) -> None:
     """de (set) and dc (and its bfloat16 copy) from dcrowd through `_channel_pool`."""
     d = e.shape[1]
@@ -233,18 +243,19 @@ def _channel_pool_back(
             for j in range(d):
                 de[r, j] = dcrowd[b, j] * w[r, j]
                 dc[r, j] = w[r, j] * (dcrowd[b, j] * e[r, j] - dot[j])
-    _to_bf16(dc, dcb)
+    _to_bf16(dc, dc_bf)
 
 
 NavPass = namedtuple(
-    "NavPass", "z0 z0b e eb qkv attn mix mixb x1 x1b xh1 rs1 f1 f1b z zb xh2 rs2 w x3 head"
+    "NavPass",
+    "z0 z0_bf e e_bf qkv attn mix mix_bf x1 x1_bf xh1 rs1 f1 f1_bf z z_bf xh2 rs2 w x3 head",
 )
 
 
 @numba.njit(**_JIT)
 def _navformer_forward(
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     bs: Any,
     norms: Any,
     rob: np.ndarray,
@@ -254,35 +265,33 @@ def _navformer_forward(
     heads: int,
     low: bool,
 ) -> NavPass:
-    """NavFormer (one encoder layer) on packed rows; the value is `.head[3]`. Layers:
-    0-2 embed, 3 qkv, 4 out, 5-6 feed-forward, 7 channel_weights, 8-11 head; norms: norm1
-    (weight, bias), norm2 (weight, bias)."""
+    """NavFormer (one encoder layer) on packed rows; the value is `.head[3]`."""
     nb = rob.shape[0]
-    z0, z0b, e, eb = _embed(ws, wbs, bs, rob, hum, scene, low)
+    z0, z0_bf, e, e_bf = _embed(ws, ws_bf, bs, rob, hum, scene, low)
     n, d = e.shape
-    qkv = np.empty((n, ws[3].shape[0]), np.float32)
-    _dense(e, eb, ws[3], wbs[3], bs[3], qkv, low)
+    qkv = np.empty((n, ws[QKV].shape[0]), np.float32)
+    _dense(e, e_bf, ws[QKV], ws_bf[QKV], bs[QKV], qkv, low)
     most = 0
     for b in range(nb):
         most = max(most, first[b + 1] - first[b])
     attn = np.empty((heads, n, most), np.float32)
-    mix, mixb = _pair(n, d)
-    _attend(qkv, scene, first, heads, attn, mix, mixb)
+    mix, mix_bf = _pair(n, d)
+    _attend(qkv, scene, first, heads, attn, mix, mix_bf)
     t = np.empty((n, d), np.float32)
-    _dense(mix, mixb, ws[4], wbs[4], bs[4], t, low)
+    _dense(mix, mix_bf, ws[ATTN_OUT], ws_bf[ATTN_OUT], bs[ATTN_OUT], t, low)
     t += e
-    x1, x1b = _pair(n, d)
+    x1, x1_bf = _pair(n, d)
     xh1, rs1 = np.empty((n, d), np.float32), np.empty(n, np.float32)
-    _layer_norm(t, norms[0], norms[1], x1, x1b, xh1, rs1)
-    f1, f1b = _pair(n, ws[5].shape[0])
-    _dense_relu(x1, x1b, ws[5], wbs[5], bs[5], f1, f1b, low)
-    _dense(f1, f1b, ws[6], wbs[6], bs[6], t, low)
+    _layer_norm(t, norms[0], norms[1], x1, x1_bf, xh1, rs1)
+    f1, f1_bf = _pair(n, ws[FF_IN].shape[0])
+    _dense_relu(x1, x1_bf, ws[FF_IN], ws_bf[FF_IN], bs[FF_IN], f1, f1_bf, low)
+    _dense(f1, f1_bf, ws[FF_OUT], ws_bf[FF_OUT], bs[FF_OUT], t, low)
     t += x1
-    z, zb = _pair(n, d)
+    z, z_bf = _pair(n, d)
     xh2, rs2 = np.empty((n, d), np.float32), np.empty(n, np.float32)
-    _layer_norm(t, norms[2], norms[3], z, zb, xh2, rs2)
+    _layer_norm(t, norms[2], norms[3], z, z_bf, xh2, rs2)
     c = np.empty((n, d), np.float32)
-    _dense(z, zb, ws[7], wbs[7], bs[7], c, low)
+    _dense(z, z_bf, ws[CHANNELS], ws_bf[CHANNELS], bs[CHANNELS], c, low)
     w = np.empty((n, d), np.float32)
     crowd = np.empty((nb, d), np.float32)
     _channel_pool(c, e, first, w, crowd)
@@ -292,33 +301,33 @@ def _navformer_forward(
     x3[:, k:] = crowd
     return NavPass(
         z0,
-        z0b,
+        z0_bf,
         e,
-        eb,
+        e_bf,
         qkv,
         attn,
         mix,
-        mixb,
+        mix_bf,
         x1,
-        x1b,
+        x1_bf,
         xh1,
         rs1,
         f1,
-        f1b,
+        f1_bf,
         z,
-        zb,
+        z_bf,
         xh2,
         rs2,
         w,
         x3,
-        _head(x3, ws, bs, 8),
+        _head(x3, ws, bs, NAV_HEAD),
     )
 
 
 @numba.njit(**_JIT)
 def _navformer_backward(
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     dws: Any,
     dbs: Any,
     norms: Any,
@@ -333,32 +342,70 @@ def _navformer_backward(
     dv: np.ndarray,
 ) -> None:
     """Accumulate every parameter's gradient of the loss whose gradient wrt the value is dv."""
-    dx3 = _head_back(f.x3, ws, 8, f.head, dws, dbs, dv)
+    dx3 = _head_back(f.x3, ws, NAV_HEAD, f.head, dws, dbs, dv)
     n, d = f.e.shape
     de = np.empty((n, d), np.float32)
-    dc, dcb = _pair(n, d)
-    _channel_pool_back(dx3[:, dx3.shape[1] - d :], f.e, f.w, first, de, dc, dcb)
+    dc, dc_bf = _pair(n, d)
+    _channel_pool_back(dx3[:, dx3.shape[1] - d :], f.e, f.w, first, de, dc, dc_bf)
     dz = np.empty((n, d), np.float32)
-    _dense_back(dc, dcb, f.z, f.zb, ws[7], wbs[7], dws[7], dbs[7], dz, True, low)
-    dt2, dt2b = _pair(n, d)
+    _dense_back(
+        dc,
+        dc_bf,
+        f.z,
+        f.z_bf,
+        ws[CHANNELS],
+        ws_bf[CHANNELS],
+        dws[CHANNELS],
+        dbs[CHANNELS],
+        dz,
+        True,
+        low,
+    )
+    dt2, dt2_bf = _pair(n, d)
     _layer_norm_back(dz, f.xh2, f.rs2, norms[2], dnorms[2], dnorms[3], dt2)
-    _to_bf16(dt2, dt2b)
+    _to_bf16(dt2, dt2_bf)
     df1 = np.empty(f.f1.shape, np.float32)
-    _dense_back(dt2, dt2b, f.f1, f.f1b, ws[6], wbs[6], dws[6], dbs[6], df1, True, low)
-    dg1, dg1b = _pair(n, df1.shape[1])
-    _relu_back(df1, f.f1, dg1, dg1b)
+    _dense_back(
+        dt2,
+        dt2_bf,
+        f.f1,
+        f.f1_bf,
+        ws[FF_OUT],
+        ws_bf[FF_OUT],
+        dws[FF_OUT],
+        dbs[FF_OUT],
+        df1,
+        True,
+        low,
+    )
+    dg1, dg1_bf = _pair(n, df1.shape[1])
+    _relu_back(df1, f.f1, dg1, dg1_bf)
     dx1 = np.empty((n, d), np.float32)
-    _dense_back(dg1, dg1b, f.x1, f.x1b, ws[5], wbs[5], dws[5], dbs[5], dx1, True, low)
+    _dense_back(
+        dg1, dg1_bf, f.x1, f.x1_bf, ws[FF_IN], ws_bf[FF_IN], dws[FF_IN], dbs[FF_IN], dx1, True, low
+    )
     dx1 += dt2
-    dt1, dt1b = _pair(n, d)
+    dt1, dt1_bf = _pair(n, d)
     _layer_norm_back(dx1, f.xh1, f.rs1, norms[0], dnorms[0], dnorms[1], dt1)
-    _to_bf16(dt1, dt1b)
+    _to_bf16(dt1, dt1_bf)
     dmix = np.empty((n, d), np.float32)
-    _dense_back(dt1, dt1b, f.mix, f.mixb, ws[4], wbs[4], dws[4], dbs[4], dmix, True, low)
+    _dense_back(
+        dt1,
+        dt1_bf,
+        f.mix,
+        f.mix_bf,
+        ws[ATTN_OUT],
+        ws_bf[ATTN_OUT],
+        dws[ATTN_OUT],
+        dbs[ATTN_OUT],
+        dmix,
+        True,
+        low,
+    )
     de += dt1
-    dqkv, dqkvb = _pair(n, f.qkv.shape[1])
-    _attend_back(dmix, f.qkv, scene, first, heads, f.attn, dqkv, dqkvb)
+    dqkv, dqkv_bf = _pair(n, f.qkv.shape[1])
+    _attend_back(dmix, f.qkv, scene, first, heads, f.attn, dqkv, dqkv_bf)
     de2 = np.empty((n, d), np.float32)
-    _dense_back(dqkv, dqkvb, f.e, f.eb, ws[3], wbs[3], dws[3], dbs[3], de2, True, low)
+    _dense_back(dqkv, dqkv_bf, f.e, f.e_bf, ws[QKV], ws_bf[QKV], dws[QKV], dbs[QKV], de2, True, low)
     de += de2
-    _embed_back(ws, wbs, dws, dbs, rob, hum, scene, low, f.z0, f.z0b, f.e, de)
+    _embed_back(ws, ws_bf, dws, dbs, rob, hum, scene, low, f.z0, f.z0_bf, f.e, de)

@@ -49,7 +49,7 @@ def _vectors(flat: np.ndarray, layout: np.ndarray) -> List:
 @numba.njit(**_JIT)
 def _loss_and_grad(
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     bs: Any,
     dws: Any,
     dbs: Any,
@@ -68,14 +68,14 @@ def _loss_and_grad(
     of the mean squared error over `total` rows (these rows are a part of them), accumulated
     into the gradient tables; the summed squared error of these rows."""
     if heads == 0:
-        f = _sarl_forward(ws, wbs, bs, rob, hum, scene, first, low)
+        f = _sarl_forward(ws, ws_bf, bs, rob, hum, scene, first, low)
         sq, dv = _squared_error(f.head[3], tgt, total)
-        _sarl_backward(ws, wbs, dws, dbs, rob, hum, scene, first, low, f, dv)
+        _sarl_backward(ws, ws_bf, dws, dbs, rob, hum, scene, first, low, f, dv)
     else:
-        g = _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads, low)
+        g = _navformer_forward(ws, ws_bf, bs, norms, rob, hum, scene, first, heads, low)
         sq, dv = _squared_error(g.head[3], tgt, total)
         _navformer_backward(
-            ws, wbs, dws, dbs, norms, dnorms, rob, hum, scene, first, heads, low, g, dv
+            ws, ws_bf, dws, dbs, norms, dnorms, rob, hum, scene, first, heads, low, g, dv
         )
     return sq
 
@@ -141,7 +141,7 @@ def _fit(
 @numba.njit(**_JIT)
 def _values(
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     bs: Any,
     norms: Any,
     robot: np.ndarray,
@@ -154,8 +154,8 @@ def _values(
         robot, humans, mask, np.zeros((robot.shape[0], 1)), np.arange(robot.shape[0])
     )
     if heads == 0:
-        return _sarl_forward(ws, wbs, bs, rob, hum, scene, first, False).head[3][:, 0]
-    return _navformer_forward(ws, wbs, bs, norms, rob, hum, scene, first, heads, False).head[3][
+        return _sarl_forward(ws, ws_bf, bs, rob, hum, scene, first, False).head[3][:, 0]
+    return _navformer_forward(ws, ws_bf, bs, norms, rob, hum, scene, first, heads, False).head[3][
         :, 0
     ]
 

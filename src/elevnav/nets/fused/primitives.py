@@ -17,16 +17,16 @@ from elevnav.nets.fused.blas import _JIT, _bf16_bits, _exp_nonpositive, _mm_bf16
 @numba.njit(**_JIT)
 def _dense(
     x: np.ndarray,
-    xb: np.ndarray,
+    x_bf: np.ndarray,
     w: np.ndarray,
-    wb: np.ndarray,
+    w_bf: np.ndarray,
     bias: np.ndarray,
     y: np.ndarray,
     low: bool,
 ) -> None:
-    """y = x W^T + bias; in bfloat16 (x's copy xb must be current) when `low`."""
+    """y = x W^T + bias; in bfloat16 (x's copy x_bf must be current) when `low`."""
     if low:
-        _mm_bf16(False, True, xb, wb, y, 0.0)
+        _mm_bf16(False, True, x_bf, w_bf, y, 0.0)
     else:
         _mm_f32(False, True, x, w, y, 0.0)
     if bias.size:
@@ -38,11 +38,11 @@ def _dense(
 @numba.njit(**_JIT)
 def _dense_back(
     dy: np.ndarray,
-    dyb: np.ndarray,
+    dy_bf: np.ndarray,
     x: np.ndarray,
-    xb: np.ndarray,
+    x_bf: np.ndarray,
     w: np.ndarray,
-    wb: np.ndarray,
+    w_bf: np.ndarray,
     dw: np.ndarray,
     dbias: np.ndarray,
     dx: np.ndarray,
@@ -50,11 +50,11 @@ def _dense_back(
     low: bool,
 ) -> None:
     """Accumulate dW += dy^T x and dbias += sum dy; dx = dy W when `want_dx`. With `low`,
-    dyb must hold dy in bfloat16."""
+    dy_bf must hold dy in bfloat16."""
     if low:
-        _mm_bf16(True, False, dyb, xb, dw, 1.0)
+        _mm_bf16(True, False, dy_bf, x_bf, dw, 1.0)
         if want_dx:
-            _mm_bf16(False, False, dyb, wb, dx, 0.0)
+            _mm_bf16(False, False, dy_bf, w_bf, dx, 0.0)
     else:
         _mm_f32(True, False, dy, x, dw, 1.0)
         if want_dx:
@@ -68,28 +68,28 @@ def _dense_back(
 @numba.njit(**_JIT)
 def _dense_relu(
     x: np.ndarray,
-    xb: np.ndarray,
+    x_bf: np.ndarray,
     w: np.ndarray,
-    wb: np.ndarray,
+    w_bf: np.ndarray,
     bias: np.ndarray,
     z: np.ndarray,
-    zb: np.ndarray,
+    z_bf: np.ndarray,
     low: bool,
 ) -> None:
-    """z = max(x W^T + bias, 0) and its bfloat16 copy zb."""
-    _dense(x, xb, w, wb, bias[:0], z, low)
-    _bias_relu(z, bias, zb)
+    """z = max(x W^T + bias, 0) and its bfloat16 copy z_bf."""
+    _dense(x, x_bf, w, w_bf, bias[:0], z, low)
+    _bias_relu(z, bias, z_bf)
 
 
 @numba.njit(**_JIT)
-def _bias_relu(z: np.ndarray, bias: np.ndarray, zb: np.ndarray) -> None:
-    """z = max(z + bias, 0) in place (bias may be empty) and its bfloat16 copy zb (unless zb
+def _bias_relu(z: np.ndarray, bias: np.ndarray, z_bf: np.ndarray) -> None:
+    """z = max(z + bias, 0) in place (bias may be empty) and its bfloat16 copy z_bf (unless z_bf
     is empty)."""
     n = z.shape[1]
-    copy = zb.size > 0
+    copy = z_bf.size > 0
     zf = z.ravel()
     zu = zf.view(np.uint32)
-    zbf = zb.ravel()
+    zbf = z_bf.ravel()
     for r in range(z.shape[0]):
         for j in range(n):
             i = r * n + j
@@ -100,13 +100,13 @@ def _bias_relu(z: np.ndarray, bias: np.ndarray, zb: np.ndarray) -> None:
 
 
 @numba.njit(**_JIT)
-def _relu_back(dz: np.ndarray, z: np.ndarray, da: np.ndarray, dab: np.ndarray) -> None:
-    """da = dz where z > 0 (else 0), and its bfloat16 copy (unless dab is empty)."""
+def _relu_back(dz: np.ndarray, z: np.ndarray, da: np.ndarray, da_bf: np.ndarray) -> None:
+    """da = dz where z > 0 (else 0), and its bfloat16 copy (unless da_bf is empty)."""
     for r in range(dz.shape[0]):
         for j in range(dz.shape[1]):
             da[r, j] = dz[r, j] if z[r, j] > 0 else np.float32(0.0)
-    if dab.size:
-        _to_bf16(da, dab)
+    if da_bf.size:
+        _to_bf16(da, da_bf)
 
 
 @numba.njit(**_JIT)
@@ -168,15 +168,15 @@ def _head(x: np.ndarray, ws: Any, bs: Any, lay0: int) -> tuple[np.ndarray, ...]:
     activations and the value (B, 1). It runs in float32: one row per scene makes it cheap,
     and in bfloat16 imitation learning (value targets up to 10, lr 0.01) diverged within 300
     steps where float32 did not."""
-    nob = np.empty((0, 0), np.uint16)
+    no_bf = np.empty((0, 0), np.uint16)
     a1 = np.empty((x.shape[0], ws[lay0].shape[0]), np.float32)
-    _dense_relu(x, nob, ws[lay0], ws[lay0], bs[lay0], a1, nob, False)
+    _dense_relu(x, no_bf, ws[lay0], ws[lay0], bs[lay0], a1, no_bf, False)
     a2 = np.empty((x.shape[0], ws[lay0 + 1].shape[0]), np.float32)
-    _dense_relu(a1, nob, ws[lay0 + 1], ws[lay0 + 1], bs[lay0 + 1], a2, nob, False)
+    _dense_relu(a1, no_bf, ws[lay0 + 1], ws[lay0 + 1], bs[lay0 + 1], a2, no_bf, False)
     a3 = np.empty((x.shape[0], ws[lay0 + 2].shape[0]), np.float32)
-    _dense_relu(a2, nob, ws[lay0 + 2], ws[lay0 + 2], bs[lay0 + 2], a3, nob, False)
+    _dense_relu(a2, no_bf, ws[lay0 + 2], ws[lay0 + 2], bs[lay0 + 2], a3, no_bf, False)
     v = np.empty((x.shape[0], 1), np.float32)
-    _dense(a3, nob, ws[lay0 + 3], ws[lay0 + 3], bs[lay0 + 3], v, False)
+    _dense(a3, no_bf, ws[lay0 + 3], ws[lay0 + 3], bs[lay0 + 3], v, False)
     return a1, a2, a3, v
 
 
@@ -191,16 +191,16 @@ def _head_back(
     dv: np.ndarray,
 ) -> np.ndarray:
     """Backward of `_head`: accumulates its layers' gradients; returns dx."""
-    nob = np.empty((0, 0), np.uint16)
+    no_bf = np.empty((0, 0), np.uint16)
     dz = dv
     for k in range(3, -1, -1):
         inp = acts[k - 1] if k > 0 else x
         dx = np.empty(inp.shape, np.float32)
         _dense_back(
             dz,
-            nob,
+            no_bf,
             inp,
-            nob,
+            no_bf,
             ws[lay0 + k],
             ws[lay0 + k],
             dws[lay0 + k],
@@ -211,7 +211,7 @@ def _head_back(
         )
         if k > 0:
             dz = np.empty(inp.shape, np.float32)
-            _relu_back(dx, inp, dz, nob)
+            _relu_back(dx, inp, dz, no_bf)
         else:
             dz = dx
     return dz

@@ -26,23 +26,34 @@ from elevnav.nets.fused.primitives import (
 )
 
 # ----------------------------------------------------------------------------------------------
-# SARL. Layers (Linear modules in order): 0 mlp1.robot, 1 mlp1.human, 2 mlp1.rest,
-# 3-4 mlp2, 5 attention_e, 6 attention_mean, 7-8 attention, 9-12 mlp3.
+# SARL's layer table: its Linear modules in `named_parameters` order (`optimiser._heads` checks
+# the shapes against the default network's). A name ending in `_bf` is the bfloat16 copy of
+# the array it names (empty when the pass runs in float32).
 
-SarlPass = namedtuple("SarlPass", "z0 z0b e eb h1 h1b hf q qb q2 q2b p inv mean meanb x3 head")
+EMBED_ROBOT, EMBED_HUMAN, EMBED_OUT = 0, 1, 2
+"""mlp1 (both networks open with it): its first layer's robot and human halves, then the rest."""
+MLP2_IN, MLP2_OUT = 3, 4
+ATTN_HUMAN, ATTN_MEAN, ATTN_HIDDEN, ATTN_SCORE = 5, 6, 7, 8
+"""The attention MLP: its first layer's per-human and crowd-mean halves, then two more."""
+SARL_HEAD = 9
+"""mlp3, layers 9-12: the value."""
+
+SarlPass = namedtuple(
+    "SarlPass", "z0 z0_bf e e_bf h1 h1_bf hf q q_bf q2 q2_bf p inv mean mean_bf x3 head"
+)
 
 
 @numba.njit(**_JIT)
 def _split_dense_relu(
     xs: np.ndarray,
-    xsb: np.ndarray,
+    xs_bf: np.ndarray,
     ks: int,
     xr: np.ndarray,
-    xrb: np.ndarray,
+    xr_bf: np.ndarray,
     kr: int,
     scene: np.ndarray,
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     bs: Any,
     low: bool,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -50,12 +61,12 @@ def _split_dense_relu(
     dense layer kr on the rows xr, dense layer ks once per scene on xs, added; the result
     and its bfloat16 copy."""
     ys = np.empty((xs.shape[0], ws[ks].shape[0]), np.float32)
-    _dense(xs, xsb, ws[ks], wbs[ks], bs[ks], ys, low)
-    z, zb = _pair(xr.shape[0], ws[kr].shape[0])
-    _dense(xr, xrb, ws[kr], wbs[kr], bs[kr], z, low)
+    _dense(xs, xs_bf, ws[ks], ws_bf[ks], bs[ks], ys, low)
+    z, z_bf = _pair(xr.shape[0], ws[kr].shape[0])
+    _dense(xr, xr_bf, ws[kr], ws_bf[kr], bs[kr], z, low)
     _spread(ys, scene, z)
-    _bias_relu(z, bs[kr][:0], zb)
-    return z, zb
+    _bias_relu(z, bs[kr][:0], z_bf)
+    return z, z_bf
 
 
 @numba.njit(**_JIT)
@@ -63,14 +74,14 @@ def _split_dense_relu_back(
     dz: np.ndarray,
     z: np.ndarray,
     xs: np.ndarray,
-    xsb: np.ndarray,
+    xs_bf: np.ndarray,
     ks: int,
     xr: np.ndarray,
-    xrb: np.ndarray,
+    xr_bf: np.ndarray,
     kr: int,
     scene: np.ndarray,
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     dws: Any,
     dbs: Any,
     low: bool,
@@ -79,35 +90,37 @@ def _split_dense_relu_back(
     """Backward of `_split_dense_relu` from dz (wrt its output z): accumulates both layers'
     gradients; returns (d xs, d xr), filled when `want_dx`."""
     da = np.empty(z.shape, np.float32)
-    dab = np.empty(z.shape if low else (0, 0), np.uint16)
-    _relu_back(dz, z, da, dab)
+    da_bf = np.empty(z.shape if low else (0, 0), np.uint16)
+    _relu_back(dz, z, da, da_bf)
     dxr = np.empty(xr.shape, np.float32)
-    _dense_back(da, dab, xr, xrb, ws[kr], wbs[kr], dws[kr], dbs[kr], dxr, want_dx, low)
-    das, dasb = _pair(xs.shape[0], da.shape[1])
+    _dense_back(da, da_bf, xr, xr_bf, ws[kr], ws_bf[kr], dws[kr], dbs[kr], dxr, want_dx, low)
+    das, das_bf = _pair(xs.shape[0], da.shape[1])
     _pool(da, scene, np.ones(da.shape[0], np.float32), das)
-    _to_bf16(das, dasb)
+    _to_bf16(das, das_bf)
     dxs = np.empty(xs.shape, np.float32)
-    _dense_back(das, dasb, xs, xsb, ws[ks], wbs[ks], dws[ks], dbs[ks], dxs, want_dx, low)
+    _dense_back(das, das_bf, xs, xs_bf, ws[ks], ws_bf[ks], dws[ks], dbs[ks], dxs, want_dx, low)
     return dxs, dxr
 
 
 @numba.njit(**_JIT)
 def _embed(
-    ws: Any, wbs: Any, bs: Any, rob: np.ndarray, hum: np.ndarray, scene: np.ndarray, low: bool
+    ws: Any, ws_bf: Any, bs: Any, rob: np.ndarray, hum: np.ndarray, scene: np.ndarray, low: bool
 ) -> tuple[np.ndarray, ...]:
     """The per-human joint MLP both networks open with (layers 0-2: its first layer split
     into a robot part computed once per scene and a human part): z0, e and their copies."""
-    nob = np.empty((0, 0), np.uint16)
-    z0, z0b = _split_dense_relu(rob, nob, 0, hum, nob, 1, scene, ws, wbs, bs, False)
-    e, eb = _pair(hum.shape[0], ws[2].shape[0])
-    _dense_relu(z0, z0b, ws[2], wbs[2], bs[2], e, eb, low)
-    return z0, z0b, e, eb
+    no_bf = np.empty((0, 0), np.uint16)
+    z0, z0_bf = _split_dense_relu(
+        rob, no_bf, EMBED_ROBOT, hum, no_bf, EMBED_HUMAN, scene, ws, ws_bf, bs, False
+    )
+    e, e_bf = _pair(hum.shape[0], ws[EMBED_OUT].shape[0])
+    _dense_relu(z0, z0_bf, ws[EMBED_OUT], ws_bf[EMBED_OUT], bs[EMBED_OUT], e, e_bf, low)
+    return z0, z0_bf, e, e_bf
 
 
 @numba.njit(**_JIT)
 def _sarl_forward(
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     bs: Any,
     rob: np.ndarray,
     hum: np.ndarray,
@@ -118,21 +131,23 @@ def _sarl_forward(
     """SARL on packed rows (scene b's humans are hum[first[b]:first[b + 1]]); the value is
     `.head[3]`. Per-human products in bfloat16 when `low`."""
     nb, n = rob.shape[0], hum.shape[0]
-    z0, z0b, e, eb = _embed(ws, wbs, bs, rob, hum, scene, low)
-    h1, h1b = _pair(n, ws[3].shape[0])
-    _dense_relu(e, eb, ws[3], wbs[3], bs[3], h1, h1b, low)
-    hf = np.empty((n, ws[4].shape[0]), np.float32)
-    _dense(h1, h1b, ws[4], wbs[4], bs[4], hf, low)
+    z0, z0_bf, e, e_bf = _embed(ws, ws_bf, bs, rob, hum, scene, low)
+    h1, h1_bf = _pair(n, ws[MLP2_IN].shape[0])
+    _dense_relu(e, e_bf, ws[MLP2_IN], ws_bf[MLP2_IN], bs[MLP2_IN], h1, h1_bf, low)
+    hf = np.empty((n, ws[MLP2_OUT].shape[0]), np.float32)
+    _dense(h1, h1_bf, ws[MLP2_OUT], ws_bf[MLP2_OUT], bs[MLP2_OUT], hf, low)
     # attention scores from [e_i, mean e] and their softmax over each scene's humans
     inv = _per_row_inverse_count(scene, first)
-    mean, meanb = _pair(nb, e.shape[1])
+    mean, mean_bf = _pair(nb, e.shape[1])
     _pool(e, scene, inv, mean)
-    _to_bf16(mean, meanb)
-    q, qb = _split_dense_relu(mean, meanb, 6, e, eb, 5, scene, ws, wbs, bs, low)
-    q2, q2b = _pair(n, ws[7].shape[0])
-    _dense_relu(q, qb, ws[7], wbs[7], bs[7], q2, q2b, low)
+    _to_bf16(mean, mean_bf)
+    q, q_bf = _split_dense_relu(
+        mean, mean_bf, ATTN_MEAN, e, e_bf, ATTN_HUMAN, scene, ws, ws_bf, bs, low
+    )
+    q2, q2_bf = _pair(n, ws[ATTN_HIDDEN].shape[0])
+    _dense_relu(q, q_bf, ws[ATTN_HIDDEN], ws_bf[ATTN_HIDDEN], bs[ATTN_HIDDEN], q2, q2_bf, low)
     s = np.empty((n, 1), np.float32)
-    _dense(q2, q2b, ws[8], wbs[8], bs[8], s, False)
+    _dense(q2, q2_bf, ws[ATTN_SCORE], ws_bf[ATTN_SCORE], bs[ATTN_SCORE], s, False)
     p = _scene_softmax(s[:, 0], first)
     k = rob.shape[1]
     x3 = np.empty((nb, k + hf.shape[1]), np.float32)
@@ -141,14 +156,30 @@ def _sarl_forward(
     _pool(hf, scene, p, crowd)
     x3[:, k:] = crowd
     return SarlPass(
-        z0, z0b, e, eb, h1, h1b, hf, q, qb, q2, q2b, p, inv, mean, meanb, x3, _head(x3, ws, bs, 9)
+        z0,
+        z0_bf,
+        e,
+        e_bf,
+        h1,
+        h1_bf,
+        hf,
+        q,
+        q_bf,
+        q2,
+        q2_bf,
+        p,
+        inv,
+        mean,
+        mean_bf,
+        x3,
+        _head(x3, ws, bs, SARL_HEAD),
     )
 
 
 @numba.njit(**_JIT)
 def _sarl_backward(
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     dws: Any,
     dbs: Any,
     rob: np.ndarray,
@@ -161,11 +192,11 @@ def _sarl_backward(
 ) -> None:
     """Accumulate every layer's gradient of the loss whose gradient wrt the value is dv."""
     nb, n = rob.shape[0], hum.shape[0]
-    nob = np.empty((0, 0), np.uint16)
-    dx3 = _head_back(f.x3, ws, 9, f.head, dws, dbs, dv)
+    no_bf = np.empty((0, 0), np.uint16)
+    dx3 = _head_back(f.x3, ws, SARL_HEAD, f.head, dws, dbs, dv)
     dh = f.hf.shape[1]
     k = rob.shape[1]
-    dhf, dhfb = _pair(n, dh)
+    dhf, dhf_bf = _pair(n, dh)
     ds = np.empty((n, 1), np.float32)
     for b in range(nb):
         lo, hi = first[b], first[b + 1]
@@ -179,33 +210,95 @@ def _sarl_backward(
             dot += f.p[r] * acc
         for r in range(lo, hi):
             ds[r, 0] = f.p[r] * (ds[r, 0] - dot)
-    _to_bf16(dhf, dhfb)
+    _to_bf16(dhf, dhf_bf)
     dq2 = np.empty(f.q2.shape, np.float32)
-    _dense_back(ds, nob, f.q2, f.q2b, ws[8], wbs[8], dws[8], dbs[8], dq2, True, False)
-    da4, da4b = _pair(n, dq2.shape[1])
-    _relu_back(dq2, f.q2, da4, da4b)
+    _dense_back(
+        ds,
+        no_bf,
+        f.q2,
+        f.q2_bf,
+        ws[ATTN_SCORE],
+        ws_bf[ATTN_SCORE],
+        dws[ATTN_SCORE],
+        dbs[ATTN_SCORE],
+        dq2,
+        True,
+        False,
+    )
+    da4, da4_bf = _pair(n, dq2.shape[1])
+    _relu_back(dq2, f.q2, da4, da4_bf)
     dq = np.empty(f.q.shape, np.float32)
-    _dense_back(da4, da4b, f.q, f.qb, ws[7], wbs[7], dws[7], dbs[7], dq, True, low)
+    _dense_back(
+        da4,
+        da4_bf,
+        f.q,
+        f.q_bf,
+        ws[ATTN_HIDDEN],
+        ws_bf[ATTN_HIDDEN],
+        dws[ATTN_HIDDEN],
+        dbs[ATTN_HIDDEN],
+        dq,
+        True,
+        low,
+    )
     dmean, de = _split_dense_relu_back(
-        dq, f.q, f.mean, f.meanb, 6, f.e, f.eb, 5, scene, ws, wbs, dws, dbs, low, True
+        dq,
+        f.q,
+        f.mean,
+        f.mean_bf,
+        ATTN_MEAN,
+        f.e,
+        f.e_bf,
+        ATTN_HUMAN,
+        scene,
+        ws,
+        ws_bf,
+        dws,
+        dbs,
+        low,
+        True,
     )
     for r in range(n):
         for j in range(de.shape[1]):
             de[r, j] += f.inv[r] * dmean[scene[r], j]
     dh1 = np.empty(f.h1.shape, np.float32)
-    _dense_back(dhf, dhfb, f.h1, f.h1b, ws[4], wbs[4], dws[4], dbs[4], dh1, True, low)
-    da2, da2b = _pair(n, dh1.shape[1])
-    _relu_back(dh1, f.h1, da2, da2b)
+    _dense_back(
+        dhf,
+        dhf_bf,
+        f.h1,
+        f.h1_bf,
+        ws[MLP2_OUT],
+        ws_bf[MLP2_OUT],
+        dws[MLP2_OUT],
+        dbs[MLP2_OUT],
+        dh1,
+        True,
+        low,
+    )
+    da2, da2_bf = _pair(n, dh1.shape[1])
+    _relu_back(dh1, f.h1, da2, da2_bf)
     de2 = np.empty(f.e.shape, np.float32)
-    _dense_back(da2, da2b, f.e, f.eb, ws[3], wbs[3], dws[3], dbs[3], de2, True, low)
+    _dense_back(
+        da2,
+        da2_bf,
+        f.e,
+        f.e_bf,
+        ws[MLP2_IN],
+        ws_bf[MLP2_IN],
+        dws[MLP2_IN],
+        dbs[MLP2_IN],
+        de2,
+        True,
+        low,
+    )
     de += de2
-    _embed_back(ws, wbs, dws, dbs, rob, hum, scene, low, f.z0, f.z0b, f.e, de)
+    _embed_back(ws, ws_bf, dws, dbs, rob, hum, scene, low, f.z0, f.z0_bf, f.e, de)
 
 
 @numba.njit(**_JIT)
 def _embed_back(
     ws: Any,
-    wbs: Any,
+    ws_bf: Any,
     dws: Any,
     dbs: Any,
     rob: np.ndarray,
@@ -213,17 +306,43 @@ def _embed_back(
     scene: np.ndarray,
     low: bool,
     z0: np.ndarray,
-    z0b: np.ndarray,
+    z0_bf: np.ndarray,
     e: np.ndarray,
     de: np.ndarray,
 ) -> None:
     """Backward of the per-human joint MLP (layers 0-2: robot, human, second layer) that
     both networks open with, from de (the gradient wrt its output e)."""
-    nob = np.empty((0, 0), np.uint16)
-    da1, da1b = _pair(e.shape[0], e.shape[1])
-    _relu_back(de, e, da1, da1b)
+    no_bf = np.empty((0, 0), np.uint16)
+    da1, da1_bf = _pair(e.shape[0], e.shape[1])
+    _relu_back(de, e, da1, da1_bf)
     dz0 = np.empty(z0.shape, np.float32)
-    _dense_back(da1, da1b, z0, z0b, ws[2], wbs[2], dws[2], dbs[2], dz0, True, low)
+    _dense_back(
+        da1,
+        da1_bf,
+        z0,
+        z0_bf,
+        ws[EMBED_OUT],
+        ws_bf[EMBED_OUT],
+        dws[EMBED_OUT],
+        dbs[EMBED_OUT],
+        dz0,
+        True,
+        low,
+    )
     _split_dense_relu_back(
-        dz0, z0, rob, nob, 0, hum, nob, 1, scene, ws, wbs, dws, dbs, False, False
+        dz0,
+        z0,
+        rob,
+        no_bf,
+        EMBED_ROBOT,
+        hum,
+        no_bf,
+        EMBED_HUMAN,
+        scene,
+        ws,
+        ws_bf,
+        dws,
+        dbs,
+        False,
+        False,
     )
