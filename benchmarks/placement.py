@@ -5,9 +5,11 @@ twice: with the paper's uniform placement and with the crowd by the door (`place
 half the crowd within `door_zone` of the door). A group of training seeds (a sweep folder's
 trials, each trial's best.zip) is reported as the mean over the seeds with its 95 % interval
 (Student's t); a single model file or a baseline as its one deterministic run.
-Writes docs/placement.json and docs/placement.md.
+Each model's results are written to docs/placement/GROUP-K-PLACEMENT.json as it finishes (a
+rerun evaluates only what is missing), then the groups to docs/placement/summary.json and
+summary.md.
 
-Run: python benchmarks/placement.py [--episodes 1000] [--workers 2]
+Run: python benchmarks/placement.py [--episodes 1000] [--workers 2] [--only GROUP]
 The groups come from (docs/experiments.md, E3):
   elevnav sweep navformer-beep --seeds 0,1,2 --set world.placement=mixed \
       --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-mixed
@@ -19,7 +21,7 @@ import argparse
 import json
 from pathlib import Path
 
-from elevnav.evaluation import SEED_METRICS, evaluate, over_seeds
+from elevnav.evaluation import SEED_METRICS, CrowdResult, evaluate, over_seeds, results_json
 from elevnav.io import write_text_atomic
 from elevnav.stats import ci_text
 from elevnav.world.config import preset
@@ -29,17 +31,36 @@ PLACEMENTS = ("uniform", "door")
 SIZES = [5, 6, 7, 8]
 
 
-def groups(sweeps: Path) -> dict[str, list[str]]:
-    """Label -> the model files (or the baseline) it stands for."""
+def groups(sweeps: Path) -> dict[str, tuple[str, list[str]]]:
+    """Key -> (label, the model files or the baseline it stands for)."""
     return {
-        "navformer-beep, mixed placement (E3, seeds 0-2)": sorted(
-            str(p / "best.zip") for p in (sweeps / "e3-mixed" / "trials").glob("*")
+        "mixed": (
+            "navformer-beep, trained on mixed placement (E3, seeds 0-2)",
+            sorted(str(p / "best.zip") for p in (sweeps / "e3-mixed" / "trials").glob("*")),
         ),
-        "navformer-beep, uniform placement (shipped, seed 0)": [
-            str(ROOT / "models" / "navformer-beep.zip")
-        ],
-        "orca-beep": ["orca-beep"],
+        "uniform": (
+            "navformer-beep, trained on uniform placement (shipped, seed 0)",
+            [str(ROOT / "models" / "navformer-beep.zip")],
+        ),
+        "orca-beep": ("orca-beep", ["orca-beep"]),
     }
+
+
+def results(
+    out: Path, key: str, k: int, model: str, placement: str, episodes: int, workers: int | None
+) -> list[CrowdResult]:
+    """One model's results on one placement: read from OUT/KEY-K-PLACEMENT.json when an
+    earlier run wrote it (so a rerun evaluates only what is missing), else evaluated now."""
+    path = out / f"{key}-{k}-{placement}.json"
+    if path.is_file():
+        doc = json.loads(path.read_text())
+        if doc["policy"] == model and doc["results"][0]["episodes"] == episodes:
+            return [CrowdResult(**r) for r in doc["results"]]
+    cfg = preset("paper", placement=placement)
+    got = evaluate(model, cfg, SIZES, episodes, 0, progress=False, workers=workers)
+    write_text_atomic(path, results_json(model, 0, got))
+    print(f"{key} {k} ({model}), {placement} placement: evaluated", flush=True)
+    return got
 
 
 def main() -> None:
@@ -47,21 +68,28 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--sweeps", default=str(ROOT / "sweeps"))
     parser.add_argument("--workers", type=int, help="Ray workers on this machine")
+    parser.add_argument("--only", help="evaluate only this group (mixed, uniform, orca-beep)")
     parser.add_argument("--out", default=str(ROOT / "docs" / "placement"))
     args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
-    for label, models in groups(Path(args.sweeps)).items():
+    for key, (label, models) in groups(Path(args.sweeps)).items():
+        if args.only and key != args.only:
+            continue
+        if not models:
+            raise SystemExit(f"{label}: no trials under {args.sweeps} (see --sweeps)")
         for placement in PLACEMENTS:
-            cfg = preset("paper", placement=placement)
             per_seed = [
-                evaluate(m, cfg, SIZES, args.episodes, 0, progress=False, workers=args.workers)
-                for m in models
+                results(out, key, k, m, placement, args.episodes, args.workers)
+                for k, m in enumerate(models)
             ]
             for row in over_seeds(per_seed):
                 rows.append({"policy": label, "placement": placement, **row, "models": models})
-            print(f"{label}, {placement} placement: done", flush=True)
+    if args.only:
+        return
     doc = {"episodes": args.episodes, "test_seed": 0, "metrics": SEED_METRICS, "rows": rows}
-    write_text_atomic(Path(args.out + ".json"), json.dumps(doc, indent=2) + "\n")
+    write_text_atomic(out / "summary.json", json.dumps(doc, indent=2) + "\n")
     lines = [
         f"{args.episodes} test cases per crowd size and placement (test seed 0), shielded. "
         "Groups of seeds: mean [95 % interval over the training seeds].",
@@ -74,11 +102,9 @@ def main() -> None:
             ci_text(r[m], r[f"{m}_ci95"], d, r["seeds"])
             for m, d in (("success", 3), ("collision", 3), ("time", 2), ("beeps", 2))
         ]
-        lines.append(
-            f"| {r['policy']} | {r['placement']} | {r['humans']} | " + " | ".join(cells) + " |"
-        )
+        lines.append(f"| {r['policy']} | {r['placement']} | {r['humans']} | {' | '.join(cells)} |")
     text = "\n".join(lines) + "\n"
-    write_text_atomic(Path(args.out + ".md"), text)
+    write_text_atomic(out / "summary.md", text)
     print(text)
 
 

@@ -149,3 +149,31 @@ def test_benchmark_scripts_run(tmp_path, script, args):
     assert proc.returncode == 0, proc.stderr[-2000:]
     report = json.loads(out.read_text())
     assert report.get("results") or report.get("rows") or report.get("placement")
+
+
+@pytest.mark.slow
+def test_placement_script_writes_each_model_once(tmp_path):
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "placement.py"
+    cmd = [
+        sys.executable,
+        str(path),
+        "--episodes",
+        "2",
+        "--only",
+        "uniform",
+        "--out",
+        str(tmp_path),
+    ]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr[-2000:]
+    files = sorted(tmp_path.glob("uniform-0-*.json"))
+    assert [f.name for f in files] == ["uniform-0-door.json", "uniform-0-uniform.json"]
+    doc = json.loads(files[0].read_text())
+    assert [r["humans"] for r in doc["results"]] == [5, 6, 7, 8]
+    assert all(r["episodes"] == 2 for r in doc["results"])
+    stamps = [f.stat().st_mtime_ns for f in files]
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "evaluated" not in again.stdout  # nothing left to run
+    assert [f.stat().st_mtime_ns for f in files] == stamps
