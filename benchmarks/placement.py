@@ -18,6 +18,7 @@ The groups come from (docs/experiments.md, E3):
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 from pathlib import Path
 
@@ -31,12 +32,21 @@ PLACEMENTS = ("uniform", "door")
 SIZES = [5, 6, 7, 8]
 
 
+def finished(sweep: Path) -> list[str]:
+    """The best.zip of each finished trial of a sweep folder (it has its summary.json)."""
+    runs = sorted((sweep / "trials").glob("*"))
+    for run in runs:
+        if not (run / "summary.json").is_file():
+            print(f"{run.name} has not finished: left out", flush=True)
+    return [str(run / "best.zip") for run in runs if (run / "summary.json").is_file()]
+
+
 def groups(sweeps: Path) -> dict[str, tuple[str, list[str]]]:
     """Key -> (label, the model files or the baseline it stands for)."""
     return {
         "mixed": (
             "navformer-beep, trained on mixed placement (E3, seeds 0-2)",
-            sorted(str(p / "best.zip") for p in (sweeps / "e3-mixed" / "trials").glob("*")),
+            finished(sweeps / "e3-mixed"),
         ),
         "uniform": (
             "navformer-beep, trained on uniform placement (shipped, seed 0)",
@@ -50,15 +60,19 @@ def results(
     out: Path, key: str, k: int, model: str, placement: str, episodes: int, workers: int | None
 ) -> list[CrowdResult]:
     """One model's results on one placement: read from OUT/KEY-K-PLACEMENT.json when an
-    earlier run wrote it (so a rerun evaluates only what is missing), else evaluated now."""
+    earlier run wrote it for the same model file (its SHA-256) and number of cases (so a rerun
+    evaluates only what is missing), else evaluated now."""
     path = out / f"{key}-{k}-{placement}.json"
+    digest = hashlib.sha256(Path(model).read_bytes()).hexdigest() if Path(model).is_file() else ""
     if path.is_file():
         doc = json.loads(path.read_text())
-        if doc["policy"] == model and doc["results"][0]["episodes"] == episodes:
+        same = doc["policy"] == model and doc.get("model_sha256", "") == digest
+        if same and doc["results"][0]["episodes"] == episodes:
             return [CrowdResult(**r) for r in doc["results"]]
     cfg = preset("paper", placement=placement)
     got = evaluate(model, cfg, SIZES, episodes, 0, progress=False, workers=workers)
-    write_text_atomic(path, results_json(model, 0, got))
+    doc = json.loads(results_json(model, 0, got)) | {"model_sha256": digest}
+    write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
     print(f"{key} {k} ({model}), {placement} placement: evaluated", flush=True)
     return got
 
