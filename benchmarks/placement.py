@@ -13,6 +13,10 @@ Run: python benchmarks/placement.py [--episodes 1000] [--workers 2] [--only GROU
 The groups come from (docs/experiments.md, E3):
   elevnav sweep navformer-beep --seeds 0,1,2 --set world.placement=mixed \
       --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-mixed
+  elevnav sweep navformer-beep --seeds 1,2 \
+      --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-uniform
+and the shipped models/navformer-beep.zip as the uniform group's seed 0 (the same recipe,
+trained with sgd = "autograd" before the fused step existed).
 """
 
 from __future__ import annotations
@@ -49,8 +53,8 @@ def groups(sweeps: Path) -> dict[str, tuple[str, list[str]]]:
             finished(sweeps / "e3-mixed"),
         ),
         "uniform": (
-            "navformer-beep, trained on uniform placement (shipped, seed 0)",
-            [str(ROOT / "models" / "navformer-beep.zip")],
+            "navformer-beep, trained on uniform placement (seeds 0-2)",
+            [str(ROOT / "models" / "navformer-beep.zip"), *finished(sweeps / "e3-uniform")],
         ),
         "orca-beep": ("orca-beep", ["orca-beep"]),
     }
