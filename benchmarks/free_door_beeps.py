@@ -6,7 +6,8 @@ beeping policy runs the first CASES free scenes and the first CASES blocked ones
 size; the table gives beeps per episode and success on each. A policy that beeps only when it
 must beeps near zero times on the free scenes. Writes docs/free-door-beeps.json.
 
-Run: python benchmarks/free_door_beeps.py [--cases 200] [--no-shield]
+Run: python benchmarks/free_door_beeps.py [--cases 200] [--no-shield] [--humans 7,8]
+     [--policies orca-beep,models/navformer-beep.zip] [--set placement=door ...] [--json OUT]
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from elevnav.config import override
 from elevnav.evaluation import evaluate, load_policy_or_baseline
 from elevnav.io import write_text_atomic
 from elevnav.world.config import preset
@@ -44,15 +46,23 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=200)
     parser.add_argument("--no-shield", action="store_true")
     parser.add_argument("--json", default=str(ROOT / "docs" / "free-door-beeps.json"))
+    parser.add_argument("--humans", default="5,6,7,8", help="crowd sizes, comma-separated")
+    parser.add_argument("--policies", default=",".join(POLICIES), help="comma-separated")
+    parser.add_argument(
+        "--set", action="append", default=[], help="a world field, e.g. placement=door"
+    )
     args = parser.parse_args()
-    cfg = preset("paper")
-    sizes = (5, 6, 7, 8)
+    cfg = override(preset("paper"), args.set)
+    sizes = [int(n) for n in args.humans.split(",")]
     split = {n: split_cases(cfg, n, args.cases) for n in sizes}
     rows = []
-    print(f"{args.cases} free and {args.cases} blocked scenes per crowd size (seed 0)")
+    print(
+        f"{args.cases} free and {args.cases} blocked scenes per crowd size (seed 0; "
+        f"{cfg.placement} placement{''.join(', ' + s for s in args.set)})"
+    )
     print("| policy | humans | beeps, free | success, free | beeps, blocked | success, blocked |")
     print("|---|---:|---:|---:|---:|---:|")
-    for name in POLICIES:
+    for name in args.policies.split(","):
         policy, _, label = load_policy_or_baseline(
             str(ROOT / name) if name.endswith(".zip") else name, cfg, shield=not args.no_shield
         )
@@ -73,7 +83,13 @@ def main() -> None:
                 f"| {label} | {n} | {got['free'].beeps:.2f} | {got['free'].success:.3f} | "
                 f"{got['blocked'].beeps:.2f} | {got['blocked'].success:.3f} |"
             )
-    out = {"cases": args.cases, "seed": 0, "shield": not args.no_shield, "rows": rows}
+    out = {
+        "cases": args.cases,
+        "seed": 0,
+        "shield": not args.no_shield,
+        "world": args.set,
+        "rows": rows,
+    }
     write_text_atomic(Path(args.json), json.dumps(out, indent=2) + "\n")
     print(f"wrote {args.json}")
 
