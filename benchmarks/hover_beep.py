@@ -1,0 +1,86 @@
+"""Does the learned policy fail at the door because it does not beep there? (E3's follow-up)
+
+The shipped navformer-beep's failures end with the robot at the threshold, most of them
+without a single beep. This runs the model as it is and the same model with one rule added:
+when the robot stands within `--near` of the door line (outside or just inside) and its last
+step was slower than half its preferred speed, after step 8, it beeps while taking the move it
+chose (the beep bypasses the shield, which checked the move without it). If the rule lifts
+success, a beep there would have opened the way and the value network underrates it; if not,
+the beep does not clear the way in time.
+
+Scenes: the first CASES free and blocked ones (benchmarks/free_door_beeps.py) per placement,
+8 humans, seed 0, shielded. Writes docs/hover-beep.json.
+
+Run: python benchmarks/hover_beep.py [--cases 200] [--model models/navformer-beep.zip]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+from free_door_beeps import split_cases
+
+from elevnav.evaluation import evaluate, load_policy_or_baseline
+from elevnav.io import write_text_atomic
+from elevnav.policies.base import Decision, Policy
+from elevnav.world.config import preset
+from elevnav.world.dynamics import World, WorldState
+from elevnav.world.geometry import N_MOVES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class HoverBeep:
+    """`policy`, plus a beep whenever the robot hovers at the door."""
+
+    def __init__(self, policy: Policy, label: str, near: float):
+        self.policy, self.near = policy, near
+        self.name = f"{label} + beep when hovering at the door"
+
+    def act(self, world: World, state: WorldState, rngs=None) -> Decision:
+        d = self.policy.act(world, state, rngs)
+        cfg = world.cfg
+        y = state.robot_pos[:, 1]
+        slow = np.hypot(*state.robot_vel.T) < 0.5 * cfg.robot_v_pref
+        hover = (np.abs(y) < self.near) & slow & (state.step >= 8)
+        action = np.where(hover, d.action % N_MOVES + N_MOVES, d.action)
+        return Decision(d.velocity, action >= N_MOVES, action)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--cases", type=int, default=200)
+    parser.add_argument("--model", default=str(ROOT / "models" / "navformer-beep.zip"))
+    parser.add_argument("--near", type=float, default=1.5)
+    parser.add_argument("--json", default=str(ROOT / "docs" / "hover-beep.json"))
+    args = parser.parse_args()
+    rows = []
+    print("| policy | placement | scenes | success | beeps | collision |")
+    print("|---|---|---|---:|---:|---:|")
+    for placement in ("uniform", "door"):
+        cfg = preset("paper", placement=placement)
+        split = split_cases(cfg, 8, args.cases)
+        model, _, label = load_policy_or_baseline(args.model, cfg)
+        model.name = label
+        for policy in (model, HoverBeep(model, label, args.near)):
+            for kind, scenes in split.items():
+                (r,) = evaluate(policy, cfg, [8], 0, 0, scenarios=scenes, progress=False)
+                rows.append(
+                    {"policy": policy.name, "placement": placement, "scenes": kind}
+                    | {k: getattr(r, k) for k in ("success", "beeps", "collision", "time")}
+                )
+                print(
+                    f"| {policy.name} | {placement} | {kind} | {r.success:.3f} | "
+                    f"{r.beeps:.2f} | {r.collision:.3f} |",
+                    flush=True,
+                )
+    doc = {"cases": args.cases, "humans": 8, "seed": 0, "near": args.near, "rows": rows}
+    write_text_atomic(Path(args.json), json.dumps(doc, indent=2) + "\n")
+    print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
