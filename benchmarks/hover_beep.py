@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 from free_door_beeps import split_cases
 
-from elevnav.evaluation import evaluate, load_policy_or_baseline
+from elevnav.evaluation import load_policy_or_baseline
 from elevnav.io import write_text_atomic
 from elevnav.policies.base import Decision, Policy
+from elevnav.rollout import run_episodes
 from elevnav.world.config import preset
 from elevnav.world.dynamics import World, WorldState
 from elevnav.world.geometry import N_MOVES
@@ -50,6 +51,24 @@ class HoverBeep:
         return Decision(d.velocity, action >= N_MOVES, action)
 
 
+def anatomy(world: World, policy, scenes: list, near: float) -> dict:
+    """Success, beeps and collisions on `scenes`, and the failures: how many, how many never
+    beeped ("silent") and how many ended within `near` of the door line."""
+    n = len(scenes)
+    eps = run_episodes(
+        world, policy, range(n), 0, "test", (8, 8), 8, 32, record=True, scenarios=scenes
+    )
+    fails = [e for e in eps if e.event != "success"]
+    return {
+        "success": 1 - len(fails) / n,
+        "beeps": float(np.mean([e.beeps for e in eps])),
+        "collision": sum(e.event == "collision" for e in eps) / n,
+        "failures": len(fails),
+        "silent_failures": sum(int(e.beeps == 0) for e in fails),
+        "failures_at_door": sum(int(abs(e.positions[-1][0, 1]) < near) for e in fails),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cases", type=int, default=200)
@@ -58,8 +77,10 @@ def main() -> None:
     parser.add_argument("--json", default=str(ROOT / "docs" / "hover-beep.json"))
     args = parser.parse_args()
     rows = []
-    print("| policy | placement | scenes | success | beeps | collision |")
-    print("|---|---|---|---:|---:|---:|")
+    print(
+        "| policy | placement | scenes | success | beeps | collision | failures | of them silent |"
+    )
+    print("|---|---|---|---:|---:|---:|---:|---:|")
     for placement in ("uniform", "door"):
         cfg = preset("paper", placement=placement)
         split = split_cases(cfg, 8, args.cases)
@@ -67,14 +88,13 @@ def main() -> None:
         model.name = label
         for policy in (model, HoverBeep(model, label, args.near)):
             for kind, scenes in split.items():
-                (r,) = evaluate(policy, cfg, [8], 0, 0, scenarios=scenes, progress=False)
-                rows.append(
-                    {"policy": policy.name, "placement": placement, "scenes": kind}
-                    | {k: getattr(r, k) for k in ("success", "beeps", "collision", "time")}
-                )
+                row = {"policy": policy.name, "placement": placement, "scenes": kind}
+                row |= anatomy(World(cfg), policy, scenes, args.near)
+                rows.append(row)
                 print(
-                    f"| {policy.name} | {placement} | {kind} | {r.success:.3f} | "
-                    f"{r.beeps:.2f} | {r.collision:.3f} |",
+                    f"| {policy.name} | {placement} | {kind} | {row['success']:.3f} | "
+                    f"{row['beeps']:.2f} | {row['collision']:.3f} | {row['failures']} | "
+                    f"{row['silent_failures']} |",
                     flush=True,
                 )
     doc = {"cases": args.cases, "humans": 8, "seed": 0, "near": args.near, "rows": rows}
