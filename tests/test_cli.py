@@ -133,6 +133,8 @@ def test_bench_train_prints_and_writes_json(tmp_path):
         ("metric_world.py", ["--cases", "3", "--episodes", "2"]),
         ("free_door_beeps.py", ["--cases", "2"]),
         ("onnx_decision.py", ["--repeats", "2"]),
+        ("hover_beep.py", ["--cases", "2"]),
+        ("free_door_beeps.py", ["--cases", "2", "--humans", "8", "--set", "placement=door"]),
     ],
 )
 def test_benchmark_scripts_run(tmp_path, script, args):
