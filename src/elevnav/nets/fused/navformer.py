@@ -348,64 +348,26 @@ def _navformer_backward(
     dc, dc_bf = _pair(n, d)
     _channel_pool_back(dx3[:, dx3.shape[1] - d :], f.e, f.w, first, de, dc, dc_bf)
     dz = np.empty((n, d), np.float32)
-    _dense_back(
-        dc,
-        dc_bf,
-        f.z,
-        f.z_bf,
-        ws[CHANNELS],
-        ws_bf[CHANNELS],
-        dws[CHANNELS],
-        dbs[CHANNELS],
-        dz,
-        True,
-        low,
-    )
+    _dense_back(dc, dc_bf, f.z, f.z_bf, ws, ws_bf, dws, dbs, CHANNELS, dz, True, low)
     dt2, dt2_bf = _pair(n, d)
     _layer_norm_back(dz, f.xh2, f.rs2, norms[2], dnorms[2], dnorms[3], dt2)
     _to_bf16(dt2, dt2_bf)
     df1 = np.empty(f.f1.shape, np.float32)
-    _dense_back(
-        dt2,
-        dt2_bf,
-        f.f1,
-        f.f1_bf,
-        ws[FF_OUT],
-        ws_bf[FF_OUT],
-        dws[FF_OUT],
-        dbs[FF_OUT],
-        df1,
-        True,
-        low,
-    )
+    _dense_back(dt2, dt2_bf, f.f1, f.f1_bf, ws, ws_bf, dws, dbs, FF_OUT, df1, True, low)
     dg1, dg1_bf = _pair(n, df1.shape[1])
     _relu_back(df1, f.f1, dg1, dg1_bf)
     dx1 = np.empty((n, d), np.float32)
-    _dense_back(
-        dg1, dg1_bf, f.x1, f.x1_bf, ws[FF_IN], ws_bf[FF_IN], dws[FF_IN], dbs[FF_IN], dx1, True, low
-    )
+    _dense_back(dg1, dg1_bf, f.x1, f.x1_bf, ws, ws_bf, dws, dbs, FF_IN, dx1, True, low)
     dx1 += dt2
     dt1, dt1_bf = _pair(n, d)
     _layer_norm_back(dx1, f.xh1, f.rs1, norms[0], dnorms[0], dnorms[1], dt1)
     _to_bf16(dt1, dt1_bf)
     dmix = np.empty((n, d), np.float32)
-    _dense_back(
-        dt1,
-        dt1_bf,
-        f.mix,
-        f.mix_bf,
-        ws[ATTN_OUT],
-        ws_bf[ATTN_OUT],
-        dws[ATTN_OUT],
-        dbs[ATTN_OUT],
-        dmix,
-        True,
-        low,
-    )
+    _dense_back(dt1, dt1_bf, f.mix, f.mix_bf, ws, ws_bf, dws, dbs, ATTN_OUT, dmix, True, low)
     de += dt1
     dqkv, dqkv_bf = _pair(n, f.qkv.shape[1])
     _attend_back(dmix, f.qkv, scene, first, heads, f.attn, dqkv, dqkv_bf)
     de2 = np.empty((n, d), np.float32)
-    _dense_back(dqkv, dqkv_bf, f.e, f.e_bf, ws[QKV], ws_bf[QKV], dws[QKV], dbs[QKV], de2, True, low)
+    _dense_back(dqkv, dqkv_bf, f.e, f.e_bf, ws, ws_bf, dws, dbs, QKV, de2, True, low)
     de += de2
     _embed_back(ws, ws_bf, dws, dbs, rob, hum, scene, low, f.z0, f.z0_bf, f.e, de)

@@ -41,16 +41,19 @@ def _dense_back(
     dy_bf: np.ndarray,
     x: np.ndarray,
     x_bf: np.ndarray,
-    w: np.ndarray,
-    w_bf: np.ndarray,
-    dw: np.ndarray,
-    dbias: np.ndarray,
+    ws: Any,
+    ws_bf: Any,
+    dws: Any,
+    dbs: Any,
+    k: int,
     dx: np.ndarray,
     want_dx: bool,
     low: bool,
 ) -> None:
-    """Accumulate dW += dy^T x and dbias += sum dy; dx = dy W when `want_dx`. With `low`,
-    dy_bf must hold dy in bfloat16."""
+    """Backward of dense layer k of the tables (weights, their bfloat16 copies, and the
+    gradient tables): accumulate dW += dy^T x and dbias += sum dy; dx = dy W when `want_dx`.
+    With `low`, dy_bf must hold dy in bfloat16."""
+    w, w_bf, dw, dbias = ws[k], ws_bf[k], dws[k], dbs[k]
     if low:
         _mm_bf16(True, False, dy_bf, x_bf, dw, 1.0)
         if want_dx:
@@ -196,19 +199,7 @@ def _head_back(
     for k in range(3, -1, -1):
         inp = acts[k - 1] if k > 0 else x
         dx = np.empty(inp.shape, np.float32)
-        _dense_back(
-            dz,
-            no_bf,
-            inp,
-            no_bf,
-            ws[lay0 + k],
-            ws[lay0 + k],
-            dws[lay0 + k],
-            dbs[lay0 + k],
-            dx,
-            True,
-            False,
-        )
+        _dense_back(dz, no_bf, inp, no_bf, ws, ws, dws, dbs, lay0 + k, dx, True, False)
         if k > 0:
             dz = np.empty(inp.shape, np.float32)
             _relu_back(dx, inp, dz, no_bf)

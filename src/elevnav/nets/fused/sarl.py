@@ -93,12 +93,12 @@ def _split_dense_relu_back(
     da_bf = np.empty(z.shape if low else (0, 0), np.uint16)
     _relu_back(dz, z, da, da_bf)
     dxr = np.empty(xr.shape, np.float32)
-    _dense_back(da, da_bf, xr, xr_bf, ws[kr], ws_bf[kr], dws[kr], dbs[kr], dxr, want_dx, low)
+    _dense_back(da, da_bf, xr, xr_bf, ws, ws_bf, dws, dbs, kr, dxr, want_dx, low)
     das, das_bf = _pair(xs.shape[0], da.shape[1])
     _pool(da, scene, np.ones(da.shape[0], np.float32), das)
     _to_bf16(das, das_bf)
     dxs = np.empty(xs.shape, np.float32)
-    _dense_back(das, das_bf, xs, xs_bf, ws[ks], ws_bf[ks], dws[ks], dbs[ks], dxs, want_dx, low)
+    _dense_back(das, das_bf, xs, xs_bf, ws, ws_bf, dws, dbs, ks, dxs, want_dx, low)
     return dxs, dxr
 
 
@@ -212,35 +212,11 @@ def _sarl_backward(
             ds[r, 0] = f.p[r] * (ds[r, 0] - dot)
     _to_bf16(dhf, dhf_bf)
     dq2 = np.empty(f.q2.shape, np.float32)
-    _dense_back(
-        ds,
-        no_bf,
-        f.q2,
-        f.q2_bf,
-        ws[ATTN_SCORE],
-        ws_bf[ATTN_SCORE],
-        dws[ATTN_SCORE],
-        dbs[ATTN_SCORE],
-        dq2,
-        True,
-        False,
-    )
+    _dense_back(ds, no_bf, f.q2, f.q2_bf, ws, ws_bf, dws, dbs, ATTN_SCORE, dq2, True, False)
     da4, da4_bf = _pair(n, dq2.shape[1])
     _relu_back(dq2, f.q2, da4, da4_bf)
     dq = np.empty(f.q.shape, np.float32)
-    _dense_back(
-        da4,
-        da4_bf,
-        f.q,
-        f.q_bf,
-        ws[ATTN_HIDDEN],
-        ws_bf[ATTN_HIDDEN],
-        dws[ATTN_HIDDEN],
-        dbs[ATTN_HIDDEN],
-        dq,
-        True,
-        low,
-    )
+    _dense_back(da4, da4_bf, f.q, f.q_bf, ws, ws_bf, dws, dbs, ATTN_HIDDEN, dq, True, low)
     dmean, de = _split_dense_relu_back(
         dq,
         f.q,
@@ -262,35 +238,11 @@ def _sarl_backward(
         for j in range(de.shape[1]):
             de[r, j] += f.inv[r] * dmean[scene[r], j]
     dh1 = np.empty(f.h1.shape, np.float32)
-    _dense_back(
-        dhf,
-        dhf_bf,
-        f.h1,
-        f.h1_bf,
-        ws[MLP2_OUT],
-        ws_bf[MLP2_OUT],
-        dws[MLP2_OUT],
-        dbs[MLP2_OUT],
-        dh1,
-        True,
-        low,
-    )
+    _dense_back(dhf, dhf_bf, f.h1, f.h1_bf, ws, ws_bf, dws, dbs, MLP2_OUT, dh1, True, low)
     da2, da2_bf = _pair(n, dh1.shape[1])
     _relu_back(dh1, f.h1, da2, da2_bf)
     de2 = np.empty(f.e.shape, np.float32)
-    _dense_back(
-        da2,
-        da2_bf,
-        f.e,
-        f.e_bf,
-        ws[MLP2_IN],
-        ws_bf[MLP2_IN],
-        dws[MLP2_IN],
-        dbs[MLP2_IN],
-        de2,
-        True,
-        low,
-    )
+    _dense_back(da2, da2_bf, f.e, f.e_bf, ws, ws_bf, dws, dbs, MLP2_IN, de2, True, low)
     de += de2
     _embed_back(ws, ws_bf, dws, dbs, rob, hum, scene, low, f.z0, f.z0_bf, f.e, de)
 
@@ -316,19 +268,7 @@ def _embed_back(
     da1, da1_bf = _pair(e.shape[0], e.shape[1])
     _relu_back(de, e, da1, da1_bf)
     dz0 = np.empty(z0.shape, np.float32)
-    _dense_back(
-        da1,
-        da1_bf,
-        z0,
-        z0_bf,
-        ws[EMBED_OUT],
-        ws_bf[EMBED_OUT],
-        dws[EMBED_OUT],
-        dbs[EMBED_OUT],
-        dz0,
-        True,
-        low,
-    )
+    _dense_back(da1, da1_bf, z0, z0_bf, ws, ws_bf, dws, dbs, EMBED_OUT, dz0, True, low)
     _split_dense_relu_back(
         dz0,
         z0,
