@@ -98,5 +98,6 @@ def run_demo(
     ):
         t0 = time.perf_counter()
         files[kind] = draw(file, cfg, shown)
-        print(f"wrote the {kind}: {file}" + (f" ({time.perf_counter() - t0:.1f} s)" * progress))
+        took = f" ({time.perf_counter() - t0:.1f} s)" if progress else ""
+        print(f"wrote the {kind}: {file}{took}")
     return files
