@@ -134,6 +134,7 @@ def test_bench_train_prints_and_writes_json(tmp_path):
         ("free_door_beeps.py", ["--cases", "2"]),
         ("onnx_decision.py", ["--repeats", "2"]),
         ("hover_beep.py", ["--cases", "2"]),
+        ("value_bias.py", ["--cases", "3"]),
         ("free_door_beeps.py", ["--cases", "2", "--humans", "8", "--set", "placement=door"]),
     ],
 )
@@ -179,3 +180,36 @@ def test_placement_script_writes_each_model_once(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "evaluated" not in again.stdout  # nothing left to run
     assert [f.stat().st_mtime_ns for f in files] == stamps
+
+
+def test_paired_arms_pairs_by_seed(tmp_path):
+    from pathlib import Path
+
+    def trial(sweep: str, name: str, curve: list[float]) -> None:
+        folder = tmp_path / sweep / "trials" / name
+        folder.mkdir(parents=True)
+        history = [{"episode": 500 * (i + 1), "success": s} for i, s in enumerate(curve)]
+        summary = {"validation": history, "best": {"success": max(curve)}, "minutes": 1.0}
+        (folder / "summary.json").write_text(json.dumps(summary))
+
+    for seed, (a, b) in enumerate([(0.5, 0.4), (0.7, 0.6), (0.2, 0.3)]):
+        trial("s", f"nb__seed{seed}__k=10", [a, a])
+        trial("s", f"nb__seed{seed}__k=100", [b - 0.1, b])
+    trial("other", "nb__seed1", [0.9])  # a sweep without a grid: its arm is "base"
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "paired_arms.py"
+    out = tmp_path / "out.json"
+    cmd = [sys.executable, str(path), str(tmp_path / "s"), str(tmp_path / "other")]
+    proc = subprocess.run(
+        [*cmd, "--reference", "s/k=10", "--json", str(out)], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = {r["arm"]: r for r in json.loads(out.read_text())["rows"]}
+    assert sorted(rows) == ["other/base", "s/k=10", "s/k=100"]
+    assert rows["s/k=10"]["vs_reference"] is None
+    assert rows["s/k=100"]["best"]["values"] == [0.4, 0.6, 0.3]
+    assert rows["s/k=100"]["success_by_episode"]["500"]["values"] == pytest.approx([0.3, 0.5, 0.2])
+    diff = rows["s/k=100"]["vs_reference"]
+    assert diff["seeds"] == [0, 1, 2] and diff["values"] == pytest.approx([-0.1, -0.1, 0.1])
+    assert rows["other/base"]["vs_reference"]["values"] == pytest.approx([0.2])
+    bad = subprocess.run([*cmd, "--reference", "s/k=30"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "no arm 's/k=30'" in bad.stderr and "Traceback" not in bad.stderr

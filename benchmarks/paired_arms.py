@@ -1,0 +1,115 @@
+"""Compare the arms of one or more sweeps, paired by training seed (E4 in docs/experiments.md).
+
+An arm is a sweep folder and a setting of its grid (the part of a trial's folder name after
+the seed). For each arm: validation success at every validation episode and the best, mean
+and 95 % interval over seeds; and the best's paired difference from the reference arm (same
+seed, same validation cases), so seed-to-seed spread cancels.
+
+Reads SWEEP/trials/*/summary.json (a sweep folder, or its copy in docs/experiments/).
+Run: python benchmarks/paired_arms.py SWEEP [SWEEP ...] --reference ARM [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from collections import defaultdict
+from pathlib import Path
+
+from elevnav.io import write_text_atomic
+from elevnav.stats import ci_text, mean_ci95
+
+TRIAL = re.compile(r"^(?P<config>.+?)__seed(?P<seed>\d+)(?:__(?P<setting>.+))?$")
+
+
+def load_arms(sweeps: list[Path]) -> dict[str, dict[int, dict]]:
+    """arm -> seed -> the trial's summary, for every finished trial of `sweeps`."""
+    arms: dict[str, dict[int, dict]] = defaultdict(dict)
+    for sweep in sweeps:
+        for path in sorted(sweep.glob("trials/*/summary.json")):
+            m = TRIAL.match(path.parent.name)
+            if m is None:
+                raise ValueError(f"{path.parent} is not a sweep trial's folder")
+            arm = f"{sweep.name}/{m['setting'] or 'base'}"
+            arms[arm][int(m["seed"])] = json.loads(path.read_text())
+    return dict(arms)
+
+
+def compare(arms: dict[str, dict[int, dict]], reference: str) -> list[dict]:
+    """One row per arm: success by validation episode and best (mean, interval, per seed) and
+    the best's difference from `reference` over the seeds both have."""
+    if reference not in arms:
+        raise ValueError(f"no arm {reference!r}; the arms: {', '.join(sorted(arms))}")
+    rows = []
+    for arm, trials in sorted(arms.items()):
+        seeds = sorted(trials)
+        by_episode: dict[int, list[float]] = defaultdict(list)
+        for s in seeds:
+            for v in trials[s]["validation"]:
+                by_episode[v["episode"]].append(v["success"])
+        best = [trials[s]["best"]["success"] for s in seeds]
+        paired = [s for s in seeds if s in arms[reference]]
+        diff = [
+            trials[s]["best"]["success"] - arms[reference][s]["best"]["success"] for s in paired
+        ]
+        rows.append(
+            {
+                "arm": arm,
+                "seeds": seeds,
+                "success_by_episode": {
+                    str(e): {"values": v, "mean_ci95": mean_ci95(v, rate=True)}
+                    for e, v in sorted(by_episode.items())
+                    if len(v) == len(seeds)
+                },
+                "best": {"values": best, "mean_ci95": mean_ci95(best, rate=True)},
+                "minutes": [trials[s]["minutes"] for s in seeds],
+                "vs_reference": {"seeds": paired, "values": diff, "mean_ci95": mean_ci95(diff)}
+                if diff and arm != reference
+                else None,
+            }
+        )
+    return rows
+
+
+def markdown(rows: list[dict], reference: str) -> str:
+    episodes = sorted({int(e) for r in rows for e in r["success_by_episode"]})
+    head = " | ".join(f"success at {e}" for e in episodes)
+    lines = [
+        f"| arm | seeds | {head} | best | best minus {reference} (paired) |",
+        "|---|---|" + "---|" * len(episodes) + "---|---|",
+    ]
+    for r in rows:
+        n = len(r["seeds"])
+        cells = [
+            ci_text(*r["success_by_episode"][str(e)]["mean_ci95"], 3, n)
+            if str(e) in r["success_by_episode"]
+            else ""
+            for e in episodes
+        ]
+        vs = r["vs_reference"]
+        per_seed = " / ".join(f"{v:.3f}" for v in r["best"]["values"])
+        best = f"{ci_text(*r['best']['mean_ci95'], 3, n)} ({per_seed})"
+        diff = ci_text(*vs["mean_ci95"], 3, len(vs["seeds"])) if vs else ""
+        seeds = ",".join(map(str, r["seeds"]))
+        lines.append(f"| {r['arm']} | {seeds} | {' | '.join(cells)} | {best} | {diff} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("sweeps", nargs="+", type=Path)
+    parser.add_argument("--reference", required=True, help="the arm the others are paired with")
+    parser.add_argument("--json", help="also write the rows here")
+    args = parser.parse_args()
+    try:
+        rows = compare(load_arms(args.sweeps), args.reference)
+    except ValueError as err:
+        parser.error(str(err))
+    print(markdown(rows, args.reference))
+    if args.json:
+        write_text_atomic(Path(args.json), json.dumps({"rows": rows}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
