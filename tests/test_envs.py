@@ -195,3 +195,25 @@ def test_vector_env_reset_mask():
     np.testing.assert_array_equal(obs["robot"][[0, 2]], moved[[0, 2]])
     assert not np.array_equal(obs["robot"][1], moved[1])
     np.testing.assert_array_equal(obs["robot"][1, 1:3], [0.0, 0.0])  # at rest again
+
+
+@pytest.mark.parametrize("kinematics, width", [("holonomic", 8), ("unicycle", 10)])
+def test_the_robot_may_observe_the_time_left(kinematics, width):
+    timed = gym.make(ENV_ID, humans=6, kinematics=kinematics, observe_time=True).unwrapped
+    plain = gym.make(ENV_ID, humans=6, kinematics=kinematics).unwrapped
+    assert timed.observation_space["robot"].shape == (width,)
+    obs, _ = timed.reset(seed=4)
+    ref, _ = plain.reset(seed=4)
+    assert obs["robot"][-1] == 1.0
+    for k in range(1, 6):
+        action = 21 if k == 2 else 3
+        obs, *_ = timed.step(action)
+        ref, *_ = plain.step(action)
+        assert obs["robot"][-1] == np.float32((9.0 - 0.25 * k) / 9.0)
+        np.testing.assert_array_equal(obs["robot"][:-1], ref["robot"])  # the rest unchanged
+        np.testing.assert_array_equal(obs["humans"], ref["humans"])
+    state, world = timed.state, timed.world
+    look = world.lookahead(state, 34)
+    for a in range(34):
+        nxt, _ = world.step(state, np.array([a]))
+        np.testing.assert_array_equal(look.robot[0, a], world.observe(nxt).robot[0])

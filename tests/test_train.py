@@ -14,6 +14,7 @@ import pytest
 import torch
 
 from elevnav.config import ConfigError
+from elevnav.evaluation import evaluate
 from elevnav.models import ModelFileError, load_model, load_policy
 from elevnav.rollout import Episode
 from elevnav.train import load_train_config, train
@@ -68,11 +69,13 @@ def test_rl_targets_bootstrap_and_a_timeout_is_not_terminal():
         humans=[np.zeros((1, 7), np.float32)] * 3,
         mask=[np.ones(1, np.float32)] * 3,
     )
-    np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9), [-0.01 + 1.8, 1.8, 10.0])
+    np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9, False), [-0.01 + 1.8, 1.8, 10.0])
     ep.event = "timeout"  # truncated: the last step has no next state to bootstrap from
-    np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9), [-0.01 + 1.8, 1.8])
-    robot, _, _, target = _stack([ep], [_rl_targets(Two(), ep, 0.9)])
+    np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9, False), [-0.01 + 1.8, 1.8])
+    robot, _, _, target = _stack([ep], [_rl_targets(Two(), ep, 0.9, False)])
     assert robot.shape == (2, 7) and target.shape == (2,)
+    ep.rewards[-1] = -2.0  # with the time left observed a timeout ends the episode
+    np.testing.assert_allclose(_rl_targets(Two(), ep, 0.9, True), [-0.01 + 1.8, 1.8, -2.0])
 
 
 def test_configs_load_and_validate():
@@ -252,3 +255,12 @@ def test_a_run_folder_is_locked_while_training(tmp_path):
         holder.wait()
     with lock_folder(run):  # the kernel dropped the killed holder's lock
         pass
+
+
+def test_training_with_the_time_left_observed_keeps_timeouts(tmp_path):
+    cfg = load_train_config("sarl", [*TINY, "world.observe_time=true", "store_timeouts=true"])
+    run = train(cfg, tmp_path, progress=False)
+    policy, world = load_policy(run / "final.zip")
+    assert world.observe_time and policy.net.robot_in == 8
+    result = evaluate(policy, world, [5], 4, 0, progress=False)[0]
+    assert result.success + result.collision + result.timeout == pytest.approx(1.0)

@@ -88,7 +88,9 @@ class TrainConfig:
     store_timeouts: bool = False
     """Whether episodes that time out go into the memory (CrowdNav drops them). In RL their
     last step is dropped (the time limit truncates, it does not end the task, and the next
-    state is not kept); demonstrations keep their truncated discounted returns."""
+    state is not kept), unless the world has `observe_time`: then the timeout ends the
+    episode, its reward the last target. Demonstrations keep their discounted returns to the
+    limit (the timeout's reward included)."""
     validate_every: int = 1000
     """RL episodes between validations."""
     val_episodes: int = 500

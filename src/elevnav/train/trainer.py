@@ -194,10 +194,13 @@ def _keep(cfg: TrainConfig, ep: Episode) -> bool:
 
 
 @torch.no_grad()
-def _rl_targets(target_net: torch.nn.Module, ep: Episode, discount: float) -> np.ndarray:
+def _rl_targets(
+    target_net: torch.nn.Module, ep: Episode, discount: float, timeout_ends: bool
+) -> np.ndarray:
     """r_i + discount * V_target(s_{i+1}), and r at the last step when the episode ended
-    there (success, collision). A timeout only truncates the episode and its last state
-    after the action is not kept, so that step gets no target (it is not stored)."""
+    there (success, collision; a timeout too when `timeout_ends`: the robot sees the time
+    left). Otherwise a timeout only truncates the episode and its last state after the
+    action is not kept, so that step gets no target (it is not stored)."""
     rewards = np.asarray(ep.rewards)
     if ep.steps > 1:
         value, _ = target_net(
@@ -206,7 +209,7 @@ def _rl_targets(target_net: torch.nn.Module, ep: Episode, discount: float) -> np
             torch.from_numpy(np.array(ep.mask[1:])),
         )
         rewards[:-1] += discount * value.numpy()[:, 0].astype(np.float64)
-    return rewards[:-1] if ep.event == "timeout" else rewards
+    return rewards[:-1] if ep.event == "timeout" and not timeout_ends else rewards
 
 
 class _Progress:
@@ -464,7 +467,8 @@ def _train(
         )
         kept = [e for e in eps if _keep(cfg, e)]
         if kept:
-            memory.push(*_stack(kept, [_rl_targets(target, e, discount) for e in kept]))
+            ends = cfg.world.observe_time
+            memory.push(*_stack(kept, [_rl_targets(target, e, discount, ends) for e in kept]))
         t1 = time.time()
         net.train()
         steps = cfg.sgd_steps_per_episode * len(eps) if memory.size else 0

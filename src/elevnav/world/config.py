@@ -83,6 +83,10 @@ class WorldConfig:
     """Whether humans see the robot as an ORCA agent (CrowdNav's invisible setting is False)."""
     time_limit: float = 9.0
     """Episode time limit T (s): the episode times out when t reaches T."""
+    observe_time: bool = False
+    """Whether the robot observes the time left, (T - t) / T, as its last feature. With it a
+    timeout is part of the state's future, so training treats it as an ending (its reward
+    in the targets, no bootstrap); without it (the paper's state) a timeout only truncates."""
     response: str = "lateral"
     """Beep response model: `lateral`, `radial` or `none` (see elevnav.world.crowd)."""
     hearing_range: float = 4.0

@@ -48,6 +48,7 @@ __all__ = [
     "ROBOT_FEATURES",
     "HUMAN_FEATURES",
     "HEADING_FEATURES",
+    "TIME_FEATURES",
     "robot_features",
     "World",
     "WorldState",
@@ -70,12 +71,15 @@ TERMS = ("collision", "timeout", "success", "stay", "discomfort", "step", "beep"
 ROBOT_FEATURES = ("d_g", "v_x", "v_y", "v_pref", "r", "offset_x", "door_half_width")
 """The robot's features (a holonomic robot's); a unicycle's add HEADING_FEATURES."""
 HEADING_FEATURES = ("cos_heading", "sin_heading")
+TIME_FEATURES = ("time_left",)
 
 
 def robot_features(cfg: WorldConfig) -> tuple[str, ...]:
-    """The robot's observed features in `cfg`'s world: ROBOT_FEATURES, and for a unicycle
-    robot its heading (cos, sin), which its velocity does not give while it stands."""
-    return ROBOT_FEATURES + (HEADING_FEATURES if cfg.kinematics == "unicycle" else ())
+    """The robot's observed features in `cfg`'s world: ROBOT_FEATURES, for a unicycle robot
+    its heading (cos, sin), which its velocity does not give while it stands, and with
+    `observe_time` the time left as a fraction of the limit."""
+    heading = HEADING_FEATURES if cfg.kinematics == "unicycle" else ()
+    return ROBOT_FEATURES + heading + (TIME_FEATURES if cfg.observe_time else ())
 
 
 HUMAN_FEATURES = ("p_x", "p_y", "v_x", "v_y", "r_i", "d_i", "r_i + r")
@@ -125,6 +129,7 @@ class Params(NamedTuple):
     door_half_width: float
     kinematics: int
     """HOLONOMIC or UNICYCLE."""
+    observe_time: bool
 
     @staticmethod
     def of(cfg: WorldConfig) -> Params:
@@ -159,6 +164,7 @@ class Params(NamedTuple):
             visible=bool(cfg.robot_visible),
             door_half_width=float(cfg.door_width / 2),
             kinematics=UNICYCLE if cfg.kinematics == "unicycle" else HOLONOMIC,
+            observe_time=bool(cfg.observe_time),
         )
 
 
@@ -534,10 +540,10 @@ def _step_scenes(state, vel, beeps, headings, p, walls, obstacles, new, out, s):
 
 @nb.njit(**_KERNEL)
 def _observe_one(
-    p, pos, vel, heading, humans_pos, humans_vel, radius, present, robot, humans, mask
+    p, pos, vel, heading, step, humans_pos, humans_vel, radius, present, robot, humans, mask
 ):
-    """One scene's observation: the robot's features (with a unicycle's heading where `robot`
-    has room for it) and the humans' relative to it."""
+    """One scene's observation after `step` steps: the robot's features (`robot_features`:
+    a unicycle's heading after the seven, the time left last) and the humans' relative to it."""
     r = p.robot_radius
     robot[0] = abs(pos[1] - p.goal_y)
     robot[1] = vel[0]
@@ -546,9 +552,11 @@ def _observe_one(
     robot[4] = r
     robot[5] = pos[0]
     robot[6] = p.door_half_width
-    if robot.shape[0] > 7:  # a unicycle's heading
+    if p.kinematics == UNICYCLE:
         robot[7] = np.cos(heading)
         robot[8] = np.sin(heading)
+    if p.observe_time:
+        robot[robot.shape[0] - 1] = (p.time_limit - step * p.dt) / p.time_limit
     for i in range(present.shape[0]):
         if present[i]:
             qx = humans_pos[i, 0] - pos[0]
@@ -575,6 +583,7 @@ def _observe_scenes(p, state, obs):
             state.robot_pos[b],
             state.robot_vel[b],
             state.robot_heading[b],
+            state.step[b],
             state.human_pos[b],
             state.human_vel[b],
             state.human_radius[b],
@@ -612,6 +621,7 @@ def _lookahead_scenes(state, n_actions, moves, p, walls, obstacles, look, crowd,
                 robot[0],
                 robot[1],
                 heading,
+                state.step[b] + 1,
                 crowd.pos[variant],
                 crowd.vel[variant],
                 state.human_radius[b],
