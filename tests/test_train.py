@@ -264,3 +264,13 @@ def test_training_with_the_time_left_observed_keeps_timeouts(tmp_path):
     assert world.observe_time and policy.net.robot_in == 8
     result = evaluate(policy, world, [5], 4, 0, progress=False)[0]
     assert result.success + result.collision + result.timeout == pytest.approx(1.0)
+
+
+def test_training_computes_subnormal_floats_as_zero_and_then_restores_ieee():
+    from elevnav.train.trainer import _flush_subnormals
+
+    tiny = np.array([1e-38], np.float32)
+    assert (tiny * np.float32(0.01))[0] > 0  # IEEE: a subnormal number
+    with _flush_subnormals():
+        assert (tiny * np.float32(0.01))[0] == 0
+    assert (tiny * np.float32(0.01))[0] > 0

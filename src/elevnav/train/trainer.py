@@ -23,6 +23,8 @@ import json
 import sys
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -287,8 +289,22 @@ def train(
     else:
         folder = _new_run_dir(cfg, Path(runs_root))
     folder.mkdir(parents=True, exist_ok=True)
-    with lock_folder(folder):
+    with lock_folder(folder), _flush_subnormals():
         return _train(cfg, folder, resume is not None, progress, stop_at)
+
+
+@contextmanager
+def _flush_subnormals() -> Iterator[None]:
+    """Compute with subnormal floats as 0 (the CPU's flush-to-zero and denormals-are-zero
+    modes, as TensorFlow does by default) for the duration, then back to IEEE arithmetic.
+    Once a network saturates, its products underflow, and this CPU computes subnormal
+    numbers about 100 times slower: measured here, a NavFormer's SGD step took 44 ms
+    instead of 10 (single thread; threads the run starts inherit the mode)."""
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
 
 
 def _load_checkpoint(path: Path) -> dict[str, Any]:
