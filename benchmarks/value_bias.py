@@ -28,6 +28,12 @@ from elevnav.world.dynamics import World
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _label(path: str | Path) -> str:
+    """`path` from the repository's root when it lies inside it."""
+    full = Path(path).resolve()
+    return str(full.relative_to(ROOT) if full.is_relative_to(ROOT) else full)
+
+
 def value_bias(path: str | Path, cases: int, humans: int = 8, seed: int = 0) -> dict:
     """V(s0) against the return got, standing and outcomes of one model on `cases` cases."""
     policy, cfg = load_policy(path)
@@ -48,7 +54,7 @@ def value_bias(path: str | Path, cases: int, humans: int = 8, seed: int = 0) -> 
     events = [e.event for e in eps]
     bias, ci = mean_ci95(list(v0 - got))
     return {
-        "model": str(path),
+        "model": _label(path),
         "cases": cases,
         "v0": float(v0.mean()),
         "return": float(got.mean()),
@@ -75,10 +81,8 @@ def main() -> None:
         r = value_bias(path, args.cases)
         rows.append(r)
         lo, hi = r["bias_ci95"]
-        label = Path(path).resolve()
-        label = label.relative_to(ROOT) if label.is_relative_to(ROOT) else label
         print(
-            f"| {label} | {r['success']:.3f} | {r['timeout']:.3f} | {r['v0']:.2f} | "
+            f"| {r['model']} | {r['success']:.3f} | {r['timeout']:.3f} | {r['v0']:.2f} | "
             f"{r['return']:.2f} | {r['bias']:+.2f} [{lo:+.2f}, {hi:+.2f}] | {r['stood']:.3f} |",
             flush=True,
         )
