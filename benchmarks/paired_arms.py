@@ -36,9 +36,18 @@ def load_arms(sweeps: list[Path]) -> dict[str, dict[int, dict]]:
     return dict(arms)
 
 
+def _best(summary: dict) -> float:
+    return summary["best"]["success"]
+
+
+def _last(summary: dict) -> float:
+    return summary["validation"][-1]["success"]
+
+
 def compare(arms: dict[str, dict[int, dict]], reference: str) -> list[dict]:
     """One row per arm: success by validation episode and best (mean, interval, per seed) and
-    the best's difference from `reference` over the seeds both have."""
+    the last validation's and the best's difference from `reference` over the seeds both
+    have."""
     if reference not in arms:
         raise ValueError(f"no arm {reference!r}; the arms: {', '.join(sorted(arms))}")
     rows = []
@@ -48,11 +57,13 @@ def compare(arms: dict[str, dict[int, dict]], reference: str) -> list[dict]:
         for s in seeds:
             for v in trials[s]["validation"]:
                 by_episode[v["episode"]].append(v["success"])
-        best = [trials[s]["best"]["success"] for s in seeds]
+        best = [_best(trials[s]) for s in seeds]
         paired = [s for s in seeds if s in arms[reference]]
-        diff = [
-            trials[s]["best"]["success"] - arms[reference][s]["best"]["success"] for s in paired
-        ]
+        ref = arms[reference]
+        diffs = {
+            "last": [_last(trials[s]) - _last(ref[s]) for s in paired],
+            "best": [_best(trials[s]) - _best(ref[s]) for s in paired],
+        }
         rows.append(
             {
                 "arm": arm,
@@ -64,8 +75,11 @@ def compare(arms: dict[str, dict[int, dict]], reference: str) -> list[dict]:
                 },
                 "best": {"values": best, "mean_ci95": mean_ci95(best, rate=True)},
                 "minutes": [trials[s]["minutes"] for s in seeds],
-                "vs_reference": {"seeds": paired, "values": diff, "mean_ci95": mean_ci95(diff)}
-                if diff and arm != reference
+                "vs_reference": {
+                    "seeds": paired,
+                    **{k: {"values": d, "mean_ci95": mean_ci95(d)} for k, d in diffs.items()},
+                }
+                if paired and arm != reference
                 else None,
             }
         )
@@ -76,7 +90,7 @@ def markdown(rows: list[dict], reference: str) -> str:
     episodes = sorted({int(e) for r in rows for e in r["success_by_episode"]})
     head = " | ".join(f"success at {e}" for e in episodes)
     lines = [
-        f"| arm | seeds | {head} | best | best minus {reference} (paired) |",
+        f"| arm | seeds | {head} | best | minus {reference}, paired: last / best |",
         "|---|---|" + "---|" * len(episodes) + "---|---|",
     ]
     for r in rows:
@@ -90,7 +104,11 @@ def markdown(rows: list[dict], reference: str) -> str:
         vs = r["vs_reference"]
         per_seed = " / ".join(f"{v:.3f}" for v in r["best"]["values"])
         best = f"{ci_text(*r['best']['mean_ci95'], 3, n)} ({per_seed})"
-        diff = ci_text(*vs["mean_ci95"], 3, len(vs["seeds"])) if vs else ""
+        diff = (
+            " / ".join(ci_text(*vs[k]["mean_ci95"], 3, len(vs["seeds"])) for k in ("last", "best"))
+            if vs
+            else ""
+        )
         seeds = ",".join(map(str, r["seeds"]))
         lines.append(f"| {r['arm']} | {seeds} | {' | '.join(cells)} | {best} | {diff} |")
     return "\n".join(lines)

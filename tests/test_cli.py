@@ -194,7 +194,7 @@ def test_paired_arms_pairs_by_seed(tmp_path):
 
     for seed, (a, b) in enumerate([(0.5, 0.4), (0.7, 0.6), (0.2, 0.3)]):
         trial("s", f"nb__seed{seed}__k=10", [a, a])
-        trial("s", f"nb__seed{seed}__k=100", [b - 0.1, b])
+        trial("s", f"nb__seed{seed}__k=100", [b, b - 0.05])
     trial("other", "nb__seed1", [0.9])  # a sweep without a grid: its arm is "base"
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "paired_arms.py"
     out = tmp_path / "out.json"
@@ -207,9 +207,12 @@ def test_paired_arms_pairs_by_seed(tmp_path):
     assert sorted(rows) == ["other/base", "s/k=10", "s/k=100"]
     assert rows["s/k=10"]["vs_reference"] is None
     assert rows["s/k=100"]["best"]["values"] == [0.4, 0.6, 0.3]
-    assert rows["s/k=100"]["success_by_episode"]["500"]["values"] == pytest.approx([0.3, 0.5, 0.2])
+    assert rows["s/k=100"]["success_by_episode"]["1000"]["values"] == pytest.approx(
+        [0.35, 0.55, 0.25]
+    )
     diff = rows["s/k=100"]["vs_reference"]
-    assert diff["seeds"] == [0, 1, 2] and diff["values"] == pytest.approx([-0.1, -0.1, 0.1])
-    assert rows["other/base"]["vs_reference"]["values"] == pytest.approx([0.2])
+    assert diff["seeds"] == [0, 1, 2] and diff["best"]["values"] == pytest.approx([-0.1, -0.1, 0.1])
+    assert diff["last"]["values"] == pytest.approx([-0.15, -0.15, 0.05])
+    assert rows["other/base"]["vs_reference"]["last"]["values"] == pytest.approx([0.2])
     bad = subprocess.run([*cmd, "--reference", "s/k=30"], capture_output=True, text=True)
     assert bad.returncode == 2 and "no arm 's/k=30'" in bad.stderr and "Traceback" not in bad.stderr
