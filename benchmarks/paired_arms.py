@@ -2,8 +2,8 @@
 
 An arm is a sweep folder and a setting of its grid (the part of a trial's folder name after
 the seed). For each arm: validation success at every validation episode and the best, mean
-and 95 % interval over seeds; and the best's paired difference from the reference arm (same
-seed, same validation cases), so seed-to-seed spread cancels.
+and 95 % interval over seeds; and the last validation's and the best's paired difference
+from the reference arm (same seed, same validation cases), so seed-to-seed spread cancels.
 
 Reads SWEEP/trials/*/summary.json (a sweep folder, or its copy in docs/experiments/).
 Run: python benchmarks/paired_arms.py SWEEP [SWEEP ...] --reference ARM [--json OUT]
@@ -58,8 +58,8 @@ def compare(arms: dict[str, dict[int, dict]], reference: str) -> list[dict]:
             for v in trials[s]["validation"]:
                 by_episode[v["episode"]].append(v["success"])
         best = [_best(trials[s]) for s in seeds]
-        paired = [s for s in seeds if s in arms[reference]]
         ref = arms[reference]
+        paired = [s for s in seeds if s in ref]
         diffs = {
             "last": [_last(trials[s]) - _last(ref[s]) for s in paired],
             "best": [_best(trials[s]) - _best(ref[s]) for s in paired],
