@@ -19,7 +19,7 @@ from elevnav.models import ModelFileError, load_model, load_policy
 from elevnav.rollout import Episode
 from elevnav.train import load_train_config, train
 from elevnav.train.config import CONFIGS, VARIANTS
-from elevnav.train.trainer import _rl_targets, _stack
+from elevnav.train.trainer import _rl_targets, _stack, _validate
 from elevnav.world.scenarios import Scenario
 
 TINY = [
@@ -94,6 +94,15 @@ def test_configs_load_and_validate():
     assert load_train_config("cadrl").network == "cadrl"
     with pytest.raises(ConfigError, match="sgd = 'fused' has no fused step for cadrl"):
         load_train_config("cadrl", ["sgd=fused"])
+
+
+def test_every_run_seed_validates_on_the_same_cases():
+    policy, _ = load_policy("models/sarl.zip")
+    cases = ["val_episodes=8", "val_humans=5"]
+    runs = [_validate(policy, load_train_config("sarl", [*cases, f"seed={s}"])) for s in (0, 7)]
+    assert runs[0] == runs[1]
+    other = _validate(policy, load_train_config("sarl", [*cases, "val_seed=7"]))
+    assert other["reward"] != runs[0]["reward"]
 
 
 def test_resume_equals_an_uninterrupted_run(tmp_path):

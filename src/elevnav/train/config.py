@@ -94,8 +94,11 @@ class TrainConfig:
     validate_every: int = 1000
     """RL episodes between validations."""
     val_episodes: int = 500
-    """Validation cases (fixed: the validation seeds); 500 give a standard error of about
-    0.02 on a success rate (CrowdNav: 100)."""
+    """Validation cases; 500 give a standard error of about 0.02 on a success rate
+    (CrowdNav: 100)."""
+    val_seed: int = 0
+    """Seed of the validation cases. Not the run's `seed`: as in CrowdNav, every run validates
+    on the same fixed cases, so runs of different seeds are compared on the same scenes."""
     val_humans: int = 8
     """Humans in every validation case."""
     num_envs: int = 16

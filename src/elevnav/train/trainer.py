@@ -248,7 +248,13 @@ def _validate(policy: ValuePolicy, cfg: TrainConfig) -> dict[str, Any]:
     r = summarize(
         cfg.val_humans,
         run_validation_cases(
-            policy, cfg.world, cfg.val_humans, cfg.val_episodes, cfg.seed, VAL_ENVS, cfg.humans_max
+            policy,
+            cfg.world,
+            cfg.val_humans,
+            cfg.val_episodes,
+            cfg.val_seed,
+            VAL_ENVS,
+            cfg.humans_max,
         ),
         cfg.world,
     )
