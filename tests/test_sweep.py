@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import signal
 import socket
 import subprocess
@@ -92,9 +93,12 @@ def _free_port() -> int:
 
 
 @pytest.fixture
-def cluster(tmp_path):
+def cluster(tmp_path, monkeypatch):
     """A real Ray head started by `ray start --head --block` on a free port; stopped through
-    its own process (SIGTERM makes it stop every process it started)."""
+    its own process (SIGTERM makes it stop every process it started). Ray's token
+    authentication gets a token of its own, through the environment, so the head and its
+    clients need no ~/.ray/auth_token (and leave none)."""
+    monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
     port = _free_port()
     ray_bin = Path(sys.executable).with_name("ray")
     head = subprocess.Popen(

@@ -2,8 +2,9 @@
 
 Without an address Ray starts inside this process on this machine's cores and stops with it;
 with `auto` or `host:port` it joins a running cluster (`ray start --head` on one machine,
-`ray start --address HOST:PORT` on the others; every machine needs elevnav installed, and
-the run folders must be on storage they share). Ray is the `ray` extra:
+`ray start --address HOST:PORT` on the others; every machine needs elevnav installed and the
+same authentication token, from `ray get-auth-token --generate` or `RAY_AUTH_TOKEN`, and the
+run folders must be on storage they share). Ray is the `ray` extra:
 `pip install "elevnav[ray]"`.
 """
 
