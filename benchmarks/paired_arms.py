@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 from collections import defaultdict
 from pathlib import Path
 
 from elevnav.io import write_text_atomic
 from elevnav.stats import ci_text, mean_ci95
-
-TRIAL = re.compile(r"^(?P<config>.+?)__seed(?P<seed>\d+)(?:__(?P<setting>.+))?$")
+from elevnav.train.sweep import parse_trial_name
 
 
 def load_arms(sweeps: list[Path]) -> dict[str, dict[int, dict]]:
@@ -28,11 +26,8 @@ def load_arms(sweeps: list[Path]) -> dict[str, dict[int, dict]]:
     arms: dict[str, dict[int, dict]] = defaultdict(dict)
     for sweep in sweeps:
         for path in sorted(sweep.glob("trials/*/summary.json")):
-            m = TRIAL.match(path.parent.name)
-            if m is None:
-                raise ValueError(f"{path.parent} is not a sweep trial's folder")
-            arm = f"{sweep.name}/{m['setting'] or 'base'}"
-            arms[arm][int(m["seed"])] = json.loads(path.read_text())
+            _, seed, setting = parse_trial_name(path.parent.name)
+            arms[f"{sweep.name}/{setting or 'base'}"][seed] = json.loads(path.read_text())
     return dict(arms)
 
 

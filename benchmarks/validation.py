@@ -1,6 +1,7 @@
 """Every baseline and shipped model on the training runs' validation cases: the first 500
-cases of the `validation` seed range with 8 humans, seed 0 (a training run validates on the
-first 100). Writes docs/validation.json and prints a table.
+cases of the `validation` seed range with 8 humans, seed 0 (the cases a training run
+validates on; the shipped models chose their best checkpoint on the first 100). Writes
+docs/validation.json and prints a table.
 
 Run: python benchmarks/validation.py [--episodes 500]    (about 3 minutes here)
 """

@@ -25,7 +25,12 @@ from test_train import TINY  # noqa: E402
 from elevnav.evaluation import evaluate  # noqa: E402
 from elevnav.models import load_model  # noqa: E402
 from elevnav.stats import mean_ci95  # noqa: E402
-from elevnav.train.sweep import parse_grid, run_sweep  # noqa: E402
+from elevnav.train.sweep import (  # noqa: E402
+    make_trials,
+    parse_grid,
+    parse_trial_name,
+    run_sweep,
+)
 from elevnav.world.config import preset  # noqa: E402
 
 SETS = [
@@ -195,3 +200,13 @@ def test_without_ray_the_sweep_says_what_to_install():
         )
     assert proc.returncode == 2
     assert 'pip install "elevnav[ray]"' in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_trial_folder_names_parse_back(tmp_path):
+    _, trials = make_trials("sarl", [0, 3], ["sgd_steps_per_episode=10,100"], tmp_path)
+    got = [parse_trial_name(t.run.name) for t in trials]
+    assert got == [("sarl", s, f"sgd_steps_per_episode={k}") for k in (10, 100) for s in (0, 3)]
+    _, (plain,) = make_trials("navformer-beep", [2], [], tmp_path)
+    assert parse_trial_name(plain.run.name) == ("navformer-beep", 2, "")
+    with pytest.raises(ValueError, match="not a sweep trial"):
+        parse_trial_name("navformer-beep")

@@ -39,6 +39,8 @@ __all__ = [
     "Trial",
     "parse_grid",
     "make_trials",
+    "trial_name",
+    "parse_trial_name",
     "run_trial",
     "run_sweep",
     "aggregate",
@@ -114,6 +116,23 @@ def _slug(overrides: dict[str, Any]) -> str:
     return re.sub(r"[^A-Za-z0-9_.=,+-]", "", text.replace(" ", ""))
 
 
+def trial_name(name: str, seed: int, overrides: dict[str, Any]) -> str:
+    """A trial's folder name: `{name}__seed{S}` and its grid setting, `__key=value...`."""
+    return f"{name}__seed{seed}" + (f"__{_slug(overrides)}" if overrides else "")
+
+
+_TRIAL = re.compile(r"^(?P<name>.+?)__seed(?P<seed>\d+)(?:__(?P<setting>.+))?$")
+
+
+def parse_trial_name(folder: str) -> tuple[str, int, str]:
+    """(config name, seed, setting: the part after the seed, "" if none) of a trial's folder
+    name; ValueError if it is not one."""
+    m = _TRIAL.match(folder)
+    if m is None:
+        raise ValueError(f"{folder} is not a sweep trial's folder name")
+    return m["name"], int(m["seed"]), m["setting"] or ""
+
+
 def make_trials(
     config: str, seeds: list[int], sets: list[str], out: Path, cpus_per_trial: int = 1
 ) -> tuple[TrainConfig, list[Trial]]:
@@ -134,7 +153,7 @@ def make_trials(
                 config,
                 [*shared, f"seed={seed}", *(f"{k}={json.dumps(v)}" for k, v in overrides.items())],
             )
-            name = f"{cfg.name}__seed{seed}" + (f"__{_slug(overrides)}" if overrides else "")
+            name = trial_name(cfg.name, seed, overrides)
             if name in names:
                 raise ConfigError(f"two trials would share the folder {name}")
             names.add(name)

@@ -1,0 +1,135 @@
+"""Every shipped variant over 3 training seeds (issue: learning you can trust, step 4; E5).
+
+A variant's seeds are the shipped models/VARIANT.zip (seed 0) and models/seeds/VARIANT-seedK.zip
+(the best.zip of seed K's run of the same recipe; its run's summary beside it). Each is
+evaluated on the same 1000 test cases per crowd size (5-8 humans, uniform placement, test seed
+0, shielded) and on the training runs' 500 validation cases (8 humans, validation seed 0, the
+cases every run now validates on); the table gives the mean over the seeds with its 95 %
+interval (Student's t) and names the seed with the best validation success. Results are kept
+per model in docs/seeds/ keyed by the model's SHA-256 (a rerun evaluates only what is missing);
+the summary goes to docs/seeds/summary.json and summary.md.
+
+navformer-beep's seeds 1 and 2 are E3's uniform group (docs/experiments.md): their model files
+were not kept, so their test results are read from docs/placement/uniform-K-uniform.json and
+they have no validation on the shared cases (each validated on its own seed's cases).
+
+Run: python benchmarks/seeds.py [--episodes 1000] [--workers 2]
+The seeds come from (docs/experiments.md, E5):
+  elevnav sweep VARIANT --seeds 1,2 --set sgd=fused-fp32 --set sgd_steps_per_episode=10
+  (VARIANT: sarl, sarl-beep, navformer), each trial's best.zip and summary.json copied to
+  models/seeds/VARIANT-seedK.zip and .summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+from placement import SIZES, results
+
+from elevnav.evaluation import (
+    SEED_METRICS,
+    CrowdResult,
+    load_policy_or_baseline,
+    over_seeds,
+    run_validation_cases,
+    summarize,
+)
+from elevnav.io import write_text_atomic
+from elevnav.stats import ci_text
+
+ROOT = Path(__file__).resolve().parents[1]
+VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
+VAL_CASES, VAL_HUMANS = 500, 8
+
+
+def seed_models(variant: str) -> list[Path]:
+    """The shipped model (seed 0) and the kept seeds of the same recipe, in seed order."""
+    kept = sorted((ROOT / "models" / "seeds").glob(f"{variant}-seed*.zip"))
+    return [ROOT / "models" / f"{variant}.zip", *kept]
+
+
+def validation_success(out: Path, model: Path) -> float:
+    """Success on the shared validation cases, cached in OUT/validation.json by SHA-256."""
+    path = out / "validation.json"
+    cache = json.loads(path.read_text()) if path.is_file() else {}
+    digest = hashlib.sha256(model.read_bytes()).hexdigest()
+    if digest not in cache:
+        policy, cfg, _ = load_policy_or_baseline(str(model))
+        eps = run_validation_cases(policy, cfg, VAL_HUMANS, VAL_CASES, 0)
+        cache[digest] = {"model": str(model.relative_to(ROOT))} | asdict(
+            summarize(VAL_HUMANS, eps, cfg)
+        )
+        write_text_atomic(path, json.dumps(cache, indent=2) + "\n")
+    return float(cache[digest]["success"])
+
+
+def recorded(path: Path) -> list[CrowdResult]:
+    """Test results another benchmark wrote for a model that was not kept."""
+    return [CrowdResult(**r) for r in json.loads(path.read_text())["results"]]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--workers", type=int, help="Ray workers on this machine")
+    parser.add_argument("--out", default=str(ROOT / "docs" / "seeds"))
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict] = []
+    for variant in VARIANTS:
+        models = seed_models(variant)
+        per_seed = [
+            results(out, variant, k, str(m), "uniform", args.episodes, args.workers)
+            for k, m in enumerate(models)
+        ]
+        val = [validation_success(out, m) for m in models]
+        if variant == "navformer-beep" and len(models) == 1:
+            placement = ROOT / "docs" / "placement"
+            per_seed += [recorded(placement / f"uniform-{k}-uniform.json") for k in (1, 2)]
+        best = max(range(len(val)), key=val.__getitem__)
+        note = (
+            f"seed {best} best of {len(val)} on validation"
+            if len(val) == len(per_seed)
+            else f"seeds 1-{len(per_seed) - 1}: E3, no shared validation"
+        )
+        for row in over_seeds(per_seed):
+            rows.append(
+                {"policy": variant, **row, "validation_success": val, "best_seed": best}
+                | {"models": [str(m.relative_to(ROOT)) for m in models], "note": note}
+            )
+    doc = {
+        "episodes": args.episodes,
+        "test_seed": 0,
+        "humans": SIZES,
+        "validation": {"cases": VAL_CASES, "humans": VAL_HUMANS, "seed": 0},
+        "metrics": SEED_METRICS,
+        "rows": rows,
+    }
+    write_text_atomic(out / "summary.json", json.dumps(doc, indent=2) + "\n")
+    lines = [
+        f"{args.episodes} test cases per crowd size (uniform placement, test seed 0), "
+        "shielded; mean [95 % interval over the training seeds]; validation success on the "
+        f"{VAL_CASES} shared validation cases ({VAL_HUMANS} humans) per seed.",
+        "",
+        "| variant | humans | success | collision | time (s) | beeps | validation by seed |",
+        "|---|---:|---:|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        cells = [
+            ci_text(r[m], r[f"{m}_ci95"], d, r["seeds"])
+            for m, d in (("success", 3), ("collision", 3), ("time", 2), ("beeps", 2))
+        ]
+        val = " / ".join(f"{v:.3f}" for v in r["validation_success"]) + f" ({r['note']})"
+        lines.append(f"| {r['policy']} | {r['humans']} | {' | '.join(cells)} | {val} |")
+    text = "\n".join(lines) + "\n"
+    write_text_atomic(out / "summary.md", text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
