@@ -177,8 +177,9 @@ def main() -> None:
         evaluate_all()
     text = (ROOT / "docs" / "results.template.md").read_text()
     text = text.replace("{{UNIFORM}}", tables("uniform")).replace("{{DOOR}}", tables("door"))
-    metric = ROOT / "docs" / "metric-results.md"  # python benchmarks/metric_models.py
-    text = text.replace("{{METRIC}}", metric.read_text() if metric.is_file() else "(not run)")
+    for key, made_by in (("METRIC", "metric-results.md"), ("SEEDS", "seeds/summary.md")):
+        part = ROOT / "docs" / made_by  # python benchmarks/metric_models.py, seeds.py
+        text = text.replace(f"{{{{{key}}}}}", part.read_text() if part.is_file() else "(not run)")
     write_text_atomic(ROOT / "docs" / "results.md", text)
     print(f"wrote {ROOT / 'docs' / 'results.md'} and {plot_success(OUT / 'success.png')}")
 
