@@ -17,7 +17,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from elevnav.io import write_text_atomic
-from elevnav.stats import ci_text, mean_ci95
+from elevnav.stats import RATE, ci_text, mean_ci95
 from elevnav.train.sweep import parse_trial_name
 
 
@@ -64,11 +64,11 @@ def compare(arms: dict[str, dict[int, dict]], reference: str) -> list[dict]:
                 "arm": arm,
                 "seeds": seeds,
                 "success_by_episode": {
-                    str(e): {"values": v, "mean_ci95": mean_ci95(v, rate=True)}
+                    str(e): {"values": v, "mean_ci95": mean_ci95(v, RATE)}
                     for e, v in sorted(by_episode.items())
                     if len(v) == len(seeds)
                 },
-                "best": {"values": best, "mean_ci95": mean_ci95(best, rate=True)},
+                "best": {"values": best, "mean_ci95": mean_ci95(best, RATE)},
                 "minutes": [trials[s]["minutes"] for s in seeds],
                 "vs_reference": {
                     "seeds": paired,

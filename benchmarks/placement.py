@@ -64,13 +64,14 @@ def results(
     out: Path, key: str, k: int, model: str, placement: str, episodes: int, workers: int | None
 ) -> list[CrowdResult]:
     """One model's results on one placement: read from OUT/KEY-K-PLACEMENT.json when an
-    earlier run wrote it for the same model file (its SHA-256) and number of cases (so a rerun
-    evaluates only what is missing), else evaluated now."""
+    earlier run wrote it for the same model (the file's SHA-256, wherever the file now lies;
+    a baseline by its name) and number of cases (so a rerun evaluates only what is missing),
+    else evaluated now."""
     path = out / f"{key}-{k}-{placement}.json"
     digest = hashlib.sha256(Path(model).read_bytes()).hexdigest() if Path(model).is_file() else ""
     if path.is_file():
         doc = json.loads(path.read_text())
-        same = doc["policy"] == model and doc.get("model_sha256", "") == digest
+        same = doc.get("model_sha256") == digest if digest else doc["policy"] == model
         if same and doc["results"][0]["episodes"] == episodes:
             return [CrowdResult(**r) for r in doc["results"]]
     cfg = preset("paper", placement=placement)

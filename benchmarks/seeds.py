@@ -1,13 +1,14 @@
 """Every shipped variant over 3 training seeds (issue: learning you can trust, step 4; E5).
 
-A variant's seeds are the shipped models/VARIANT.zip (seed 0) and models/seeds/VARIANT-seedK.zip
-(the best.zip of seed K's run of the same recipe; its run's summary beside it). Each is
-evaluated on the same 1000 test cases per crowd size (5-8 humans, uniform placement, test seed
-0, shielded) and on the training runs' 500 validation cases (8 humans, validation seed 0, the
-cases every run now validates on); the table gives the mean over the seeds with its 95 %
-interval (Student's t) and names the seed with the best validation success. Results are kept
-per model in docs/seeds/ keyed by the model's SHA-256 (a rerun evaluates only what is missing);
-the summary goes to docs/seeds/summary.json and summary.md.
+A variant's seeds are the shipped models/VARIANT.zip and models/seeds/VARIANT-seedK.zip (the
+best.zip of seed K's run of the same recipe, its run's summary beside it); a file's seed is
+the one its meta.json says it was trained with. Each is evaluated on the same 1000 test cases
+per crowd size (5-8 humans, uniform placement, test seed 0, shielded) and on the training
+runs' 500 validation cases (8 humans, validation seed 0: the cases every run now validates
+on). The first table gives the mean over the seeds with its 95 % interval (Student's t), the
+second each seed's validation success and which seed is shipped. Results are kept per model
+in docs/seeds/, keyed by the model's SHA-256 (a rerun evaluates only what is missing); the
+summary goes to docs/seeds/summary.json and summary.md.
 
 navformer-beep's seeds 1 and 2 are E3's uniform group (docs/experiments.md): their model files
 were not kept, so their test results are read from docs/placement/uniform-K-uniform.json and
@@ -25,6 +26,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import zipfile
 from dataclasses import asdict
 from pathlib import Path
 
@@ -46,10 +48,18 @@ VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
 VAL_CASES, VAL_HUMANS = 500, 8
 
 
-def seed_models(variant: str) -> list[Path]:
-    """The shipped model (seed 0) and the kept seeds of the same recipe, in seed order."""
-    kept = sorted((ROOT / "models" / "seeds").glob(f"{variant}-seed*.zip"))
-    return [ROOT / "models" / f"{variant}.zip", *kept]
+def seed_models(variant: str) -> dict[int, Path]:
+    """Training seed -> model file: the shipped model and the kept seeds of its recipe."""
+    files = [ROOT / "models" / f"{variant}.zip"]
+    files += sorted((ROOT / "models" / "seeds").glob(f"{variant}-seed*.zip"))
+    by_seed = {}
+    for path in files:
+        with zipfile.ZipFile(path) as z:
+            seed = int(json.loads(z.read("meta.json"))["train"]["config"]["seed"])
+        if seed in by_seed:
+            raise SystemExit(f"{path} and {by_seed[seed]} are both seed {seed} of {variant}")
+        by_seed[seed] = path
+    return dict(sorted(by_seed.items()))
 
 
 def validation_success(out: Path, model: Path) -> float:
@@ -85,22 +95,22 @@ def main() -> None:
         models = seed_models(variant)
         per_seed = [
             results(out, variant, k, str(m), "uniform", args.episodes, args.workers)
-            for k, m in enumerate(models)
+            for k, m in models.items()
         ]
-        val = [validation_success(out, m) for m in models]
+        val = {k: validation_success(out, m) for k, m in models.items()}
+        shipped = next(k for k, m in models.items() if m.parent.name == "models")
+        note = f"shipped: seed {shipped}; best on validation: seed {max(val, key=val.get)}"
         if variant == "navformer-beep" and len(models) == 1:
             placement = ROOT / "docs" / "placement"
             per_seed += [recorded(placement / f"uniform-{k}-uniform.json") for k in (1, 2)]
-        best = max(range(len(val)), key=val.__getitem__)
-        note = (
-            f"seed {best} best of {len(val)} on validation"
-            if len(val) == len(per_seed)
-            else f"seeds 1-{len(per_seed) - 1}: E3, no shared validation"
-        )
+            e3 = json.loads((ROOT / "docs/experiments/e3/uniform/sweep.json").read_text())
+            own = ", ".join(f"{t['best_validation']['success']:.3f}" for t in e3["trials"])
+            note += f"; seeds 1-2 are E3's, not kept, validated on their own cases: {own}"
         for row in over_seeds(per_seed):
             rows.append(
-                {"policy": variant, **row, "validation_success": val, "best_seed": best}
-                | {"models": [str(m.relative_to(ROOT)) for m in models], "note": note}
+                {"policy": variant, **row, "validation_success": val, "shipped_seed": shipped}
+                | {"models": {k: str(m.relative_to(ROOT)) for k, m in models.items()}}
+                | {"note": note}
             )
     doc = {
         "episodes": args.episodes,
@@ -113,19 +123,27 @@ def main() -> None:
     write_text_atomic(out / "summary.json", json.dumps(doc, indent=2) + "\n")
     lines = [
         f"{args.episodes} test cases per crowd size (uniform placement, test seed 0), "
-        "shielded; mean [95 % interval over the training seeds]; validation success on the "
-        f"{VAL_CASES} shared validation cases ({VAL_HUMANS} humans) per seed.",
+        "shielded; mean [95 % interval over the training seeds].",
         "",
-        "| variant | humans | success | collision | time (s) | beeps | validation by seed |",
-        "|---|---:|---:|---:|---:|---:|---|",
+        "| variant | humans | success | collision | time (s) | beeps |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         cells = [
             ci_text(r[m], r[f"{m}_ci95"], d, r["seeds"])
             for m, d in (("success", 3), ("collision", 3), ("time", 2), ("beeps", 2))
         ]
-        val = " / ".join(f"{v:.3f}" for v in r["validation_success"]) + f" ({r['note']})"
-        lines.append(f"| {r['policy']} | {r['humans']} | {' | '.join(cells)} | {val} |")
+        lines.append(f"| {r['policy']} | {r['humans']} | {' | '.join(cells)} |")
+    lines += [
+        "",
+        f"Validation success by seed ({VAL_CASES} shared validation cases, {VAL_HUMANS} humans):",
+        "",
+        "| variant | validation success by seed | |",
+        "|---|---|---|",
+    ]
+    for r in rows[:: len(SIZES)]:
+        val = ", ".join(f"seed {k}: {v:.3f}" for k, v in r["validation_success"].items())
+        lines.append(f"| {r['policy']} | {val} | {r['note']} |")
     text = "\n".join(lines) + "\n"
     write_text_atomic(out / "summary.md", text)
     print(text)

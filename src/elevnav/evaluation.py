@@ -21,7 +21,7 @@ from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, make_policy
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, run_episodes
-from elevnav.stats import RATES, mean_ci95
+from elevnav.stats import BOUNDS, UNBOUNDED, mean_ci95
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import COLLISION_CAUSES, World
 from elevnav.world.scenarios import Scenario
@@ -104,7 +104,7 @@ def over_seeds(per_seed: list[list[CrowdResult]]) -> list[dict[str, Any]]:
         row: dict[str, Any] = {"humans": sizes[0].humans, "seeds": len(sizes)}
         for m in SEED_METRICS:
             values = [getattr(r, m) for r in sizes]
-            row[m], row[f"{m}_ci95"] = mean_ci95(values, rate=m in RATES)
+            row[m], row[f"{m}_ci95"] = mean_ci95(values, BOUNDS.get(m, UNBOUNDED))
             row[f"{m}_by_seed"] = values
         rows.append(row)
     return rows

@@ -6,22 +6,29 @@ import math
 
 import numpy as np
 
-__all__ = ["RATES", "ci_text", "mean_ci95"]
+__all__ = ["BOUNDS", "RATE", "UNBOUNDED", "ci_text", "mean_ci95"]
 
-RATES = ("success", "collision", "timeout")
-"""The metrics that are fractions of episodes: their intervals stop at 0 and 1."""
+UNBOUNDED = (-math.inf, math.inf)
+RATE = (0.0, 1.0)
+"""The range of a fraction of episodes."""
+COUNT = (0.0, math.inf)
+BOUNDS = {"success": RATE, "collision": RATE, "timeout": RATE, "time": COUNT, "beeps": COUNT}
+"""The range of each metric that has one (a time and a count are never negative): its
+interval stops there."""
 
 
-def mean_ci95(values: list[float], rate: bool = False) -> tuple[float, list[float]]:
+def mean_ci95(
+    values: list[float], bounds: tuple[float, float] = UNBOUNDED
+) -> tuple[float, list[float]]:
     """The mean of `values` (one per training seed, say) and its 95 % interval (Student's t;
-    a single value has a zero-width one). For a rate the interval stops at 0 and 1."""
+    a single value has a zero-width one), cut to the metric's `bounds` (`RATE` for a rate)."""
     x = np.asarray(values, dtype=float)
     mean = float(x.mean())
     if len(x) < 2:
         return mean, [mean, mean]
     half = _t975(len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
     lo, hi = mean - half, mean + half
-    return mean, [max(0.0, lo), min(1.0, hi)] if rate else [lo, hi]
+    return mean, [max(bounds[0], lo), min(bounds[1], hi)]
 
 
 def _t975(df: int) -> float:
