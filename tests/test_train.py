@@ -8,6 +8,7 @@ import pickle
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -97,7 +98,7 @@ def test_configs_load_and_validate():
 
 
 def test_every_run_seed_validates_on_the_same_cases():
-    policy, _ = load_policy("models/sarl.zip")
+    policy, _ = load_policy(Path(__file__).resolve().parents[1] / "models" / "sarl.zip")
     cases = ["val_episodes=8", "val_humans=5"]
     runs = [_validate(policy, load_train_config("sarl", [*cases, f"seed={s}"])) for s in (0, 7)]
     assert runs[0] == runs[1]
