@@ -60,6 +60,23 @@ def groups(sweeps: Path) -> dict[str, tuple[str, list[str]]]:
     }
 
 
+def digest(model: str | Path) -> str:
+    """A model file's SHA-256 ("" for a baseline's name): what identifies a cached result."""
+    path = Path(model)
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else ""
+
+
+def recorded(path: Path) -> list[CrowdResult]:
+    """The per-size results an evaluation wrote to a JSON file."""
+    return [CrowdResult(**r) for r in json.loads(path.read_text())["results"]]
+
+
+def seed_cells(row: dict) -> str:
+    """Success, collision, time and beeps of an `over_seeds` row: mean [95 %], as table cells."""
+    metrics = (("success", 3), ("collision", 3), ("time", 2), ("beeps", 2))
+    return " | ".join(ci_text(row[m], row[f"{m}_ci95"], d, row["seeds"]) for m, d in metrics)
+
+
 def results(
     out: Path, key: str, k: int, model: str, placement: str, episodes: int, workers: int | None
 ) -> list[CrowdResult]:
@@ -68,15 +85,15 @@ def results(
     a baseline by its name) and number of cases (so a rerun evaluates only what is missing),
     else evaluated now."""
     path = out / f"{key}-{k}-{placement}.json"
-    digest = hashlib.sha256(Path(model).read_bytes()).hexdigest() if Path(model).is_file() else ""
+    sha = digest(model)
     if path.is_file():
         doc = json.loads(path.read_text())
-        same = doc.get("model_sha256") == digest if digest else doc["policy"] == model
+        same = doc.get("model_sha256") == sha if sha else doc["policy"] == model
         if same and doc["results"][0]["episodes"] == episodes:
-            return [CrowdResult(**r) for r in doc["results"]]
+            return recorded(path)
     cfg = preset("paper", placement=placement)
     got = evaluate(model, cfg, SIZES, episodes, 0, progress=False, workers=workers)
-    doc = json.loads(results_json(model, 0, got)) | {"model_sha256": digest}
+    doc = json.loads(results_json(model, 0, got)) | {"model_sha256": sha}
     write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
     print(f"{key} {k} ({model}), {placement} placement: evaluated", flush=True)
     return got
@@ -117,11 +134,7 @@ def main() -> None:
         "|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        cells = [
-            ci_text(r[m], r[f"{m}_ci95"], d, r["seeds"])
-            for m, d in (("success", 3), ("collision", 3), ("time", 2), ("beeps", 2))
-        ]
-        lines.append(f"| {r['policy']} | {r['placement']} | {r['humans']} | {' | '.join(cells)} |")
+        lines.append(f"| {r['policy']} | {r['placement']} | {r['humans']} | {seed_cells(r)} |")
     text = "\n".join(lines) + "\n"
     write_text_atomic(out / "summary.md", text)
     print(text)

@@ -179,7 +179,7 @@ def main() -> None:
     text = text.replace("{{UNIFORM}}", tables("uniform")).replace("{{DOOR}}", tables("door"))
     for key, made_by in (("METRIC", "metric-results.md"), ("SEEDS", "seeds/summary.md")):
         part = ROOT / "docs" / made_by  # python benchmarks/metric_models.py, seeds.py
-        text = text.replace(f"{{{{{key}}}}}", part.read_text() if part.is_file() else "(not run)")
+        text = text.replace("{{" + key + "}}", part.read_text() if part.is_file() else "(not run)")
     write_text_atomic(ROOT / "docs" / "results.md", text)
     print(f"wrote {ROOT / 'docs' / 'results.md'} and {plot_success(OUT / 'success.png')}")
 

@@ -24,24 +24,21 @@ The seeds come from (docs/experiments.md, E5):
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import zipfile
 from dataclasses import asdict
 from pathlib import Path
 
-from placement import SIZES, results
+from placement import SIZES, digest, recorded, results, seed_cells
 
 from elevnav.evaluation import (
     SEED_METRICS,
-    CrowdResult,
     load_policy_or_baseline,
     over_seeds,
     run_validation_cases,
     summarize,
 )
 from elevnav.io import write_text_atomic
-from elevnav.stats import ci_text
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
@@ -66,20 +63,15 @@ def validation_success(out: Path, model: Path) -> float:
     """Success on the shared validation cases, cached in OUT/validation.json by SHA-256."""
     path = out / "validation.json"
     cache = json.loads(path.read_text()) if path.is_file() else {}
-    digest = hashlib.sha256(model.read_bytes()).hexdigest()
-    if digest not in cache:
+    sha = digest(model)
+    if sha not in cache:
         policy, cfg, _ = load_policy_or_baseline(str(model))
         eps = run_validation_cases(policy, cfg, VAL_HUMANS, VAL_CASES, 0)
-        cache[digest] = {"model": str(model.relative_to(ROOT))} | asdict(
+        cache[sha] = {"model": str(model.relative_to(ROOT))} | asdict(
             summarize(VAL_HUMANS, eps, cfg)
         )
         write_text_atomic(path, json.dumps(cache, indent=2) + "\n")
-    return float(cache[digest]["success"])
-
-
-def recorded(path: Path) -> list[CrowdResult]:
-    """Test results another benchmark wrote for a model that was not kept."""
-    return [CrowdResult(**r) for r in json.loads(path.read_text())["results"]]
+    return float(cache[sha]["success"])
 
 
 def main() -> None:
@@ -129,11 +121,7 @@ def main() -> None:
         "|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
-        cells = [
-            ci_text(r[m], r[f"{m}_ci95"], d, r["seeds"])
-            for m, d in (("success", 3), ("collision", 3), ("time", 2), ("beeps", 2))
-        ]
-        lines.append(f"| {r['policy']} | {r['humans']} | {' | '.join(cells)} |")
+        lines.append(f"| {r['policy']} | {r['humans']} | {seed_cells(r)} |")
     lines += [
         "",
         f"Validation success by seed ({VAL_CASES} shared validation cases, {VAL_HUMANS} humans):",
