@@ -25,6 +25,7 @@ import argparse
 import hashlib
 import json
 from pathlib import Path
+from typing import Any
 
 from elevnav.evaluation import SEED_METRICS, CrowdResult, evaluate, over_seeds, results_json
 from elevnav.io import write_text_atomic
@@ -78,22 +79,32 @@ def seed_cells(row: dict) -> str:
 
 
 def results(
-    out: Path, key: str, k: int, model: str, placement: str, episodes: int, workers: int | None
+    out: Path,
+    key: str,
+    k: int,
+    model: str,
+    placement: str,
+    episodes: int,
+    workers: int | None,
+    world: dict[str, Any] | None = None,
 ) -> list[CrowdResult]:
-    """One model's results on one placement: read from OUT/KEY-K-PLACEMENT.json when an
-    earlier run wrote it for the same model (the file's SHA-256, wherever the file now lies;
-    a baseline by its name) and number of cases (so a rerun evaluates only what is missing),
-    else evaluated now."""
+    """One model's results on one placement of the paper's world (with the `world` overrides,
+    if any): read from OUT/KEY-K-PLACEMENT.json when an earlier run wrote it for the same
+    model (the file's SHA-256, wherever the file now lies; a baseline by its name), world and
+    number of cases (so a rerun evaluates only what is missing), else evaluated now."""
+    world = world or {}
     path = out / f"{key}-{k}-{placement}.json"
     sha = digest(model)
     if path.is_file():
         doc = json.loads(path.read_text())
         same = doc.get("model_sha256") == sha if sha else doc["policy"] == model
-        if same and doc["results"][0]["episodes"] == episodes:
+        if same and doc["results"][0]["episodes"] == episodes and doc.get("world", {}) == world:
             return recorded(path)
-    cfg = preset("paper", placement=placement)
+    cfg = preset("paper", placement=placement, **world)
     got = evaluate(model, cfg, SIZES, episodes, 0, progress=False, workers=workers)
     doc = json.loads(results_json(model, 0, got)) | {"model_sha256": sha}
+    if world:
+        doc["world"] = world
     write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
     print(f"{key} {k} ({model}), {placement} placement: evaluated", flush=True)
     return got

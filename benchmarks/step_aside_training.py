@@ -1,0 +1,230 @@
+"""Training with humans that step aside like people (issue: learning you can trust, step 6; E8).
+
+The paper's beeped humans creep: ORCA's 5 s obstacle horizon keeps the one dead ahead of the
+robot near its old place for 5.75 s. With `yield_time_horizon_obst = 0.5` they leave the
+robot's corridor in 2.0 s, the least at their top speed (benchmarks/step_aside.py). E8 trains
+both beep variants in that world (3 seeds each) and tests, on the same 1000 cases per crowd
+size (5-8 humans, test seed 0, shielded) and both placements (uniform, door), in both worlds
+(`creep`: the paper's; `yield`):
+
+- the E8 models (docs/experiments/e8/VARIANT-seedK.zip);
+- the paper-world models of the same recipe and seeds (benchmarks/seeds.py's: the shipped
+  model and models/seeds/). navformer-beep's seeds 1-2 were not kept: its `creep` results are
+  E3's (docs/placement/uniform-K-PLACEMENT.json), its `yield` results seed 0's alone;
+- orca-beep.
+
+Each evaluation goes to docs/step-aside/KEY-K-PLACEMENT.json (a rerun evaluates only what is
+missing); docs/step-aside/summary.json and summary.md give the mean [95 % interval over
+training seeds] of every group, the E8 models minus the paper-world ones paired by seed (in
+each model's own world: the change a user of the default would see; and both in the `yield`
+world: what the training itself changes), and each E8 run's validation (500 shared cases,
+8 humans, its own world) with its minutes to 0.9 / 0.95 / 0.97.
+
+Run: python benchmarks/step_aside_training.py [--episodes 1000] [--workers 2]
+The E8 models come from (docs/experiments.md, E8):
+  elevnav train VARIANT --set seed=K --set threads=1 --set sgd=fused-fp32 \\
+      --set sgd_steps_per_episode=10 --set world.yield_time_horizon_obst=0.5
+  (VARIANT: navformer-beep, sarl-beep; K = 0, 1, 2), each run's best.zip and summary.json
+  copied to docs/experiments/e8/VARIANT-seedK.zip and VARIANT-seedK.summary.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from placement import PLACEMENTS, SIZES, recorded, results, seed_cells
+from seeds import seed_models
+
+from elevnav.evaluation import SEED_METRICS, CrowdResult, over_seeds
+from elevnav.io import write_text_atomic
+from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
+
+ROOT = Path(__file__).resolve().parents[1]
+E8 = ROOT / "docs" / "experiments" / "e8"
+E3 = ROOT / "docs" / "placement"
+VARIANTS = ("navformer-beep", "sarl-beep")
+WORLDS = {"creep": {}, "yield": {"yield_time_horizon_obst": 0.5}}
+SEEDS = (0, 1, 2)
+THRESHOLDS = ("0.9", "0.95", "0.97")
+
+PerSeed = dict[int, list[CrowdResult]]
+"""Training seed -> its results by crowd size."""
+
+
+def e8_models(variant: str) -> dict[int, str]:
+    """Training seed -> E8 model file, for the seeds whose model is there."""
+    models = {k: E8 / f"{variant}-seed{k}.zip" for k in SEEDS}
+    for k, m in models.items():
+        if not m.is_file():
+            print(f"{variant} E8 seed {k}: no {m.relative_to(ROOT)} yet", flush=True)
+    return {k: str(m) for k, m in models.items() if m.is_file()}
+
+
+def run_group(
+    out: Path,
+    key: str,
+    models: dict[int, str],
+    world: str,
+    placement: str,
+    episodes: int,
+    workers: int | None,
+) -> PerSeed:
+    """Each model's results in one test world and placement (cached in OUT)."""
+    return {
+        k: results(out, f"{key}-{world}", k, m, placement, episodes, workers, WORLDS[world])
+        for k, m in models.items()
+    }
+
+
+def group_results(out: Path, episodes: int, workers: int | None) -> dict[tuple[str, ...], PerSeed]:
+    """(group, test world, placement) -> per-seed results, for every group and condition."""
+    got: dict[tuple[str, ...], PerSeed] = {}
+    for world in WORLDS:
+        for placement in PLACEMENTS:
+            cell = (world, placement, episodes, workers)
+            for variant in VARIANTS:
+                got["e8", variant, world, placement] = run_group(
+                    out, f"e8-{variant}", e8_models(variant), *cell
+                )
+                paper = seed_models(variant)
+                if variant == "navformer-beep" and world == "creep":
+                    e3 = {k: recorded(E3 / f"uniform-{k}-{placement}.json") for k in SEEDS}
+                    got["paper", variant, world, placement] = e3
+                else:
+                    got["paper", variant, world, placement] = run_group(
+                        out, f"paper-{variant}", {k: str(m) for k, m in paper.items()}, *cell
+                    )
+            got["baseline", "orca-beep", world, placement] = (
+                {0: recorded(E3 / f"orca-beep-0-{placement}.json")}
+                if world == "creep"
+                else run_group(out, "orca-beep", {0: "orca-beep"}, *cell)
+            )
+    return got
+
+
+def paired(a: PerSeed, b: PerSeed) -> list[dict]:
+    """Success of `a` minus `b` over the training seeds both have, per crowd size."""
+    seeds = sorted(set(a) & set(b))
+    rows = []
+    for i, n in enumerate(SIZES):
+        diffs = [a[k][i].success - b[k][i].success for k in seeds]
+        mean, ci = mean_ci95(diffs, UNBOUNDED)
+        rows.append({"humans": n, "seeds": seeds, "diff": mean, "ci95": ci, "by_seed": diffs})
+    return rows
+
+
+def validation(variant: str, k: int) -> dict:
+    """E8 run (variant, seed k): its best validation and its minutes to each threshold."""
+    summary = json.loads((E8 / f"{variant}-seed{k}.summary.json").read_text())
+    return {
+        "variant": variant,
+        "seed": k,
+        "best": summary["best"],
+        "minutes": summary["minutes"],
+        "minutes_to_success": summary["minutes_to_success"],
+        "by_1000": [v["success"] for v in summary["validation"]],
+    }
+
+
+LABELS = {"e8": "trained with humans that step aside (E8)", "paper": "trained in the paper's world"}
+COMPARISONS = {
+    "own world (E8 in yield minus paper-world in creep)": ("yield", "creep"),
+    "both in the yield world": ("yield", "yield"),
+}
+
+
+def markdown(doc: dict) -> str:
+    """summary.md: the groups, the paired differences and the E8 runs' validation."""
+    lines = [
+        f"{doc['episodes']} test cases per crowd size and placement (test seed 0), shielded; "
+        "mean [95 % interval over the training seeds]. Test world `creep`: the paper's (beeped "
+        "humans keep ORCA's 5 s obstacle horizon); `yield`: `yield_time_horizon_obst = 0.5`.",
+        "",
+        "| policy | training | test world | placement | humans | success | collision | "
+        "time (s) | beeps |",
+        "|---|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in doc["rows"]:
+        lines.append(
+            f"| {r['policy']} | {LABELS.get(r['group'], '')} | {r['world']} | {r['placement']} "
+            f"| {r['humans']} | {seed_cells(r)} |"
+        )
+    lines += [
+        "",
+        "Success, E8 models minus the paper-world models, paired by training seed (mean [95 %]):",
+        "",
+        "| variant | comparison | placement | humans | seeds | difference | by seed |",
+        "|---|---|---|---|---:|---:|---|",
+    ]
+    for d in doc["paired"]:
+        lines.append(
+            f"| {d['variant']} | {d['comparison']} | {d['placement']} | {d['humans']} | "
+            f"{','.join(map(str, d['seeds']))} | "
+            f"{ci_text(d['diff'], d['ci95'], 3, len(d['seeds']))} | "
+            f"{' / '.join(f'{v:+.3f}' for v in d['by_seed'])} |"
+        )
+    lines += [
+        "",
+        "E8 runs' validation (500 shared cases, 8 humans, their own world), every 1000 episodes:",
+        "",
+        "| variant | seed | best success (episode) | minutes to 0.9 / 0.95 / 0.97 | run minutes "
+        "| validation by 1000 episodes |",
+        "|---|---:|---|---|---:|---|",
+    ]
+    for v in doc["e8_validation"]:
+        reach = " / ".join(
+            "never" if (m := v["minutes_to_success"][t]) is None else f"{m:.1f}" for t in THRESHOLDS
+        )
+        lines.append(
+            f"| {v['variant']} | {v['seed']} | {v['best']['success']:.3f} "
+            f"({v['best']['episode']}) | {reach} | {v['minutes']:.1f} | "
+            f"{' '.join(f'{s:.2f}' for s in v['by_1000'])} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--workers", type=int, help="Ray workers on this machine")
+    parser.add_argument("--out", default=str(ROOT / "docs" / "step-aside"))
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    got = group_results(out, args.episodes, args.workers)
+    if any(len(e8_models(v)) < len(SEEDS) for v in VARIANTS):
+        raise SystemExit("evaluated the E8 models there are; the summary needs every seed")
+    rows = [
+        {"group": group, "policy": policy, "world": world, "placement": placement, **row}
+        for (group, policy, world, placement), per_seed in sorted(
+            got.items(), key=lambda item: (item[0][1], item[0][0], item[0][2], item[0][3])
+        )
+        for row in over_seeds(list(per_seed.values()))
+    ]
+    diffs = [
+        {"variant": v, "comparison": name, "placement": p, **row}
+        for v in VARIANTS
+        for name, (w_e8, w_paper) in COMPARISONS.items()
+        for p in PLACEMENTS
+        for row in paired(got["e8", v, w_e8, p], got["paper", v, w_paper, p])
+    ]
+    doc = {
+        "episodes": args.episodes,
+        "test_seed": 0,
+        "humans": SIZES,
+        "worlds": WORLDS,
+        "metrics": SEED_METRICS,
+        "rows": rows,
+        "paired": diffs,
+        "e8_validation": [validation(v, k) for v in VARIANTS for k in SEEDS],
+    }
+    write_text_atomic(out / "summary.json", json.dumps(doc, indent=2) + "\n")
+    text = markdown(doc)
+    write_text_atomic(out / "summary.md", text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
