@@ -44,6 +44,7 @@ from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
 ROOT = Path(__file__).resolve().parents[1]
 E8 = ROOT / "docs" / "experiments" / "e8"
 E3 = ROOT / "docs" / "placement"
+SEED_RESULTS = ROOT / "docs" / "seeds"
 VARIANTS = ("navformer-beep", "sarl-beep")
 WORLDS = {"creep": {}, "yield": {"yield_time_horizon_obst": 0.5}}
 SEEDS = (0, 1, 2)
@@ -78,29 +79,43 @@ def run_group(
     }
 
 
+def conditions(own: str) -> list[tuple[str, str]]:
+    """(test world, placement): a model's own world on both placements, the other world on the
+    uniform one."""
+    other = next(w for w in WORLDS if w != own)
+    return [(own, p) for p in PLACEMENTS] + [(other, "uniform")]
+
+
 def group_results(out: Path, episodes: int, workers: int | None) -> dict[tuple[str, ...], PerSeed]:
-    """(group, test world, placement) -> per-seed results, for every group and condition."""
+    """(group, policy, test world, placement) -> per-seed results, for every group and
+    condition."""
     got: dict[tuple[str, ...], PerSeed] = {}
-    for world in WORLDS:
-        for placement in PLACEMENTS:
-            cell = (world, placement, episodes, workers)
-            for variant in VARIANTS:
-                got["e8", variant, world, placement] = run_group(
-                    out, f"e8-{variant}", e8_models(variant), *cell
-                )
-                paper = seed_models(variant)
-                if variant == "navformer-beep" and world == "creep":
-                    e3 = {k: recorded(E3 / f"uniform-{k}-{placement}.json") for k in SEEDS}
-                    got["paper", variant, world, placement] = e3
-                else:
-                    got["paper", variant, world, placement] = run_group(
-                        out, f"paper-{variant}", {k: str(m) for k, m in paper.items()}, *cell
-                    )
-            got["baseline", "orca-beep", world, placement] = (
-                {0: recorded(E3 / f"orca-beep-0-{placement}.json")}
-                if world == "creep"
-                else run_group(out, "orca-beep", {0: "orca-beep"}, *cell)
+    for variant in VARIANTS:
+        for world, placement in conditions("yield"):
+            got["e8", variant, world, placement] = run_group(
+                out, f"e8-{variant}", e8_models(variant), world, placement, episodes, workers
             )
+        paper = {k: str(m) for k, m in seed_models(variant).items()}
+        for world, placement in conditions("creep"):
+            if variant == "navformer-beep" and world == "creep":
+                e3 = {k: recorded(E3 / f"uniform-{k}-{placement}.json") for k in SEEDS}
+                got["paper", variant, world, placement] = e3
+            elif world == "creep" and placement == "uniform":  # benchmarks/seeds.py's results
+                got["paper", variant, world, placement] = {
+                    k: results(SEED_RESULTS, variant, k, m, placement, episodes, workers)
+                    for k, m in paper.items()
+                }
+            else:
+                got["paper", variant, world, placement] = run_group(
+                    out, f"paper-{variant}", paper, world, placement, episodes, workers
+                )
+    for placement in PLACEMENTS:
+        got["baseline", "orca-beep", "creep", placement] = {
+            0: recorded(E3 / f"orca-beep-0-{placement}.json")
+        }
+        got["baseline", "orca-beep", "yield", placement] = run_group(
+            out, "orca-beep", {0: "orca-beep"}, "yield", placement, episodes, workers
+        )
     return got
 
 
@@ -130,8 +145,9 @@ def validation(variant: str, k: int) -> dict:
 
 LABELS = {"e8": "trained with humans that step aside (E8)", "paper": "trained in the paper's world"}
 COMPARISONS = {
-    "own world (E8 in yield minus paper-world in creep)": ("yield", "creep"),
-    "both in the yield world": ("yield", "yield"),
+    "own world (E8 in yield minus paper-world in creep)": ("yield", "creep", PLACEMENTS),
+    "both in the yield world": ("yield", "yield", ("uniform",)),
+    "both in the creep world": ("creep", "creep", ("uniform",)),
 }
 
 
@@ -206,8 +222,8 @@ def main() -> None:
     diffs = [
         {"variant": v, "comparison": name, "placement": p, **row}
         for v in VARIANTS
-        for name, (w_e8, w_paper) in COMPARISONS.items()
-        for p in PLACEMENTS
+        for name, (w_e8, w_paper, placements) in COMPARISONS.items()
+        for p in placements
         for row in paired(got["e8", v, w_e8, p], got["paper", v, w_paper, p])
     ]
     doc = {
