@@ -3,22 +3,19 @@
 The paper's beeped humans creep: ORCA's 5 s obstacle horizon keeps the one dead ahead of the
 robot near its old place for 5.75 s. With `yield_time_horizon_obst = 0.5` they leave the
 robot's corridor in 2.0 s, the least at their top speed (benchmarks/step_aside.py). E8 trains
-both beep variants in that world (3 seeds each) and tests, on the same 1000 cases per crowd
-size (5-8 humans, test seed 0, shielded) and both placements (uniform, door), in both worlds
-(`creep`: the paper's; `yield`):
-
-- the E8 models (docs/experiments/e8/VARIANT-seedK.zip);
-- the paper-world models of the same recipe and seeds (benchmarks/seeds.py's: the shipped
-  model and models/seeds/). navformer-beep's seeds 1-2 were not kept: its `creep` results are
-  E3's (docs/placement/uniform-K-PLACEMENT.json), its `yield` results seed 0's alone;
-- orca-beep.
+both beep variants in that world (`yield`; 3 seeds each) and tests them against the same
+recipe's models trained in the paper's world (`creep`; benchmarks/seeds.py's: the shipped
+model and models/seeds/) and orca-beep, on the same 1000 cases per crowd size (5-8 humans,
+test seed 0, shielded): each model in its own world on both placements (uniform, door), and
+in the other world on the uniform one.
 
 Each evaluation goes to docs/step-aside/KEY-K-PLACEMENT.json (a rerun evaluates only what is
-missing); docs/step-aside/summary.json and summary.md give the mean [95 % interval over
-training seeds] of every group, the E8 models minus the paper-world ones paired by seed (in
-each model's own world: the change a user of the default would see; and both in the `yield`
-world: what the training itself changes), and each E8 run's validation (500 shared cases,
-8 humans, its own world) with its minutes to 0.9 / 0.95 / 0.97.
+missing; the paper's world on the uniform placement is read from benchmarks/seeds.py's and
+placement.py's results where they have it); docs/step-aside/summary.json and summary.md give
+the mean [95 % interval over training seeds] of every group, the E8 models minus the
+paper-world ones paired by seed (each in its own world: the change a user of the default
+would see; both in one world: what the training itself changes), and each E8 run's
+validation (500 shared cases, 8 humans, its own world) with its minutes to 0.9 / 0.95 / 0.97.
 
 Run: python benchmarks/step_aside_training.py [--episodes 1000] [--workers 2]
 The E8 models come from (docs/experiments.md, E8):
@@ -34,7 +31,7 @@ import argparse
 import json
 from pathlib import Path
 
-from placement import PLACEMENTS, SIZES, recorded, results, seed_cells
+from placement import PLACEMENTS, SIZES, results, seed_cells
 from seeds import seed_models
 
 from elevnav.evaluation import SEED_METRICS, CrowdResult, over_seeds
@@ -43,7 +40,7 @@ from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
 E8 = ROOT / "docs" / "experiments" / "e8"
-E3 = ROOT / "docs" / "placement"
+PLACEMENT_RESULTS = ROOT / "docs" / "placement"
 SEED_RESULTS = ROOT / "docs" / "seeds"
 VARIANTS = ("navformer-beep", "sarl-beep")
 WORLDS = {"creep": {}, "yield": {"yield_time_horizon_obst": 0.5}}
@@ -97,10 +94,7 @@ def group_results(out: Path, episodes: int, workers: int | None) -> dict[tuple[s
             )
         paper = {k: str(m) for k, m in seed_models(variant).items()}
         for world, placement in conditions("creep"):
-            if variant == "navformer-beep" and world == "creep":
-                e3 = {k: recorded(E3 / f"uniform-{k}-{placement}.json") for k in SEEDS}
-                got["paper", variant, world, placement] = e3
-            elif world == "creep" and placement == "uniform":  # benchmarks/seeds.py's results
+            if world == "creep" and placement == "uniform":  # benchmarks/seeds.py's results
                 got["paper", variant, world, placement] = {
                     k: results(SEED_RESULTS, variant, k, m, placement, episodes, workers)
                     for k, m in paper.items()
@@ -109,9 +103,9 @@ def group_results(out: Path, episodes: int, workers: int | None) -> dict[tuple[s
                 got["paper", variant, world, placement] = run_group(
                     out, f"paper-{variant}", paper, world, placement, episodes, workers
                 )
-    for placement in PLACEMENTS:
+    for placement in PLACEMENTS:  # in the paper's world: benchmarks/placement.py's results
         got["baseline", "orca-beep", "creep", placement] = {
-            0: recorded(E3 / f"orca-beep-0-{placement}.json")
+            0: results(PLACEMENT_RESULTS, "orca-beep", 0, "orca-beep", placement, episodes, workers)
         }
         got["baseline", "orca-beep", "yield", placement] = run_group(
             out, "orca-beep", {0: "orca-beep"}, "yield", placement, episodes, workers
