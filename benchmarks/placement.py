@@ -78,6 +78,21 @@ def seed_cells(row: dict) -> str:
     return " | ".join(ci_text(row[m], row[f"{m}_ci95"], d, row["seeds"]) for m, d in metrics)
 
 
+def cached(
+    path: Path, model: str, episodes: int, world: dict[str, Any] | None = None
+) -> list[CrowdResult] | None:
+    """The results `results` wrote to `path`, if they are for this model (its file's SHA-256,
+    wherever the file now lies; a baseline by its name), number of cases and world overrides;
+    else None."""
+    if not path.is_file():
+        return None
+    doc = json.loads(path.read_text())
+    sha = digest(model)
+    same = doc.get("model_sha256") == sha if sha else doc["policy"] == model
+    fits = doc["results"][0]["episodes"] == episodes and doc.get("world", {}) == (world or {})
+    return recorded(path) if same and fits else None
+
+
 def results(
     out: Path,
     key: str,
@@ -89,20 +104,15 @@ def results(
     world: dict[str, Any] | None = None,
 ) -> list[CrowdResult]:
     """One model's results on one placement of the paper's world (with the `world` overrides,
-    if any): read from OUT/KEY-K-PLACEMENT.json when an earlier run wrote it for the same
-    model (the file's SHA-256, wherever the file now lies; a baseline by its name), world and
-    number of cases (so a rerun evaluates only what is missing), else evaluated now."""
+    if any): OUT/KEY-K-PLACEMENT.json when it is `cached` there (so a rerun evaluates only
+    what is missing), else evaluated now and written there."""
     world = world or {}
     path = out / f"{key}-{k}-{placement}.json"
-    sha = digest(model)
-    if path.is_file():
-        doc = json.loads(path.read_text())
-        same = doc.get("model_sha256") == sha if sha else doc["policy"] == model
-        if same and doc["results"][0]["episodes"] == episodes and doc.get("world", {}) == world:
-            return recorded(path)
+    if (got := cached(path, model, episodes, world)) is not None:
+        return got
     cfg = preset("paper", placement=placement, **world)
     got = evaluate(model, cfg, SIZES, episodes, 0, progress=False, workers=workers)
-    doc = json.loads(results_json(model, 0, got)) | {"model_sha256": sha}
+    doc = json.loads(results_json(model, 0, got)) | {"model_sha256": digest(model)}
     if world:
         doc["world"] = world
     write_text_atomic(path, json.dumps(doc, indent=2) + "\n")

@@ -10,15 +10,15 @@ second each seed's validation success and which seed is shipped. Results are kep
 in docs/seeds/, keyed by the model's SHA-256 (a rerun evaluates only what is missing); the
 summary goes to docs/seeds/summary.json and summary.md.
 
-navformer-beep's seeds 1 and 2 are E3's uniform group (docs/experiments.md): their model files
-were not kept, so their test results are read from docs/placement/uniform-K-uniform.json and
-they have no validation on the shared cases (each validated on its own seed's cases).
+navformer-beep's seeds 1 and 2 are the same recipe trained again for E8 (E3's uniform group of
+those seeds was not kept).
 
 Run: python benchmarks/seeds.py [--episodes 1000] [--workers 2]
 The seeds come from (docs/experiments.md, E5):
   elevnav sweep VARIANT --seeds 1,2 --set sgd=fused-fp32 --set sgd_steps_per_episode=10
-  (VARIANT: sarl, sarl-beep, navformer), each trial's best.zip and summary.json copied to
-  models/seeds/VARIANT-seedK.zip and .summary.json.
+  (VARIANT: sarl, sarl-beep, navformer; navformer-beep: `elevnav train navformer-beep --set
+  seed=K --set threads=1 --set sgd=fused-fp32 --set sgd_steps_per_episode=10`, E8), each
+  run's best.zip and summary.json copied to models/seeds/VARIANT-seedK.zip and .summary.json.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import zipfile
 from dataclasses import asdict
 from pathlib import Path
 
-from placement import SIZES, digest, recorded, results, seed_cells
+from placement import SIZES, digest, results, seed_cells
 
 from elevnav.evaluation import (
     SEED_METRICS,
@@ -92,12 +92,6 @@ def main() -> None:
         val = {k: validation_success(out, m) for k, m in models.items()}
         shipped = next(k for k, m in models.items() if m.parent.name == "models")
         note = f"shipped: seed {shipped}; best on validation: seed {max(val, key=val.get)}"
-        if variant == "navformer-beep" and len(models) == 1:
-            placement = ROOT / "docs" / "placement"
-            per_seed += [recorded(placement / f"uniform-{k}-uniform.json") for k in (1, 2)]
-            e3 = json.loads((ROOT / "docs/experiments/e3/uniform/sweep.json").read_text())
-            own = ", ".join(f"{t['best_validation']['success']:.3f}" for t in e3["trials"])
-            note += f"; seeds 1-2 are E3's, not kept, validated on their own cases: {own}"
         for row in over_seeds(per_seed):
             rows.append(
                 {"policy": variant, **row, "validation_success": val, "shipped_seed": shipped}

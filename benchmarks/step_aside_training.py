@@ -31,7 +31,7 @@ import argparse
 import json
 from pathlib import Path
 
-from placement import PLACEMENTS, SIZES, results, seed_cells
+from placement import PLACEMENTS, SIZES, cached, results, seed_cells
 from seeds import seed_models
 
 from elevnav.evaluation import SEED_METRICS, CrowdResult, over_seeds
@@ -42,6 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 E8 = ROOT / "docs" / "experiments" / "e8"
 PLACEMENT_RESULTS = ROOT / "docs" / "placement"
 SEED_RESULTS = ROOT / "docs" / "seeds"
+EARLIER = (SEED_RESULTS, PLACEMENT_RESULTS)
 VARIANTS = ("navformer-beep", "sarl-beep")
 WORLDS = {"creep": {}, "yield": {"yield_time_horizon_obst": 0.5}}
 SEEDS = (0, 1, 2)
@@ -62,54 +63,59 @@ def e8_models(variant: str) -> dict[int, str]:
 
 def run_group(
     out: Path,
-    key: str,
+    group: str,
+    variant: str,
     models: dict[int, str],
     world: str,
     placement: str,
     episodes: int,
     workers: int | None,
 ) -> PerSeed:
-    """Each model's results in one test world and placement (cached in OUT)."""
-    return {
-        k: results(out, f"{key}-{world}", k, m, placement, episodes, workers, WORLDS[world])
-        for k, m in models.items()
-    }
+    """Each model's results in one test world and placement: benchmarks/seeds.py's or
+    placement.py's where they have them (the paper's world), else OUT/GROUP-VARIANT-WORLD-K-
+    PLACEMENT.json (evaluated if it is not there yet)."""
+    got = {}
+    for k, m in models.items():
+        name = f"{variant}-{k}-{placement}.json"
+        earlier = [cached(d / name, m, episodes, WORLDS[world]) for d in EARLIER]
+        got[k] = next((r for r in earlier if r is not None), None) or results(
+            out, f"{group}-{variant}-{world}", k, m, placement, episodes, workers, WORLDS[world]
+        )
+    return got
 
 
-def conditions(own: str) -> list[tuple[str, str]]:
-    """(test world, placement): a model's own world on both placements, the other world on the
-    uniform one."""
-    other = next(w for w in WORLDS if w != own)
-    return [(own, p) for p in PLACEMENTS] + [(other, "uniform")]
+CONDITIONS = {
+    ("e8", "navformer-beep"): [("yield", "uniform"), ("yield", "door"), ("creep", "uniform")],
+    ("paper", "navformer-beep"): [("creep", "uniform"), ("creep", "door"), ("yield", "uniform")],
+    ("e8", "sarl-beep"): [("yield", "uniform"), ("creep", "uniform")],
+    ("paper", "sarl-beep"): [("creep", "uniform")],
+}
+"""(test world, placement) per (group, variant): each model in its own world, the other world
+on the uniform placement (sarl-beep on the door crowd, and its paper-world models in the
+`yield` world: not measured; the session's two cores ran out)."""
 
 
-def group_results(out: Path, episodes: int, workers: int | None) -> dict[tuple[str, ...], PerSeed]:
+def group_results(
+    out: Path, variants: list[str], episodes: int, workers: int | None
+) -> dict[tuple[str, ...], PerSeed]:
     """(group, policy, test world, placement) -> per-seed results, for every group and
     condition."""
     got: dict[tuple[str, ...], PerSeed] = {}
-    for variant in VARIANTS:
-        for world, placement in conditions("yield"):
+    for variant in variants:
+        for world, placement in CONDITIONS["e8", variant]:
             got["e8", variant, world, placement] = run_group(
-                out, f"e8-{variant}", e8_models(variant), world, placement, episodes, workers
+                out, "e8", variant, e8_models(variant), world, placement, episodes, workers
             )
         paper = {k: str(m) for k, m in seed_models(variant).items()}
-        for world, placement in conditions("creep"):
-            if world == "creep" and placement == "uniform":  # benchmarks/seeds.py's results
-                got["paper", variant, world, placement] = {
-                    k: results(SEED_RESULTS, variant, k, m, placement, episodes, workers)
-                    for k, m in paper.items()
-                }
-            else:
-                got["paper", variant, world, placement] = run_group(
-                    out, f"paper-{variant}", paper, world, placement, episodes, workers
-                )
-    for placement in PLACEMENTS:  # in the paper's world: benchmarks/placement.py's results
-        got["baseline", "orca-beep", "creep", placement] = {
-            0: results(PLACEMENT_RESULTS, "orca-beep", 0, "orca-beep", placement, episodes, workers)
-        }
-        got["baseline", "orca-beep", "yield", placement] = run_group(
-            out, "orca-beep", {0: "orca-beep"}, "yield", placement, episodes, workers
-        )
+        for world, placement in CONDITIONS["paper", variant]:
+            got["paper", variant, world, placement] = run_group(
+                out, "paper", variant, paper, world, placement, episodes, workers
+            )
+    for world in WORLDS:
+        for placement in PLACEMENTS:
+            got["baseline", "orca-beep", world, placement] = run_group(
+                out, "baseline", "orca-beep", {0: "orca-beep"}, world, placement, episodes, workers
+            )
     return got
 
 
@@ -200,11 +206,17 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--workers", type=int, help="Ray workers on this machine")
     parser.add_argument("--out", default=str(ROOT / "docs" / "step-aside"))
+    parser.add_argument(
+        "--variants", default=",".join(VARIANTS), help="these beep variants only, e.g. sarl-beep"
+    )
     args = parser.parse_args()
+    variants = args.variants.split(",")
+    if unknown := set(variants) - set(VARIANTS):
+        raise SystemExit(f"unknown variants {sorted(unknown)}; choose from {', '.join(VARIANTS)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    got = group_results(out, args.episodes, args.workers)
-    if any(len(e8_models(v)) < len(SEEDS) for v in VARIANTS):
+    got = group_results(out, variants, args.episodes, args.workers)
+    if any(len(e8_models(v)) < len(SEEDS) for v in variants):
         raise SystemExit("evaluated the E8 models there are; the summary needs every seed")
     rows = [
         {"group": group, "policy": policy, "world": world, "placement": placement, **row}
@@ -215,9 +227,10 @@ def main() -> None:
     ]
     diffs = [
         {"variant": v, "comparison": name, "placement": p, **row}
-        for v in VARIANTS
+        for v in variants
         for name, (w_e8, w_paper, placements) in COMPARISONS.items()
         for p in placements
+        if ("e8", v, w_e8, p) in got and ("paper", v, w_paper, p) in got
         for row in paired(got["e8", v, w_e8, p], got["paper", v, w_paper, p])
     ]
     doc = {
@@ -228,7 +241,7 @@ def main() -> None:
         "metrics": SEED_METRICS,
         "rows": rows,
         "paired": diffs,
-        "e8_validation": [validation(v, k) for v in VARIANTS for k in SEEDS],
+        "e8_validation": [validation(v, k) for v in variants for k in SEEDS],
     }
     write_text_atomic(out / "summary.json", json.dumps(doc, indent=2) + "\n")
     text = markdown(doc)

@@ -182,6 +182,38 @@ def test_placement_script_writes_each_model_once(tmp_path):
     assert [f.stat().st_mtime_ns for f in files] == stamps
 
 
+@pytest.mark.slow
+def test_step_aside_training_script_summarises_every_group(tmp_path):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    shared = sorted((root / "docs" / "seeds").glob("*.json"))
+    stamps = [f.stat().st_mtime_ns for f in shared]
+    cmd = [sys.executable, str(root / "benchmarks" / "step_aside_training.py")]
+    proc = subprocess.run(
+        [*cmd, "--episodes", "2", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((tmp_path / "summary.json").read_text())
+    groups = {(r["group"], r["policy"], r["world"], r["placement"]) for r in doc["rows"]}
+    assert ("e8", "navformer-beep", "yield", "door") in groups
+    assert ("paper", "sarl-beep", "creep", "uniform") in groups
+    assert all(r["seeds"] == 3 for r in doc["rows"] if r["group"] != "baseline")
+    assert {d["comparison"] for d in doc["paired"]} == {
+        "own world (E8 in yield minus paper-world in creep)",
+        "both in the yield world",
+        "both in the creep world",
+    }
+    assert len(doc["e8_validation"]) == 6
+    # 2 cases per size match no shared result: all were evaluated into tmp_path, none written
+    # beside benchmarks/seeds.py's
+    assert len(list(tmp_path.glob("e8-navformer-beep-yield-*-uniform.json"))) == 3
+    assert [f.stat().st_mtime_ns for f in shared] == stamps
+
+
 def test_paired_arms_pairs_by_seed(tmp_path):
     from pathlib import Path
 
