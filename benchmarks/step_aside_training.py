@@ -77,22 +77,22 @@ def run_group(
     got = {}
     for k, m in models.items():
         name = f"{variant}-{k}-{placement}.json"
-        earlier = [cached(d / name, m, episodes, WORLDS[world]) for d in EARLIER]
+        earlier = (cached(d / name, m, episodes, WORLDS[world]) for d in EARLIER)
         got[k] = next((r for r in earlier if r is not None), None) or results(
             out, f"{group}-{variant}-{world}", k, m, placement, episodes, workers, WORLDS[world]
         )
     return got
 
 
-CONDITIONS = {
-    ("e8", "navformer-beep"): [("yield", "uniform"), ("yield", "door"), ("creep", "uniform")],
-    ("paper", "navformer-beep"): [("creep", "uniform"), ("creep", "door"), ("yield", "uniform")],
-    ("e8", "sarl-beep"): [("yield", "uniform"), ("creep", "uniform")],
-    ("paper", "sarl-beep"): [("creep", "uniform")],
-}
-"""(test world, placement) per (group, variant): each model in its own world, the other world
-on the uniform placement (sarl-beep on the door crowd, and its paper-world models in the
-`yield` world: not measured; the session's two cores ran out)."""
+OWN_WORLD = {"e8": "yield", "paper": "creep"}
+
+
+def conditions(group: str) -> list[tuple[str, str]]:
+    """(test world, placement) for a group's models: their own world on both placements, the
+    other world on the uniform one."""
+    own = OWN_WORLD[group]
+    other = next(w for w in WORLDS if w != own)
+    return [(own, p) for p in PLACEMENTS] + [(other, "uniform")]
 
 
 def group_results(
@@ -102,12 +102,12 @@ def group_results(
     condition."""
     got: dict[tuple[str, ...], PerSeed] = {}
     for variant in variants:
-        for world, placement in CONDITIONS["e8", variant]:
+        for world, placement in conditions("e8"):
             got["e8", variant, world, placement] = run_group(
                 out, "e8", variant, e8_models(variant), world, placement, episodes, workers
             )
         paper = {k: str(m) for k, m in seed_models(variant).items()}
-        for world, placement in CONDITIONS["paper", variant]:
+        for world, placement in conditions("paper"):
             got["paper", variant, world, placement] = run_group(
                 out, "paper", variant, paper, world, placement, episodes, workers
             )
@@ -230,7 +230,6 @@ def main() -> None:
         for v in variants
         for name, (w_e8, w_paper, placements) in COMPARISONS.items()
         for p in placements
-        if ("e8", v, w_e8, p) in got and ("paper", v, w_paper, p) in got
         for row in paired(got["e8", v, w_e8, p], got["paper", v, w_paper, p])
     ]
     doc = {
