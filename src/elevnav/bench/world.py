@@ -239,11 +239,13 @@ def format_bench(report: dict[str, Any]) -> str:
 
 
 def step_aside_times(world: World, x0: float) -> tuple[float | None, float | None, list[float]]:
-    """A beeped human's step aside: the robot stands at (0, -1.5) and beeps once at a human
-    standing at (x0, 2); (seconds until its body leaves the robot's corridor, seconds until
-    it reaches its new goal, its |x| after each step)."""
+    """A beeped human's step aside: the robot stands at (0, -1.5 r) and beeps once at a human
+    standing at (x0, 2 r), r the human radius (1 in the paper's world); (seconds until its
+    body leaves the robot's corridor, seconds until it reaches its new goal, its |x| after
+    each step)."""
     cfg = world.cfg
-    sc = Scenario(np.array([[x0, 2.0]]), np.array([0.0, -1.5]))
+    r = cfg.human_radius
+    sc = Scenario(np.array([[x0, 2.0 * r]]), np.array([0.0, -1.5 * r]))
     state = world.initial_state([sc], 1, [np.random.default_rng(0)])
     reach = cfg.human_radius + cfg.robot_radius
     state, _ = world.step(state, np.array([STAY + N_MOVES]))
