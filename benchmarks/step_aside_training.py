@@ -102,9 +102,10 @@ def group_results(
     condition."""
     got: dict[tuple[str, ...], PerSeed] = {}
     for variant in variants:
+        e8 = e8_models(variant)
         for world, placement in conditions("e8"):
             got["e8", variant, world, placement] = run_group(
-                out, "e8", variant, e8_models(variant), world, placement, episodes, workers
+                out, "e8", variant, e8, world, placement, episodes, workers
             )
         paper = {k: str(m) for k, m in seed_models(variant).items()}
         for world, placement in conditions("paper"):
@@ -216,7 +217,7 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     got = group_results(out, variants, args.episodes, args.workers)
-    if any(len(e8_models(v)) < len(SEEDS) for v in variants):
+    if any(len(got["e8", v, "yield", "uniform"]) < len(SEEDS) for v in variants):
         raise SystemExit("evaluated the E8 models there are; the summary needs every seed")
     rows = [
         {"group": group, "policy": policy, "world": world, "placement": placement, **row}
