@@ -15,8 +15,10 @@ The groups come from (docs/experiments.md, E3):
       --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-mixed
   elevnav sweep navformer-beep --seeds 1,2 \
       --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-uniform
-and the shipped models/navformer-beep.zip as the uniform group's seed 0 (the same recipe,
-trained with sgd = "autograd" before the fused step existed).
+and the then shipped navformer-beep model (now docs/experiments/e8/paper/navformer-beep-seed0.zip)
+as the uniform group's seed 0 (the same recipe, trained with sgd = "autograd" before the fused
+step existed). E3 ran in the paper's crowd, before people stepped aside by default: its
+evaluations name that world (`CREEP`), so they do not change with the default.
 """
 
 from __future__ import annotations
@@ -27,13 +29,16 @@ import json
 from pathlib import Path
 from typing import Any
 
+from elevnav.config import to_dict
 from elevnav.evaluation import SEED_METRICS, CrowdResult, evaluate, over_seeds, results_json
 from elevnav.io import write_text_atomic
 from elevnav.stats import ci_text
-from elevnav.world.config import preset
+from elevnav.world.config import WorldConfig, preset
 
 ROOT = Path(__file__).resolve().parents[1]
 PLACEMENTS = ("uniform", "door")
+CREEP = {"yield_time_horizon_obst": None}
+"""The paper's crowd (beeped humans keep ORCA's 5 s wall horizon), in which E3 ran."""
 SIZES = [5, 6, 7, 8]
 
 
@@ -55,7 +60,10 @@ def groups(sweeps: Path) -> dict[str, tuple[str, list[str]]]:
         ),
         "uniform": (
             "navformer-beep, trained on uniform placement (seeds 0-2)",
-            [str(ROOT / "models" / "navformer-beep.zip"), *finished(sweeps / "e3-uniform")],
+            [
+                str(ROOT / "docs" / "experiments" / "e8" / "paper" / "navformer-beep-seed0.zip"),
+                *finished(sweeps / "e3-uniform"),
+            ],
         ),
         "orca-beep": ("orca-beep", ["orca-beep"]),
     }
@@ -78,18 +86,21 @@ def seed_cells(row: dict) -> str:
     return " | ".join(ci_text(row[m], row[f"{m}_ci95"], d, row["seeds"]) for m, d in metrics)
 
 
-def cached(
-    path: Path, model: str, episodes: int, world: dict[str, Any] | None = None
-) -> list[CrowdResult] | None:
+def test_world(placement: str, world: dict[str, Any] | None = None) -> WorldConfig:
+    """The paper preset's world on `placement`, with the `world` overrides."""
+    return preset("paper", placement=placement, **(world or {}))
+
+
+def cached(path: Path, model: str, episodes: int, cfg: WorldConfig) -> list[CrowdResult] | None:
     """The results `results` wrote to `path`, if they are for this model (its file's SHA-256,
-    wherever the file now lies; a baseline by its name), number of cases and world overrides;
-    else None."""
+    wherever the file now lies; a baseline by its name), number of cases and whole test
+    world `cfg`; else None."""
     if not path.is_file():
         return None
     doc = json.loads(path.read_text())
     sha = digest(model)
     same = doc.get("model_sha256") == sha if sha else doc["policy"] == model
-    fits = doc["results"][0]["episodes"] == episodes and doc.get("world", {}) == (world or {})
+    fits = doc["results"][0]["episodes"] == episodes and doc.get("world") == to_dict(cfg)
     return recorded(path) if same and fits else None
 
 
@@ -105,16 +116,13 @@ def results(
 ) -> list[CrowdResult]:
     """One model's results on one placement of the paper's world (with the `world` overrides,
     if any): OUT/KEY-K-PLACEMENT.json when it is `cached` there (so a rerun evaluates only
-    what is missing), else evaluated now and written there."""
-    world = world or {}
+    what is missing), else evaluated now and written there with its whole test world."""
     path = out / f"{key}-{k}-{placement}.json"
-    if (got := cached(path, model, episodes, world)) is not None:
+    cfg = test_world(placement, world)
+    if (got := cached(path, model, episodes, cfg)) is not None:
         return got
-    cfg = preset("paper", placement=placement, **world)
     got = evaluate(model, cfg, SIZES, episodes, 0, progress=False, workers=workers)
-    doc = json.loads(results_json(model, 0, got)) | {"model_sha256": digest(model)}
-    if world:
-        doc["world"] = world
+    doc = json.loads(results_json(model, 0, got, cfg)) | {"model_sha256": digest(model)}
     write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
     print(f"{key} {k} ({model}), {placement} placement: evaluated", flush=True)
     return got
@@ -138,7 +146,7 @@ def main() -> None:
             raise SystemExit(f"{label}: no trials under {args.sweeps} (see --sweeps)")
         for placement in PLACEMENTS:
             per_seed = [
-                results(out, key, k, m, placement, args.episodes, args.workers)
+                results(out, key, k, m, placement, args.episodes, args.workers, CREEP)
                 for k, m in enumerate(models)
             ]
             for row in over_seeds(per_seed):

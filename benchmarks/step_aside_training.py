@@ -9,6 +9,11 @@ model and models/seeds/) and orca-beep, on the same 1000 cases per crowd size (5
 test seed 0, shielded): each model in its own world on both placements (uniform, door), and
 in the other world on the uniform one.
 
+Since E8 people step aside by default and its models are the shipped ones: the E8 models
+are benchmarks/seeds.py's (models/VARIANT.zip and models/seeds/), the paper-world ones were
+moved to docs/experiments/e8/paper/VARIANT-seedK.zip (with their summaries), and both worlds
+are named explicitly, so the figures do not depend on the default.
+
 Each evaluation goes to docs/step-aside/KEY-K-PLACEMENT.json (a rerun evaluates only what is
 missing; the paper's world on the uniform placement is read from benchmarks/seeds.py's and
 placement.py's results where they have it); docs/step-aside/summary.json and summary.md give
@@ -22,7 +27,8 @@ The E8 models come from (docs/experiments.md, E8):
   elevnav train VARIANT --set seed=K --set threads=1 --set sgd=fused-fp32 \\
       --set sgd_steps_per_episode=10 --set world.yield_time_horizon_obst=0.5
   (VARIANT: navformer-beep, sarl-beep; K = 0, 1, 2), each run's best.zip and summary.json
-  copied to docs/experiments/e8/VARIANT-seedK.zip and VARIANT-seedK.summary.json.
+  copied to models/ (the best seed by validation: VARIANT.zip and VARIANT.summary.json) and
+  models/seeds/VARIANT-seedK.zip and .summary.json (the others).
 """
 
 from __future__ import annotations
@@ -31,20 +37,20 @@ import argparse
 import json
 from pathlib import Path
 
-from placement import PLACEMENTS, SIZES, cached, results, seed_cells
+from placement import PLACEMENTS, SIZES, cached, results, seed_cells, test_world
 from seeds import seed_models
 
-from elevnav.evaluation import SEED_METRICS, CrowdResult, over_seeds
+from elevnav.evaluation import SEED_METRICS, CrowdResult, load_policy_or_baseline, over_seeds
 from elevnav.io import write_text_atomic
 from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
-E8 = ROOT / "docs" / "experiments" / "e8"
+PAPER_WORLD_MODELS = ROOT / "docs" / "experiments" / "e8" / "paper"
 PLACEMENT_RESULTS = ROOT / "docs" / "placement"
 SEED_RESULTS = ROOT / "docs" / "seeds"
 EARLIER = (SEED_RESULTS, PLACEMENT_RESULTS)
 VARIANTS = ("navformer-beep", "sarl-beep")
-WORLDS = {"creep": {}, "yield": {"yield_time_horizon_obst": 0.5}}
+WORLDS = {"creep": {"yield_time_horizon_obst": None}, "yield": {"yield_time_horizon_obst": 0.5}}
 SEEDS = (0, 1, 2)
 THRESHOLDS = ("0.9", "0.95", "0.97")
 
@@ -52,13 +58,19 @@ PerSeed = dict[int, list[CrowdResult]]
 """Training seed -> its results by crowd size."""
 
 
+def paper_models(variant: str) -> dict[int, str]:
+    """Training seed -> the paper-world model of E8's control group."""
+    return {k: str(PAPER_WORLD_MODELS / f"{variant}-seed{k}.zip") for k in SEEDS}
+
+
 def e8_models(variant: str) -> dict[int, str]:
-    """Training seed -> E8 model file, for the seeds whose model is there."""
-    models = {k: E8 / f"{variant}-seed{k}.zip" for k in SEEDS}
+    """Training seed -> E8 model file: benchmarks/seeds.py's, checked to be E8's recipe."""
+    models = {k: str(m) for k, m in seed_models(variant).items()}
     for k, m in models.items():
-        if not m.is_file():
-            print(f"{variant} E8 seed {k}: no {m.relative_to(ROOT)} yet", flush=True)
-    return {k: str(m) for k, m in models.items() if m.is_file()}
+        world = load_policy_or_baseline(m)[1]
+        if world.yield_time_horizon_obst != WORLDS["yield"]["yield_time_horizon_obst"]:
+            raise SystemExit(f"{m} (seed {k}) was not trained with people who step aside")
+    return models
 
 
 def run_group(
@@ -77,7 +89,8 @@ def run_group(
     got = {}
     for k, m in models.items():
         name = f"{variant}-{k}-{placement}.json"
-        earlier = (cached(d / name, m, episodes, WORLDS[world]) for d in EARLIER)
+        cfg = test_world(placement, WORLDS[world])
+        earlier = (cached(d / name, m, episodes, cfg) for d in EARLIER)
         got[k] = next((r for r in earlier if r is not None), None) or results(
             out, f"{group}-{variant}-{world}", k, m, placement, episodes, workers, WORLDS[world]
         )
@@ -107,7 +120,7 @@ def group_results(
             got["e8", variant, world, placement] = run_group(
                 out, "e8", variant, e8, world, placement, episodes, workers
             )
-        paper = {k: str(m) for k, m in seed_models(variant).items()}
+        paper = paper_models(variant)
         for world, placement in conditions("paper"):
             got["paper", variant, world, placement] = run_group(
                 out, "paper", variant, paper, world, placement, episodes, workers
@@ -131,9 +144,10 @@ def paired(a: PerSeed, b: PerSeed) -> list[dict]:
     return rows
 
 
-def validation(variant: str, k: int) -> dict:
-    """E8 run (variant, seed k): its best validation and its minutes to each threshold."""
-    summary = json.loads((E8 / f"{variant}-seed{k}.summary.json").read_text())
+def validation(variant: str, k: int, model: str) -> dict:
+    """E8 run (variant, seed k, its model file): its best validation and its minutes to each
+    threshold, from the run's summary beside the model."""
+    summary = json.loads(Path(model).with_suffix(".summary.json").read_text())
     return {
         "variant": variant,
         "seed": k,
@@ -241,7 +255,7 @@ def main() -> None:
         "metrics": SEED_METRICS,
         "rows": rows,
         "paired": diffs,
-        "e8_validation": [validation(v, k) for v in variants for k in SEEDS],
+        "e8_validation": [validation(v, k, m) for v in variants for k, m in e8_models(v).items()],
     }
     write_text_atomic(out / "summary.json", json.dumps(doc, indent=2) + "\n")
     text = markdown(doc)

@@ -100,8 +100,8 @@ def test_a_yielding_human_steps_aside_without_creeping():
     from elevnav.bench.world import step_aside_times as clear_time
     from elevnav.world.dynamics import World
 
-    paper, _, _ = clear_time(World(preset("paper")), 0.0)
-    quick, arrived, xs = clear_time(World(preset("paper", yield_time_horizon_obst=0.5)), 0.0)
+    paper, _, _ = clear_time(World(preset("paper", yield_time_horizon_obst=None)), 0.0)
+    quick, arrived, xs = clear_time(World(preset("paper")), 0.0)  # people step aside: 0.5
     assert paper == 5.75  # the paper's 5 s wall horizon: it creeps toward the side wall
     assert quick == 2.0 and arrived == 2.25  # (r_i + r) / v_max: as fast as it can walk
     assert xs[:4] == pytest.approx([0.25, 0.5, 0.75, 1.0])

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from elevnav.config import from_dict
 from elevnav.evaluation import (
     evaluate,
     over_seeds,
@@ -17,7 +18,7 @@ from elevnav.evaluation import (
     tables_markdown,
 )
 from elevnav.policies import make_policy
-from elevnav.world.config import preset
+from elevnav.world.config import WorldConfig, preset
 from elevnav.world.scenarios import Scenario
 
 
@@ -68,8 +69,9 @@ def test_empty_cabin_scenario_row():
 def test_outputs():
     cfg = preset("paper")
     res = evaluate(make_policy("orca"), cfg, [6], 4, 0, progress=False)
-    doc = json.loads(results_json("orca", 0, res))
+    doc = json.loads(results_json("orca", 0, res, cfg))
     assert doc["policy"] == "orca" and doc["seed"] == 0
+    assert from_dict(WorldConfig, doc["world"]) == cfg  # the whole test world, to the field
     row = doc["results"][0]
     for key in ("humans", "episodes", "success", "collision", "timeout", "time", "reward", "beeps"):
         assert key in row

@@ -19,14 +19,23 @@ GOLDEN = Path(__file__).parent / "golden" / "baselines.json"
 CASES = 4
 
 
+# Record -> (baseline, world overrides): the paper's crowd, bit for bit as RVO2 moves it, and
+# the default world, whose beeped people step aside (`yield_time_horizon_obst`).
+RECORDS = {
+    "orca": ("orca", {"yield_time_horizon_obst": None}),
+    "orca-beep": ("orca-beep", {"yield_time_horizon_obst": None}),
+    "orca-beep, default world": ("orca-beep", {}),
+}
+
+
 def _records() -> dict[str, dict[str, list[dict]]]:
-    cfg = preset("paper")
     out: dict[str, dict[str, list[dict]]] = {}
-    for name in ("orca", "orca-beep"):
-        out[name] = {}
+    for key, (name, world) in RECORDS.items():
+        cfg = preset("paper", **world)
+        out[key] = {}
         for n in (5, 6, 7, 8):
             eps = run_test_cases(make_policy(name), cfg, n, CASES, seed=0, num_envs=CASES)
-            out[name][str(n)] = [
+            out[key][str(n)] = [
                 {
                     "event": e.event,
                     "steps": e.steps,

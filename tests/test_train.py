@@ -21,6 +21,7 @@ from elevnav.rollout import Episode
 from elevnav.train import load_train_config, train
 from elevnav.train.config import CONFIGS, VARIANTS
 from elevnav.train.trainer import _rl_targets, _stack, _validate
+from elevnav.world.config import preset
 from elevnav.world.scenarios import Scenario
 
 TINY = [
@@ -148,6 +149,19 @@ def test_malicious_model_file_is_refused(tmp_path):
     (tmp_path / "other.zip").write_bytes(buf.getvalue())
     with pytest.raises(ModelFileError, match="not an elevnav model file"):
         load_model(tmp_path / "other.zip")
+
+
+def test_a_model_file_keeps_the_world_it_was_trained_in():
+    models = Path(__file__).resolve().parents[1] / "models"
+    # models/full/ predate `yield_time_horizon_obst`: their worlds lack it and mean the
+    # paper's crowd, whatever the default has become since
+    old = load_model(models / "full" / "navformer-beep.zip")[1]["world"]
+    assert "yield_time_horizon_obst" not in old
+    assert load_policy(models / "full" / "navformer-beep.zip")[1].yield_time_horizon_obst is None
+    # the shipped beep model was trained with people who step aside, today's default
+    new = load_policy(models / "navformer-beep.zip")[1]
+    assert new.yield_time_horizon_obst == preset("paper").yield_time_horizon_obst == 0.5
+    assert preset("metric").yield_time_horizon_obst is None  # its models (E2) still creep
 
 
 @pytest.mark.slow

@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from elevnav.config import to_dict
 from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, make_policy
 from elevnav.policies.base import Policy
@@ -385,14 +386,11 @@ def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
     )
 
 
-def results_json(name: str, seed: int, results: list[CrowdResult]) -> str:
-    """The `evaluate --json` document (SPEC.md section 5)."""
-    return (
-        json.dumps(
-            {"policy": name, "seed": seed, "results": [asdict(r) for r in results]}, indent=2
-        )
-        + "\n"
-    )
+def results_json(name: str, seed: int, results: list[CrowdResult], cfg: WorldConfig) -> str:
+    """The `evaluate --json` document (SPEC.md section 5), with the whole test world `cfg`
+    (so a result never stands for another world than the one it was measured in)."""
+    doc = {"policy": name, "seed": seed, "results": [asdict(r) for r in results]}
+    return json.dumps(doc | {"world": to_dict(cfg)}, indent=2) + "\n"
 
 
 def results_csv(name: str, seed: int, results: list[CrowdResult]) -> str:
@@ -407,12 +405,17 @@ def results_csv(name: str, seed: int, results: list[CrowdResult]) -> str:
 
 
 def write_outputs(
-    name: str, seed: int, results: list[CrowdResult], json_out: str | None, csv_out: str | None
+    name: str,
+    seed: int,
+    results: list[CrowdResult],
+    cfg: WorldConfig,
+    json_out: str | None,
+    csv_out: str | None,
 ) -> list[str]:
     """Write the requested JSON/CSV files atomically; returns what was written."""
     written = []
     if json_out:
-        write_text_atomic(Path(json_out), results_json(name, seed, results))
+        write_text_atomic(Path(json_out), results_json(name, seed, results, cfg))
         written.append(json_out)
     if csv_out:
         write_text_atomic(Path(csv_out), results_csv(name, seed, results))

@@ -17,11 +17,11 @@ from typing import Any
 import torch
 
 from elevnav import __version__
-from elevnav.config import from_dict, to_dict
+from elevnav.config import to_dict
 from elevnav.io import write_bytes_atomic
 from elevnav.nets import NonFiniteError, first_nonfinite, make_network
 from elevnav.policies.value import ValuePolicy
-from elevnav.world.config import WorldConfig
+from elevnav.world.config import WorldConfig, saved_world
 from elevnav.world.geometry import N_MOVES
 
 __all__ = ["ModelFileError", "save_model", "load_model", "load_policy", "FORMAT"]
@@ -134,7 +134,7 @@ def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, Wor
     ValuePolicy), and the world it was trained in."""
     net, meta = load_model(path)
     try:
-        world = from_dict(WorldConfig, meta["world"], where=f"{Path(path).name} world")
+        world = saved_world(meta["world"], f"{Path(path).name} world")
     except ValueError as err:
         raise ModelFileError(f"{path}: {err}") from None
     return ValuePolicy(net, int(meta["n_actions"]), world.discount, shield=shield), world

@@ -21,11 +21,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from elevnav.config import from_dict
 from elevnav.io import write_bytes_atomic
 from elevnav.models import ModelFileError, load_model
 from elevnav.policies.value import ValuePolicy
-from elevnav.world.config import WorldConfig
+from elevnav.world.config import WorldConfig, saved_world
 from elevnav.world.dynamics import HUMAN_FEATURES, robot_features
 from elevnav.world.geometry import MOVE_COLUMNS, move_table
 
@@ -88,7 +87,7 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
     onnx = _require("onnx")
     _require("onnxruntime")
     net, meta = load_model(model)
-    world = from_dict(WorldConfig, meta["world"], where=f"{Path(model).name} world")
+    world = saved_world(meta["world"], f"{Path(model).name} world")
     features = robot_features(world)
     robot, humans, mask = _check_states(len(features))
     dynamic = {"robot": {0: "batch"}, "value": {0: "batch"}}
@@ -184,7 +183,7 @@ def load_onnx_policy(
     """The greedy value policy of an exported ONNX file (network run by onnxruntime on
     `threads` threads) and the world it was trained in."""
     info = onnx_metadata(path)
-    world = from_dict(WorldConfig, info["world"], where=f"{Path(path).name} world")
+    world = saved_world(info["world"], f"{Path(path).name} world")
     value = OnnxValue(path, threads)
     policy = ValuePolicy(None, info["n_actions"], world.discount, shield=shield, value=value)
     return policy, world

@@ -7,12 +7,20 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from elevnav.config import ConfigError, replace
+from elevnav.config import ConfigError, from_dict, replace
 from elevnav.world.crowd import RESPONSES
 from elevnav.world.geometry import robot_position_problem
 from elevnav.world.orca import OrcaParams
 
-__all__ = ["ConfigError", "WorldConfig", "PRESETS", "KINEMATICS", "PLACEMENTS", "preset"]
+__all__ = [
+    "ConfigError",
+    "WorldConfig",
+    "PRESETS",
+    "KINEMATICS",
+    "PLACEMENTS",
+    "preset",
+    "saved_world",
+]
 
 KINEMATICS = ("holonomic", "unicycle")
 """The robot drives `WorldConfig.kinematics` names."""
@@ -56,12 +64,13 @@ class WorldConfig:
     """ORCA time horizon for other agents."""
     time_horizon_obst: float = 5.0
     """ORCA time horizon for walls."""
-    yield_time_horizon_obst: float | None = None
-    """ORCA's wall horizon for a human that has responded to a beep (None: time_horizon_obst,
-    as in the paper's crowd). With 5 s a human asked to step toward a side wall creeps (ORCA
-    keeps its speed toward the wall below distance / horizon): the one dead ahead of the
-    robot needs 5.75 s to leave the corridor; with 0.5 it needs 2.0 s, the least at max
-    speed 1 (`python benchmarks/step_aside.py`)."""
+    yield_time_horizon_obst: float | None = 0.5
+    """ORCA's wall horizon for a human that has responded to a beep; None: time_horizon_obst,
+    the paper's crowd. With the paper's 5 s a human asked to step toward a side wall creeps
+    (ORCA keeps its speed toward the wall below distance / horizon): the one dead ahead of
+    the robot needs 5.75 s to leave the corridor. With 0.5 (the default: people step aside
+    like people) it needs 2.0 s, the least at max speed 1 (`python benchmarks/step_aside.py`;
+    E8 in docs/experiments.md). Humans that have not responded keep RVO2's horizons exactly."""
     robot_radius: float = 1.0
     """Robot radius; the goal is reached when the robot's centre passes y = robot_radius."""
     robot_v_pref: float = 1.0
@@ -258,8 +267,23 @@ PRESETS: dict[str, WorldConfig] = {
         discomfort_dist=0.05,
         discomfort_slope=2.0,
         gamma=0.667,
+        # Beeped people still creep here (clear of the corridor after 5.75 s; with 0.2 they
+        # would need 1.0 s: `python benchmarks/step_aside.py --preset metric`): the shipped
+        # metric models (E2) were trained so, and 0.2 waits for their retraining.
+        yield_time_horizon_obst=None,
     ),
 }
+
+SAVED_WORLD_BASE = WorldConfig(yield_time_horizon_obst=None)
+"""What a saved world (a model file's, an ONNX export's) means by a field it lacks: the
+value that field had before it was added or its default changed, so an older model keeps
+the world it was trained in (one from before people stepped aside keeps the paper's crowd)."""
+
+
+def saved_world(data: dict[str, Any], where: str) -> WorldConfig:
+    """The world a model file or an export recorded (`to_dict` of it), missing fields from
+    SAVED_WORLD_BASE; a bad field raises ConfigError naming `where`."""
+    return from_dict(WorldConfig, data, base=SAVED_WORLD_BASE, where=where)
 
 
 def preset(name: str, **overrides: Any) -> WorldConfig:
