@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from elevnav.config import override
+from elevnav.config import override, to_dict
 from elevnav.evaluation import evaluate, load_policy_or_baseline
 from elevnav.io import write_text_atomic
 from elevnav.world.config import preset
@@ -87,7 +87,8 @@ def main() -> None:
         "cases": args.cases,
         "seed": 0,
         "shield": not args.no_shield,
-        "world": args.set,
+        "overrides": args.set,
+        "world": to_dict(cfg),
         "rows": rows,
     }
     write_text_atomic(Path(args.json), json.dumps(out, indent=2) + "\n")

@@ -9,9 +9,14 @@ success, a beep there would have opened the way and the value network underrates
 the beep does not clear the way in time.
 
 Scenes: the first CASES free and blocked ones (benchmarks/free_door_beeps.py) per placement,
-8 humans, seed 0, shielded. Writes docs/hover-beep.json.
+8 humans, seed 0, shielded, in the paper preset's world (with any --set overrides; each row
+on its own placement). Writes the rows and that whole world to --json.
 
 Run: python benchmarks/hover_beep.py [--cases 200] [--model models/navformer-beep.zip]
+     [--set KEY=VALUE ...] [--json OUT]
+E3's analysis (docs/experiments.md), in the paper's crowd with the model then shipped:
+  python benchmarks/hover_beep.py --model docs/experiments/e8/paper/navformer-beep-seed0.zip \
+      --set yield_time_horizon_obst=null --json docs/experiments/e3/hover-beep.json
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from free_door_beeps import split_cases
 
+from elevnav.config import override, to_dict
 from elevnav.evaluation import load_policy_or_baseline
 from elevnav.io import write_text_atomic
 from elevnav.policies.base import Decision, Policy
@@ -74,6 +80,7 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=200)
     parser.add_argument("--model", default=str(ROOT / "models" / "navformer-beep.zip"))
     parser.add_argument("--near", type=float, default=1.5)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--json", default=str(ROOT / "docs" / "hover-beep.json"))
     args = parser.parse_args()
     rows = []
@@ -82,7 +89,7 @@ def main() -> None:
     )
     print("|---|---|---|---:|---:|---:|---:|---:|")
     for placement in ("uniform", "door"):
-        cfg = preset("paper", placement=placement)
+        cfg = override(preset("paper", placement=placement), args.set)
         split = split_cases(cfg, 8, args.cases)
         model, _, label = load_policy_or_baseline(args.model, cfg)
         model.name = label
@@ -97,7 +104,9 @@ def main() -> None:
                     f"{row['silent_failures']} |",
                     flush=True,
                 )
-    doc = {"cases": args.cases, "humans": 8, "seed": 0, "near": args.near, "rows": rows}
+    world = to_dict(override(preset("paper"), args.set))  # each row on its own placement
+    doc = {"cases": args.cases, "humans": 8, "seed": 0, "near": args.near, "overrides": args.set}
+    doc |= {"world": world, "rows": rows}
     write_text_atomic(Path(args.json), json.dumps(doc, indent=2) + "\n")
     print(f"wrote {args.json}")
 

@@ -5,8 +5,11 @@ the seed). For each arm: validation success at every validation episode and the 
 and 95 % interval over seeds; and the last validation's and the best's paired difference
 from the reference arm (same seed, same validation cases), so seed-to-seed spread cancels.
 
-Reads SWEEP/trials/*/summary.json (a sweep folder, or its copy in docs/experiments/).
-Run: python benchmarks/paired_arms.py SWEEP [SWEEP ...] --reference ARM [--json OUT]
+Reads SWEEP/trials/*/summary.json (a sweep folder, or its copy in docs/experiments/), and
+any arm given as run summaries, `--arm NAME=FILE,FILE,...` (each file its seed's, e.g. the
+shipped models' VARIANT.summary.json and models/seeds/VARIANT-seedK.summary.json).
+Run: python benchmarks/paired_arms.py [SWEEP ...] [--arm NAME=FILES ...] --reference ARM
+     [--json OUT]
 """
 
 from __future__ import annotations
@@ -29,6 +32,20 @@ def load_arms(sweeps: list[Path]) -> dict[str, dict[int, dict]]:
             _, seed, setting = parse_trial_name(path.parent.name)
             arms[f"{sweep.name}/{setting or 'base'}"][seed] = json.loads(path.read_text())
     return dict(arms)
+
+
+def load_files(spec: str) -> tuple[str, dict[int, dict]]:
+    """An arm from `NAME=FILE,FILE,...`: name, and seed -> the run summary of that seed."""
+    name, sep, files = spec.partition("=")
+    if not sep or not name or not files:
+        raise ValueError(f"--arm {spec!r} must look like NAME=FILE[,FILE...]")
+    trials: dict[int, dict] = {}
+    for path in files.split(","):
+        summary = json.loads(Path(path).read_text())
+        if int(summary["seed"]) in trials:
+            raise ValueError(f"--arm {name}: two summaries of seed {summary['seed']}")
+        trials[int(summary["seed"])] = summary
+    return name, trials
 
 
 def _best(summary: dict) -> float:
@@ -111,12 +128,14 @@ def markdown(rows: list[dict], reference: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("sweeps", nargs="+", type=Path)
+    parser.add_argument("sweeps", nargs="*", type=Path)
+    parser.add_argument("--arm", action="append", default=[], help="NAME=FILE,FILE,...")
     parser.add_argument("--reference", required=True, help="the arm the others are paired with")
     parser.add_argument("--json", help="also write the rows here")
     args = parser.parse_args()
     try:
-        rows = compare(load_arms(args.sweeps), args.reference)
+        arms = load_arms(args.sweeps) | dict(load_files(spec) for spec in args.arm)
+        rows = compare(arms, args.reference)
     except ValueError as err:
         parser.error(str(err))
     print(markdown(rows, args.reference))

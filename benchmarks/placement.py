@@ -122,8 +122,7 @@ def results(
     if (got := cached(path, model, episodes, cfg)) is not None:
         return got
     got = evaluate(model, cfg, SIZES, episodes, 0, progress=False, workers=workers)
-    doc = json.loads(results_json(model, 0, got, cfg)) | {"model_sha256": digest(model)}
-    write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
+    write_text_atomic(path, results_json(model, 0, got, cfg, model))
     print(f"{key} {k} ({model}), {placement} placement: evaluated", flush=True)
     return got
 

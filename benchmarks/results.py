@@ -1,10 +1,12 @@
 """Write docs/results.md: Tables I and II for the baselines and the shipped models, beside
 the paper's numbers, with the uniform and the door placement.
 
-Run: python benchmarks/results.py            (evaluates everything: about 20 minutes here)
+Run: python benchmarks/results.py            (evaluates what is missing: all of it in about
+                                              20 minutes here)
      python benchmarks/results.py --reuse     (re-renders from docs/results/*.json)
 Every JSON comes from `elevnav evaluate POLICY [--set placement=door] --json OUT` (seed 0,
-1000 test cases per crowd size 5-8).
+1000 test cases per crowd size 5-8); one that holds the same model's (SHA-256) results in
+the same world is kept.
 """
 
 from __future__ import annotations
@@ -17,11 +19,17 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from placement import cached
 
+from elevnav.config import replace
+from elevnav.evaluation import load_policy_or_baseline
 from elevnav.io import write_text_atomic
+from elevnav.policies import BASELINES
+from elevnav.world.config import WorldConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs" / "results"
+EPISODES = 1000
 POLICIES = {
     "ORCA": "orca",
     "ORCA + rule-based beep": "orca-beep",
@@ -63,10 +71,22 @@ def _json(policy: str, placement: str) -> Path:
     return OUT / f"{Path(policy).stem}{full}-{placement}.json"
 
 
+def test_world(policy: str, placement: str) -> WorldConfig:
+    """The world `elevnav evaluate POLICY --set placement=PLACEMENT` runs in: a model's own
+    (the one it was trained in), a baseline's the paper preset's, on that placement."""
+    return replace(load_policy_or_baseline(policy)[1], placement=placement)
+
+
 def evaluate_all() -> None:
+    """Every row's JSON, evaluated unless it holds this model's results (SHA-256) in this
+    world for EPISODES cases per size already."""
     OUT.mkdir(parents=True, exist_ok=True)
     for placement in ("uniform", "door"):
         for policy in POLICIES.values():
+            out = _json(policy, placement)
+            model = policy if policy in BASELINES else str(ROOT / policy)
+            if cached(out, model, EPISODES, test_world(model, placement)):
+                continue
             subprocess.run(
                 [
                     sys.executable,
@@ -76,14 +96,17 @@ def evaluate_all() -> None:
                     policy,
                     "--set",
                     f"placement={placement}",
+                    "--episodes",
+                    str(EPISODES),
                     "--json",
-                    str(_json(policy, placement)),
+                    str(out),
                     "--quiet",
                 ],
                 check=True,
                 cwd=ROOT,
                 stdout=subprocess.DEVNULL,
             )
+            print(f"{policy}, {placement} placement: evaluated", flush=True)
 
 
 SIZES = (5, 6, 7, 8)

@@ -246,5 +246,24 @@ def test_paired_arms_pairs_by_seed(tmp_path):
     assert diff["seeds"] == [0, 1, 2] and diff["best"]["values"] == pytest.approx([-0.1, -0.1, 0.1])
     assert diff["last"]["values"] == pytest.approx([-0.15, -0.15, 0.05])
     assert rows["other/base"]["vs_reference"]["last"]["values"] == pytest.approx([0.2])
+    files = []  # an arm given as run summaries (kept models'), each naming its seed
+    for seed, v in [(2, 0.1), (0, 0.6)]:
+        files.append(tmp_path / f"run{seed}.summary.json")
+        history = [{"episode": 1000, "success": v}]
+        summary = {"seed": seed, "validation": history, "best": {"success": v}, "minutes": 2.0}
+        files[-1].write_text(json.dumps(summary))
+    arm = "kept=" + ",".join(map(str, files))
+    proc = subprocess.run(
+        [*cmd, "--arm", arm, "--reference", "s/k=10", "--json", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    kept = {r["arm"]: r for r in json.loads(out.read_text())["rows"]}["kept"]
+    assert kept["seeds"] == [0, 2] and kept["vs_reference"]["best"]["values"] == pytest.approx(
+        [0.1, -0.1]
+    )
+    bad = subprocess.run([*cmd, "--arm", "kept", "--reference", "kept"], capture_output=True)
+    assert bad.returncode == 2 and b"must look like NAME=FILE" in bad.stderr
     bad = subprocess.run([*cmd, "--reference", "s/k=30"], capture_output=True, text=True)
     assert bad.returncode == 2 and "no arm 's/k=30'" in bad.stderr and "Traceback" not in bad.stderr

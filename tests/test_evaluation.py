@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -72,6 +74,10 @@ def test_outputs():
     doc = json.loads(results_json("orca", 0, res, cfg))
     assert doc["policy"] == "orca" and doc["seed"] == 0
     assert from_dict(WorldConfig, doc["world"]) == cfg  # the whole test world, to the field
+    assert "model_sha256" not in doc
+    model = Path(__file__).resolve().parents[1] / "models" / "navformer-beep.zip"
+    doc = json.loads(results_json("navformer-beep", 0, res, cfg, str(model)))
+    assert doc["model_sha256"] == hashlib.sha256(model.read_bytes()).hexdigest()
     row = doc["results"][0]
     for key in ("humans", "episodes", "success", "collision", "timeout", "time", "reward", "beeps"):
         assert key in row

@@ -137,7 +137,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         shield=not args.no_shield,
     )
     print(tables_markdown({name: results}))
-    for path in write_outputs(name, args.seed, results, cfg, args.json, args.csv):
+    for path in write_outputs(name, args.seed, results, cfg, args.json, args.csv, args.policy):
         print(f"wrote {path}")
     return 0
 

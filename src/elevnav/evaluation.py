@@ -8,6 +8,7 @@ cases); each crowd size n has its own cases: episode i with n humans is seeded b
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import sys
@@ -22,7 +23,7 @@ from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, make_policy
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, run_episodes
-from elevnav.stats import BOUNDS, UNBOUNDED, mean_ci95
+from elevnav.stats import metric_ci95
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import COLLISION_CAUSES, World
 from elevnav.world.scenarios import Scenario
@@ -105,7 +106,7 @@ def over_seeds(per_seed: list[list[CrowdResult]]) -> list[dict[str, Any]]:
         row: dict[str, Any] = {"humans": sizes[0].humans, "seeds": len(sizes)}
         for m in SEED_METRICS:
             values = [getattr(r, m) for r in sizes]
-            row[m], row[f"{m}_ci95"] = mean_ci95(values, BOUNDS.get(m, UNBOUNDED))
+            row[m], row[f"{m}_ci95"] = metric_ci95(m, values)
             row[f"{m}_by_seed"] = values
         rows.append(row)
     return rows
@@ -386,11 +387,17 @@ def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
     )
 
 
-def results_json(name: str, seed: int, results: list[CrowdResult], cfg: WorldConfig) -> str:
+def results_json(
+    name: str, seed: int, results: list[CrowdResult], cfg: WorldConfig, model: str | None = None
+) -> str:
     """The `evaluate --json` document (SPEC.md section 5), with the whole test world `cfg`
-    (so a result never stands for another world than the one it was measured in)."""
+    and, for a model file `model`, its SHA-256: a result never stands for another model or
+    world than the one it was measured with."""
     doc = {"policy": name, "seed": seed, "results": [asdict(r) for r in results]}
-    return json.dumps(doc | {"world": to_dict(cfg)}, indent=2) + "\n"
+    doc |= {"world": to_dict(cfg)}
+    if model is not None and model not in BASELINES:
+        doc |= {"model_sha256": hashlib.sha256(Path(model).read_bytes()).hexdigest()}
+    return json.dumps(doc, indent=2) + "\n"
 
 
 def results_csv(name: str, seed: int, results: list[CrowdResult]) -> str:
@@ -411,11 +418,12 @@ def write_outputs(
     cfg: WorldConfig,
     json_out: str | None,
     csv_out: str | None,
+    model: str | None = None,
 ) -> list[str]:
     """Write the requested JSON/CSV files atomically; returns what was written."""
     written = []
     if json_out:
-        write_text_atomic(Path(json_out), results_json(name, seed, results, cfg))
+        write_text_atomic(Path(json_out), results_json(name, seed, results, cfg, model))
         written.append(json_out)
     if csv_out:
         write_text_atomic(Path(csv_out), results_csv(name, seed, results))

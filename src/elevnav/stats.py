@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-__all__ = ["BOUNDS", "RATE", "UNBOUNDED", "ci_text", "mean_ci95"]
+__all__ = ["BOUNDS", "RATE", "UNBOUNDED", "ci_text", "mean_ci95", "metric_ci95"]
 
 UNBOUNDED = (-math.inf, math.inf)
 RATE = (0.0, 1.0)
@@ -29,6 +29,11 @@ def mean_ci95(
     half = _t975(len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
     lo, hi = mean - half, mean + half
     return mean, [max(bounds[0], lo), min(bounds[1], hi)]
+
+
+def metric_ci95(metric: str, values: list[float]) -> tuple[float, list[float]]:
+    """`mean_ci95` of a named metric's values, cut to its BOUNDS (none for other metrics)."""
+    return mean_ci95(values, BOUNDS.get(metric, UNBOUNDED))
 
 
 def _t975(df: int) -> float:

@@ -32,7 +32,7 @@ import numpy as np
 from elevnav.config import ConfigError, from_dict, parse_value, to_dict
 from elevnav.io import write_text_atomic
 from elevnav.process import keep_freed_memory
-from elevnav.stats import BOUNDS, UNBOUNDED, mean_ci95
+from elevnav.stats import metric_ci95
 from elevnav.train.config import TrainConfig, load_train_config
 
 __all__ = [
@@ -229,7 +229,7 @@ def aggregate(trials: list[dict[str, Any]]) -> list[dict[str, Any]]:
             ]
             vals = [v for v in vals if v is not None]
             if vals:
-                mean, ci = mean_ci95(vals, BOUNDS.get(key, UNBOUNDED))
+                mean, ci = metric_ci95(key, vals)
                 row[f"{key}_mean"], row[f"{key}_ci95"] = mean, ci
             else:
                 row[f"{key}_mean"], row[f"{key}_ci95"] = None, None
