@@ -24,13 +24,19 @@ evaluations name that world (`CREEP`), so they do not change with the default.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
 from elevnav.config import to_dict
-from elevnav.evaluation import SEED_METRICS, CrowdResult, evaluate, over_seeds, results_json
+from elevnav.evaluation import (
+    SEED_METRICS,
+    CrowdResult,
+    evaluate,
+    model_sha256,
+    over_seeds,
+    results_json,
+)
 from elevnav.io import write_text_atomic
 from elevnav.stats import ci_text
 from elevnav.world.config import WorldConfig, preset
@@ -69,12 +75,6 @@ def groups(sweeps: Path) -> dict[str, tuple[str, list[str]]]:
     }
 
 
-def digest(model: str | Path) -> str:
-    """A model file's SHA-256 ("" for a baseline's name): what identifies a cached result."""
-    path = Path(model)
-    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else ""
-
-
 def recorded(path: Path) -> list[CrowdResult]:
     """The per-size results an evaluation wrote to a JSON file."""
     return [CrowdResult(**r) for r in json.loads(path.read_text())["results"]]
@@ -98,7 +98,7 @@ def cached(path: Path, model: str, episodes: int, cfg: WorldConfig) -> list[Crow
     if not path.is_file():
         return None
     doc = json.loads(path.read_text())
-    sha = digest(model)
+    sha = model_sha256(model)
     same = doc.get("model_sha256") == sha if sha else doc["policy"] == model
     fits = doc["results"][0]["episodes"] == episodes and doc.get("world") == to_dict(cfg)
     return recorded(path) if same and fits else None

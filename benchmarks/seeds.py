@@ -29,11 +29,12 @@ import zipfile
 from dataclasses import asdict
 from pathlib import Path
 
-from placement import SIZES, digest, results, seed_cells
+from placement import SIZES, results, seed_cells
 
 from elevnav.evaluation import (
     SEED_METRICS,
     load_policy_or_baseline,
+    model_sha256,
     over_seeds,
     run_validation_cases,
     summarize,
@@ -63,7 +64,7 @@ def validation_success(out: Path, model: Path) -> float:
     """Success on the shared validation cases, cached in OUT/validation.json by SHA-256."""
     path = out / "validation.json"
     cache = json.loads(path.read_text()) if path.is_file() else {}
-    sha = digest(model)
+    sha = model_sha256(model)
     if sha not in cache:
         policy, cfg, _ = load_policy_or_baseline(str(model))
         eps = run_validation_cases(policy, cfg, VAL_HUMANS, VAL_CASES, 0)

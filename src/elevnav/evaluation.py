@@ -35,6 +35,7 @@ __all__ = [
     "run_validation_cases",
     "load_policy_or_baseline",
     "tables_markdown",
+    "model_sha256",
     "results_json",
     "results_csv",
     "summarize",
@@ -395,9 +396,16 @@ def results_json(
     world than the one it was measured with."""
     doc = {"policy": name, "seed": seed, "results": [asdict(r) for r in results]}
     doc |= {"world": to_dict(cfg)}
-    if model is not None and model not in BASELINES:
-        doc |= {"model_sha256": hashlib.sha256(Path(model).read_bytes()).hexdigest()}
+    if model is not None and (sha := model_sha256(model)):
+        doc |= {"model_sha256": sha}
     return json.dumps(doc, indent=2) + "\n"
+
+
+def model_sha256(model: str | Path) -> str:
+    """A model file's SHA-256 ("" for a baseline's name): what identifies a model's results
+    wherever its file lies."""
+    path = Path(model)
+    return "" if str(model) in BASELINES else hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def results_csv(name: str, seed: int, results: list[CrowdResult]) -> str:
