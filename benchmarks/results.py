@@ -71,7 +71,7 @@ def _json(policy: str, placement: str) -> Path:
     return OUT / f"{Path(policy).stem}{full}-{placement}.json"
 
 
-def test_world(policy: str, placement: str) -> WorldConfig:
+def own_world(policy: str, placement: str) -> WorldConfig:
     """The world `elevnav evaluate POLICY --set placement=PLACEMENT` runs in: a model's own
     (the one it was trained in), a baseline's the paper preset's, on that placement."""
     return replace(load_policy_or_baseline(policy)[1], placement=placement)
@@ -85,7 +85,7 @@ def evaluate_all() -> None:
         for policy in POLICIES.values():
             out = _json(policy, placement)
             model = policy if policy in BASELINES else str(ROOT / policy)
-            if cached(out, model, EPISODES, test_world(model, placement)):
+            if cached(out, model, EPISODES, own_world(model, placement)):
                 continue
             subprocess.run(
                 [

@@ -4,8 +4,8 @@ The paper's beeped humans creep: ORCA's 5 s obstacle horizon keeps the one dead 
 robot near its old place for 5.75 s. With `yield_time_horizon_obst = 0.5` they leave the
 robot's corridor in 2.0 s, the least at their top speed (benchmarks/step_aside.py). E8 trains
 both beep variants in that world (`yield`; 3 seeds each) and tests them against the same
-recipe's models trained in the paper's world (`creep`; benchmarks/seeds.py's: the shipped
-model and models/seeds/) and orca-beep, on the same 1000 cases per crowd size (5-8 humans,
+recipe's models trained in the paper's world (`creep`; then shipped, now in
+docs/experiments/e8/paper/) and orca-beep, on the same 1000 cases per crowd size (5-8 humans,
 test seed 0, shielded): each model in its own world on both placements (uniform, door), and
 in the other world on the uniform one.
 
