@@ -87,6 +87,7 @@ def compare(arms: dict[str, dict[int, dict]], reference: str) -> list[dict]:
                 },
                 "best": {"values": best, "mean_ci95": mean_ci95(best, RATE)},
                 "minutes": [trials[s]["minutes"] for s in seeds],
+                "minutes_to_095": [trials[s]["minutes_to_success"]["0.95"] for s in seeds],
                 "vs_reference": {
                     "seeds": paired,
                     **{k: {"values": d, "mean_ci95": mean_ci95(d)} for k, d in diffs.items()},
@@ -102,8 +103,9 @@ def markdown(rows: list[dict], reference: str) -> str:
     episodes = sorted({int(e) for r in rows for e in r["success_by_episode"]})
     head = " | ".join(f"success at {e}" for e in episodes)
     lines = [
-        f"| arm | seeds | {head} | best | minus {reference}, paired: last / best |",
-        "|---|---|" + "---|" * len(episodes) + "---|---|",
+        f"| arm | seeds | {head} | best | minutes to 0.95 "
+        f"| minus {reference}, paired: last / best |",
+        "|---|---|" + "---|" * len(episodes) + "---|---|---|",
     ]
     for r in rows:
         n = len(r["seeds"])
@@ -122,7 +124,8 @@ def markdown(rows: list[dict], reference: str) -> str:
             else ""
         )
         seeds = ",".join(map(str, r["seeds"]))
-        lines.append(f"| {r['arm']} | {seeds} | {' | '.join(cells)} | {best} | {diff} |")
+        to_095 = " / ".join("never" if m is None else f"{m:.1f}" for m in r["minutes_to_095"])
+        lines.append(f"| {r['arm']} | {seeds} | {' | '.join(cells)} | {best} | {to_095} | {diff} |")
     return "\n".join(lines)
 
 

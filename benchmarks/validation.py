@@ -1,7 +1,8 @@
 """Every baseline and shipped model on the training runs' validation cases: the first 500
 cases of the `validation` seed range with 8 humans, seed 0 (the cases a training run
 validates on; the shipped models chose their best checkpoint on the first 100). Writes
-docs/validation.json and prints a table.
+docs/validation.json (each row with the world it ran in and the model file's SHA-256) and
+prints a table.
 
 Run: python benchmarks/validation.py [--episodes 500]    (about 3 minutes here)
 """
@@ -13,7 +14,13 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from elevnav.evaluation import load_policy_or_baseline, run_validation_cases, summarize
+from elevnav.config import to_dict
+from elevnav.evaluation import (
+    load_policy_or_baseline,
+    model_sha256,
+    run_validation_cases,
+    summarize,
+)
 from elevnav.io import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,12 +43,11 @@ def main() -> None:
     print(f"{args.episodes} validation cases, {args.humans} humans, seed {args.seed}")
     print("| policy | success | collision | timeout | reward |\n|---|---:|---:|---:|---:|")
     for name in POLICIES:
-        policy, cfg, _ = load_policy_or_baseline(
-            str(ROOT / name) if name.endswith(".zip") else name
-        )
+        path = str(ROOT / name) if name.endswith(".zip") else name
+        policy, cfg, _ = load_policy_or_baseline(path)
         eps = run_validation_cases(policy, cfg, args.humans, args.episodes, args.seed)
         r = summarize(args.humans, eps, cfg)
-        rows[name] = asdict(r)
+        rows[name] = asdict(r) | {"world": to_dict(cfg), "model_sha256": model_sha256(path)}
         print(
             f"| {name} | {r.success:.3f} | {r.collision:.3f} | {r.timeout:.3f} | {r.reward:.3f} |",
             flush=True,

@@ -222,12 +222,13 @@ def test_paired_arms_pairs_by_seed(tmp_path):
         folder.mkdir(parents=True)
         history = [{"episode": 500 * (i + 1), "success": s} for i, s in enumerate(curve)]
         summary = {"validation": history, "best": {"success": max(curve)}, "minutes": 1.0}
+        summary["minutes_to_success"] = {"0.95": 0.5 if max(curve) >= 0.95 else None}
         (folder / "summary.json").write_text(json.dumps(summary))
 
     for seed, (a, b) in enumerate([(0.5, 0.4), (0.7, 0.6), (0.2, 0.3)]):
         trial("s", f"nb__seed{seed}__k=10", [a, a])
         trial("s", f"nb__seed{seed}__k=100", [b, b - 0.05])
-    trial("other", "nb__seed1", [0.9])  # a sweep without a grid: its arm is "base"
+    trial("other", "nb__seed1", [0.96])  # a sweep without a grid: its arm is "base"
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "paired_arms.py"
     out = tmp_path / "out.json"
     cmd = [sys.executable, str(path), str(tmp_path / "s"), str(tmp_path / "other")]
@@ -245,12 +246,15 @@ def test_paired_arms_pairs_by_seed(tmp_path):
     diff = rows["s/k=100"]["vs_reference"]
     assert diff["seeds"] == [0, 1, 2] and diff["best"]["values"] == pytest.approx([-0.1, -0.1, 0.1])
     assert diff["last"]["values"] == pytest.approx([-0.15, -0.15, 0.05])
-    assert rows["other/base"]["vs_reference"]["last"]["values"] == pytest.approx([0.2])
+    assert rows["other/base"]["vs_reference"]["last"]["values"] == pytest.approx([0.26])
+    assert rows["other/base"]["minutes_to_095"] == [0.5] and "| 0.5 |" in proc.stdout
+    assert rows["s/k=10"]["minutes_to_095"] == [None] * 3 and "never / never" in proc.stdout
     files = []  # an arm given as run summaries (kept models'), each naming its seed
     for seed, v in [(2, 0.1), (0, 0.6)]:
         files.append(tmp_path / f"run{seed}.summary.json")
         history = [{"episode": 1000, "success": v}]
         summary = {"seed": seed, "validation": history, "best": {"success": v}, "minutes": 2.0}
+        summary["minutes_to_success"] = {"0.95": None}
         files[-1].write_text(json.dumps(summary))
     arm = "kept=" + ",".join(map(str, files))
     proc = subprocess.run(
