@@ -214,6 +214,37 @@ def test_step_aside_training_script_summarises_every_group(tmp_path):
     assert [f.stat().st_mtime_ns for f in shared] == stamps
 
 
+@pytest.mark.slow
+def test_recipe_test_pairs_an_arm_with_the_shipped_seeds(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    arm = tmp_path / "same"  # the shipped recipe's own files as an arm: every difference is 0
+    arm.mkdir()
+    for k, stem in enumerate(
+        ["navformer-beep", "seeds/navformer-beep-seed1", "seeds/navformer-beep-seed2"]
+    ):
+        for suffix in (".zip", ".summary.json"):
+            shutil.copy(
+                root / "models" / f"{stem}{suffix}", arm / f"navformer-beep-seed{k}{suffix}"
+            )
+    cmd = [sys.executable, str(root / "benchmarks" / "recipe_test.py"), str(arm)]
+    args = ["--episodes", "2", "--shipped-results", str(tmp_path / "shipped")]
+    proc = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((arm / "test.json").read_text())
+    assert {(r["group"], r["placement"]) for r in doc["rows"]} == {
+        (g, p) for g in ("same", "shipped recipe (E8)") for p in ("uniform", "door")
+    }
+    assert len(doc["paired"]) == 8 and all(d["by_seed"] == [0.0] * 3 for d in doc["paired"])
+    assert len(doc["validation"]) == 6 and "| door | 8 | 0,1,2 |" in proc.stdout
+    assert len(list((tmp_path / "shipped").glob("e8-navformer-beep-yield-*.json"))) == 6
+    (arm / "navformer-beep-seed2.zip").unlink()
+    proc = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 1 and "lacks" in proc.stderr and "Traceback" not in proc.stderr
+
+
 def test_paired_arms_pairs_by_seed(tmp_path):
     from pathlib import Path
 

@@ -1,0 +1,161 @@
+"""A training recipe's seeds tested against the shipped recipe's, paired by seed (E10).
+
+An arm is a folder of one variant's models, VARIANT-seedK.zip with each run's summary beside
+it (VARIANT-seedK.summary.json), trained by another recipe in the default world (people who
+step aside). It is tested like the shipped models (benchmarks/seeds.py; their seeds are E8's):
+the same 1000 cases per crowd size (5-8 humans, test seed 0, shielded) on both placements
+(uniform, door), each model in its own world. The shipped recipe's results are read where
+seeds.py and step_aside_training.py wrote them (evaluated into docs/step-aside/ if missing);
+the arm's go to ARM/results/ (another --episodes writes the shipped ones elsewhere:
+--shipped-results). ARM/test.json and test.md give both groups' mean [95 %
+interval over seeds], the arm minus the shipped recipe paired by seed, and every run's
+validation (500 shared cases, 8 humans) with its minutes to 0.9 / 0.95 / 0.97.
+
+Run: python benchmarks/recipe_test.py ARM [--variant navformer-beep] [--episodes 1000]
+     [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from placement import PLACEMENTS, SIZES, seed_cells
+from step_aside_training import (
+    SEEDS,
+    THRESHOLDS,
+    VARIANTS,
+    PerSeed,
+    e8_models,
+    paired,
+    run_group,
+    validation,
+)
+
+from elevnav.evaluation import SEED_METRICS, load_policy_or_baseline, over_seeds
+from elevnav.io import write_text_atomic
+from elevnav.stats import ci_text
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED_RESULTS = ROOT / "docs" / "step-aside"
+
+
+def arm_models(arm: Path, variant: str, shipped: dict[int, str]) -> dict[int, str]:
+    """Training seed -> the arm's model file, checked to be `variant` in the shipped models'
+    world (so the arm's differences are its recipe's, not a world's)."""
+    models = {k: arm / f"{variant}-seed{k}.zip" for k in SEEDS}
+    if missing := [str(m) for m in models.values() if not m.exists()]:
+        raise SystemExit(f"{arm} lacks {', '.join(missing)}")
+    world = load_policy_or_baseline(shipped[0])[1]
+    for k, m in models.items():
+        if load_policy_or_baseline(str(m))[1] != world:
+            raise SystemExit(f"{m} (seed {k}) was trained in another world than {shipped[0]}")
+    return {k: str(m) for k, m in models.items()}
+
+
+def markdown(doc: dict) -> str:
+    """test.md: both groups, the paired differences and every run's validation."""
+    lines = [
+        f"{doc['episodes']} test cases per crowd size and placement (test seed 0), shielded, "
+        "each model in its own world (the default); mean [95 % interval over the training "
+        "seeds].",
+        "",
+        "| group | placement | humans | success | collision | time (s) | beeps |",
+        "|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for r in doc["rows"]:
+        lines.append(f"| {r['group']} | {r['placement']} | {r['humans']} | {seed_cells(r)} |")
+    lines += [
+        "",
+        f"Success, {doc['arm']} minus {doc['reference']}, paired by training seed:",
+        "",
+        "| placement | humans | seeds | difference | by seed |",
+        "|---|---:|---:|---:|---|",
+    ]
+    for d in doc["paired"]:
+        lines.append(
+            f"| {d['placement']} | {d['humans']} | {','.join(map(str, d['seeds']))} | "
+            f"{ci_text(d['diff'], d['ci95'], 3, len(d['seeds']))} | "
+            f"{' / '.join(f'{v:+.3f}' for v in d['by_seed'])} |"
+        )
+    lines += [
+        "",
+        "Validation (500 shared cases, 8 humans), every 1000 episodes:",
+        "",
+        "| group | seed | best success (episode) | minutes to 0.9 / 0.95 / 0.97 | run minutes "
+        "| validation by 1000 episodes |",
+        "|---|---:|---|---|---:|---|",
+    ]
+    for v in doc["validation"]:
+        reach = " / ".join(
+            "never" if (m := v["minutes_to_success"][t]) is None else f"{m:.1f}" for t in THRESHOLDS
+        )
+        lines.append(
+            f"| {v['group']} | {v['seed']} | {v['best']['success']:.3f} "
+            f"({v['best']['episode']}) | {reach} | {v['minutes']:.1f} | "
+            f"{' '.join(f'{s:.2f}' for s in v['by_1000'])} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("arm", type=Path, help="folder of VARIANT-seedK.zip (+ .summary.json)")
+    parser.add_argument("--variant", default="navformer-beep", choices=VARIANTS)
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--workers", type=int, help="Ray workers on this machine")
+    parser.add_argument(
+        "--shipped-results",
+        type=Path,
+        default=SHIPPED_RESULTS,
+        help="where the shipped "
+        "recipe's results not in docs/seeds go (read if there, else evaluated into it)",
+    )
+    args = parser.parse_args()
+    reference, name = "shipped recipe (E8)", args.arm.name
+    shipped = e8_models(args.variant)
+    models = {reference: shipped, name: arm_models(args.arm, args.variant, shipped)}
+    out = {reference: args.shipped_results, name: args.arm / "results"}
+    for folder in out.values():
+        folder.mkdir(parents=True, exist_ok=True)
+    key = {reference: "e8", name: name}
+    got: dict[tuple[str, str], PerSeed] = {
+        (group, p): run_group(
+            out[group], key[group], args.variant, m, "yield", p, args.episodes, args.workers
+        )
+        for group, m in models.items()
+        for p in PLACEMENTS
+    }
+    doc = {
+        "variant": args.variant,
+        "arm": name,
+        "reference": reference,
+        "episodes": args.episodes,
+        "test_seed": 0,
+        "humans": SIZES,
+        "metrics": SEED_METRICS,
+        "rows": [
+            {"group": group, "placement": p, **row}
+            for (group, p), per_seed in got.items()
+            for row in over_seeds(list(per_seed.values()))
+        ],
+        "paired": [
+            {"placement": p, **row}
+            for p in PLACEMENTS
+            for row in paired(got[name, p], got[reference, p])
+        ],
+        "validation": [
+            {"group": group} | validation(args.variant, k, model)
+            for group, m in models.items()
+            for k, model in m.items()
+        ],
+    }
+    write_text_atomic(args.arm / "test.json", json.dumps(doc, indent=2) + "\n")
+    text = markdown(doc)
+    write_text_atomic(args.arm / "test.md", text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
