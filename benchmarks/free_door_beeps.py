@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from elevnav.config import override, to_dict
-from elevnav.evaluation import evaluate, load_policy_or_baseline
+from elevnav.evaluation import evaluate, load_policy_or_baseline, model_sha256
 from elevnav.io import write_text_atomic
 from elevnav.world.config import preset
 from elevnav.world.reach import door_blocked
@@ -63,9 +63,9 @@ def main() -> None:
     print("| policy | humans | beeps, free | success, free | beeps, blocked | success, blocked |")
     print("|---|---:|---:|---:|---:|---:|")
     for name in args.policies.split(","):
-        policy, _, label = load_policy_or_baseline(
-            str(ROOT / name) if name.endswith(".zip") else name, cfg, shield=not args.no_shield
-        )
+        path = str(ROOT / name) if name.endswith(".zip") else name
+        policy, _, label = load_policy_or_baseline(path, cfg, shield=not args.no_shield)
+        model = {"model": name, "model_sha256": model_sha256(path)}
         for n in sizes:
             got = {
                 kind: evaluate(policy, cfg, [n], 0, 0, scenarios=scs, progress=False)[0]
@@ -73,6 +73,7 @@ def main() -> None:
             }
             rows.append(
                 {"policy": label, "humans": n}
+                | model
                 | {
                     f"{k}_{kind}": getattr(r, k)
                     for kind, r in got.items()
@@ -80,7 +81,7 @@ def main() -> None:
                 }
             )
             print(
-                f"| {label} | {n} | {got['free'].beeps:.2f} | {got['free'].success:.3f} | "
+                f"| {name} | {n} | {got['free'].beeps:.2f} | {got['free'].success:.3f} | "
                 f"{got['blocked'].beeps:.2f} | {got['blocked'].success:.3f} |"
             )
     out = {

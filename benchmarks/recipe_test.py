@@ -1,18 +1,19 @@
-"""A training recipe's seeds tested against the shipped recipe's, paired by seed (E10).
+"""A training recipe's seeds tested against E8's recipe (shipped until E10), paired by seed.
 
-An arm is a folder of one variant's models, VARIANT-seedK.zip with each run's summary beside
-it (VARIANT-seedK.summary.json), trained by another recipe in the default world (people who
-step aside). It is tested like the shipped models (benchmarks/seeds.py; their seeds are E8's):
+An arm is one variant's models of another recipe in the default world (people who step
+aside), one per seed, each run's summary beside it (FILE.summary.json): by default the arm's
+folder's VARIANT-seedK.zip, or any files (`--models`, e.g. the shipped models/VARIANT.zip
+and models/seeds/). It is tested like the shipped models (benchmarks/seeds.py):
 the same 1000 cases per crowd size (5-8 humans, test seed 0, shielded) on both placements
-(uniform, door), each model in its own world. The shipped recipe's results are read where
-seeds.py and step_aside_training.py wrote them (evaluated into docs/step-aside/ if missing);
-the arm's go to ARM/results/ (another --episodes writes the shipped ones elsewhere:
---shipped-results). ARM/test.json and test.md give both groups' mean [95 %
-interval over seeds], the arm minus the shipped recipe paired by seed, and every run's
+(uniform, door), each model in its own world. E8's results are read where
+step_aside_training.py wrote them (evaluated into docs/step-aside/ if missing);
+the arm's go to ARM/results/ (`--e8-results` puts E8's elsewhere, e.g. for another
+--episodes). ARM/test.json and test.md give both groups' mean [95 % interval over seeds],
+the arm minus E8's recipe paired by seed, and every run's
 validation (500 shared cases, 8 humans) with its minutes to 0.9 / 0.95 / 0.97.
 
-Run: python benchmarks/recipe_test.py ARM [--variant navformer-beep] [--episodes 1000]
-     [--workers 2]
+Run: python benchmarks/recipe_test.py ARM [--models FILE,...] [--variant navformer-beep]
+     [--episodes 1000] [--workers 2]
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import json
 from pathlib import Path
 
 from placement import PLACEMENTS, SIZES, seed_cells
+from seeds import model_seed
 from step_aside_training import (
     SEEDS,
     THRESHOLDS,
@@ -38,20 +40,23 @@ from elevnav.io import write_text_atomic
 from elevnav.stats import ci_text
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED_RESULTS = ROOT / "docs" / "step-aside"
+E8_RESULTS = ROOT / "docs" / "step-aside"
 
 
-def arm_models(arm: Path, variant: str, shipped: dict[int, str]) -> dict[int, str]:
-    """Training seed -> the arm's model file, checked to be `variant` in the shipped models'
-    world (so the arm's differences are its recipe's, not a world's)."""
-    models = {k: arm / f"{variant}-seed{k}.zip" for k in SEEDS}
-    if missing := [str(m) for m in models.values() if not m.exists()]:
-        raise SystemExit(f"{arm} lacks {', '.join(missing)}")
-    world = load_policy_or_baseline(shipped[0])[1]
+def arm_models(files: list[Path], e8: dict[int, str]) -> dict[int, str]:
+    """Training seed -> the arm's model file (its seed from its meta.json), checked to be a
+    seed of each of E8's and to be trained in its world (so the arm's
+    differences are its recipe's, not a world's)."""
+    if missing := [str(m) for m in files if not m.exists()]:
+        raise SystemExit(f"no model file {', '.join(missing)}")
+    models = {model_seed(m): m for m in files}
+    if sorted(models) != sorted(e8):
+        raise SystemExit(f"the arm's seeds {sorted(models)} are not E8's {sorted(e8)}")
+    world = load_policy_or_baseline(e8[0])[1]
     for k, m in models.items():
         if load_policy_or_baseline(str(m))[1] != world:
-            raise SystemExit(f"{m} (seed {k}) was trained in another world than {shipped[0]}")
-    return {k: str(m) for k, m in models.items()}
+            raise SystemExit(f"{m} (seed {k}) was trained in another world than {e8[0]}")
+    return {k: str(models[k]) for k in sorted(models)}
 
 
 def markdown(doc: dict) -> str:
@@ -101,22 +106,29 @@ def markdown(doc: dict) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("arm", type=Path, help="folder of VARIANT-seedK.zip (+ .summary.json)")
+    parser.add_argument("arm", type=Path, help="the arm's folder (its name names it)")
+    parser.add_argument(
+        "--models", help="its model files, FILE,FILE,... (default: ARM/VARIANT-seedK.zip, K=0-2)"
+    )
     parser.add_argument("--variant", default="navformer-beep", choices=VARIANTS)
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--workers", type=int, help="Ray workers on this machine")
     parser.add_argument(
-        "--shipped-results",
+        "--e8-results",
         type=Path,
-        default=SHIPPED_RESULTS,
-        help="where the shipped "
-        "recipe's results not in docs/seeds go (read if there, else evaluated into it)",
+        default=E8_RESULTS,
+        help="where E8's results are (read if there, else evaluated into it)",
     )
     args = parser.parse_args()
-    reference, name = "shipped recipe (E8)", args.arm.name
-    shipped = e8_models(args.variant)
-    models = {reference: shipped, name: arm_models(args.arm, args.variant, shipped)}
-    out = {reference: args.shipped_results, name: args.arm / "results"}
+    reference, name = "E8's recipe", args.arm.name
+    e8 = e8_models(args.variant)
+    files = (
+        [Path(f) for f in args.models.split(",")]
+        if args.models
+        else [args.arm / f"{args.variant}-seed{k}.zip" for k in SEEDS]
+    )
+    models = {reference: e8, name: arm_models(files, e8)}
+    out = {reference: args.e8_results, name: args.arm / "results"}
     for folder in out.values():
         folder.mkdir(parents=True, exist_ok=True)
     key = {reference: "e8", name: name}

@@ -47,14 +47,19 @@ VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
 VAL_CASES, VAL_HUMANS = 500, 8
 
 
+def model_seed(path: Path) -> int:
+    """The seed a model file's meta.json says it was trained with."""
+    with zipfile.ZipFile(path) as z:
+        return int(json.loads(z.read("meta.json"))["train"]["config"]["seed"])
+
+
 def seed_models(variant: str) -> dict[int, Path]:
     """Training seed -> model file: the shipped model and the kept seeds of its recipe."""
     files = [ROOT / "models" / f"{variant}.zip"]
     files += sorted((ROOT / "models" / "seeds").glob(f"{variant}-seed*.zip"))
-    by_seed = {}
+    by_seed: dict[int, Path] = {}
     for path in files:
-        with zipfile.ZipFile(path) as z:
-            seed = int(json.loads(z.read("meta.json"))["train"]["config"]["seed"])
+        seed = model_seed(path)
         if seed in by_seed:
             raise SystemExit(f"{path} and {by_seed[seed]} are both seed {seed} of {variant}")
         by_seed[seed] = path

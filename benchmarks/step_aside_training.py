@@ -9,10 +9,11 @@ docs/experiments/e8/paper/) and orca-beep, on the same 1000 cases per crowd size
 test seed 0, shielded): each model in its own world on both placements (uniform, door), and
 in the other world on the uniform one.
 
-Since E8 people step aside by default and its models are the shipped ones: the E8 models
-are benchmarks/seeds.py's (models/VARIANT.zip and models/seeds/), the paper-world ones were
-moved to docs/experiments/e8/paper/VARIANT-seedK.zip (with their summaries), and both worlds
-are named explicitly, so the figures do not depend on the default.
+Since E8 people step aside by default. Its sarl-beep models are the shipped ones
+(benchmarks/seeds.py's: models/VARIANT.zip and models/seeds/); its navformer-beep models,
+shipped until E10's recipe replaced them, are in docs/experiments/e8/navformer-beep-seedK.zip;
+the paper-world ones in docs/experiments/e8/paper/VARIANT-seedK.zip (each with its summary).
+Both worlds are named explicitly, so the figures do not depend on the default.
 
 Each evaluation goes to docs/step-aside/KEY-K-PLACEMENT.json (a rerun evaluates only what is
 missing; the paper's world on the uniform placement is read from benchmarks/seeds.py's and
@@ -38,14 +39,15 @@ import json
 from pathlib import Path
 
 from placement import PLACEMENTS, SIZES, cached, results, seed_cells, test_world
-from seeds import seed_models
+from seeds import model_seed, seed_models
 
 from elevnav.evaluation import SEED_METRICS, CrowdResult, load_policy_or_baseline, over_seeds
 from elevnav.io import write_text_atomic
 from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
-PAPER_WORLD_MODELS = ROOT / "docs" / "experiments" / "e8" / "paper"
+E8_MODELS = ROOT / "docs" / "experiments" / "e8"
+PAPER_WORLD_MODELS = E8_MODELS / "paper"
 PLACEMENT_RESULTS = ROOT / "docs" / "placement"
 SEED_RESULTS = ROOT / "docs" / "seeds"
 EARLIER = (SEED_RESULTS, PLACEMENT_RESULTS)
@@ -64,8 +66,13 @@ def paper_models(variant: str) -> dict[int, str]:
 
 
 def e8_models(variant: str) -> dict[int, str]:
-    """Training seed -> E8 model file: benchmarks/seeds.py's, checked to be E8's recipe."""
-    models = {k: str(m) for k, m in seed_models(variant).items()}
+    """Training seed -> E8 model file, checked to be E8's recipe: docs/experiments/e8/VARIANT-
+    seedK.zip where a later recipe replaced them in models/ (navformer-beep, E10), else
+    benchmarks/seeds.py's (the shipped ones)."""
+    kept = sorted(E8_MODELS.glob(f"{variant}-seed*.zip"))
+    models = {model_seed(m): str(m) for m in kept} or {
+        k: str(m) for k, m in seed_models(variant).items()
+    }
     for k, m in models.items():
         world = load_policy_or_baseline(m)[1]
         if world.yield_time_horizon_obst != WORLDS["yield"]["yield_time_horizon_obst"]:

@@ -215,34 +215,34 @@ def test_step_aside_training_script_summarises_every_group(tmp_path):
 
 
 @pytest.mark.slow
-def test_recipe_test_pairs_an_arm_with_the_shipped_seeds(tmp_path):
-    import shutil
+def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    arm = tmp_path / "same"  # the shipped recipe's own files as an arm: every difference is 0
-    arm.mkdir()
-    for k, stem in enumerate(
-        ["navformer-beep", "seeds/navformer-beep-seed1", "seeds/navformer-beep-seed2"]
-    ):
-        for suffix in (".zip", ".summary.json"):
-            shutil.copy(
-                root / "models" / f"{stem}{suffix}", arm / f"navformer-beep-seed{k}{suffix}"
-            )
+    arm = tmp_path / "same"  # E8's own files as an arm: every difference is 0
+    e8 = [root / "docs" / "experiments" / "e8" / f"navformer-beep-seed{k}.zip" for k in (2, 0, 1)]
     cmd = [sys.executable, str(root / "benchmarks" / "recipe_test.py"), str(arm)]
-    args = ["--episodes", "2", "--shipped-results", str(tmp_path / "shipped")]
-    proc = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=900)
+    args = ["--episodes", "2", "--e8-results", str(tmp_path / "e8")]
+    proc = subprocess.run(
+        [*cmd, "--models", ",".join(map(str, e8)), *args],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     doc = json.loads((arm / "test.json").read_text())
     assert {(r["group"], r["placement"]) for r in doc["rows"]} == {
-        (g, p) for g in ("same", "shipped recipe (E8)") for p in ("uniform", "door")
+        (g, p) for g in ("same", "E8's recipe") for p in ("uniform", "door")
     }
     assert len(doc["paired"]) == 8 and all(d["by_seed"] == [0.0] * 3 for d in doc["paired"])
     assert len(doc["validation"]) == 6 and "| door | 8 | 0,1,2 |" in proc.stdout
-    assert len(list((tmp_path / "shipped").glob("e8-navformer-beep-yield-*.json"))) == 6
-    (arm / "navformer-beep-seed2.zip").unlink()
+    assert len(list((tmp_path / "e8").glob("e8-navformer-beep-yield-*.json"))) == 6
     proc = subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 1 and "lacks" in proc.stderr and "Traceback" not in proc.stderr
+    assert (
+        proc.returncode == 1 and "no model file" in proc.stderr and "Traceback" not in proc.stderr
+    )
+    one = subprocess.run([*cmd, "--models", str(e8[0]), *args], capture_output=True, text=True)
+    assert one.returncode == 1 and "the arm's seeds [2] are not E8's [0, 1, 2]" in one.stderr
 
 
 def test_paired_arms_pairs_by_seed(tmp_path):
