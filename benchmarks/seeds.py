@@ -10,16 +10,19 @@ second each seed's validation success and which seed is shipped. Results are kep
 in docs/seeds/, keyed by the model's SHA-256 (a rerun evaluates only what is missing); the
 summary goes to docs/seeds/summary.json and summary.md.
 
-The beep variants' seeds are E8's, trained in the default world (people who step aside);
-their paper-world seeds are in docs/experiments/e8/paper/ (benchmarks/step_aside_training.py).
+The beep variants' seeds were trained in the default world (people who step aside):
+sarl-beep's in E8, navformer-beep's in E10 (exploring with epsilon 0.1 throughout; E8's are
+in docs/experiments/e8/, the paper-world ones in docs/experiments/e8/paper/, both read by
+benchmarks/step_aside_training.py).
 
 Run: python benchmarks/seeds.py [--episodes 1000] [--workers 2]
-The seeds come from (docs/experiments.md, E5 and E8):
+The seeds come from (docs/experiments.md, E5, E8 and E10):
   elevnav sweep VARIANT --seeds 1,2 --set sgd=fused-fp32 --set sgd_steps_per_episode=10
   (VARIANT: sarl, navformer; the beep variants: `elevnav train VARIANT --set seed=K --set
-  threads=1 --set sgd=fused-fp32 --set sgd_steps_per_episode=10`, K = 0, 1, 2, E8), each
-  run's best.zip and summary.json copied to models/seeds/VARIANT-seedK.zip and .summary.json
-  (the best seed's to models/VARIANT.zip and .summary.json).
+  threads=1 --set sgd=fused-fp32 --set sgd_steps_per_episode=10`, K = 0, 1, 2, E8, with
+  `--set epsilon_switch=0` for navformer-beep, E10), each run's best.zip and summary.json
+  copied to models/seeds/VARIANT-seedK.zip and .summary.json (the best seed's to
+  models/VARIANT.zip and .summary.json).
 """
 
 from __future__ import annotations

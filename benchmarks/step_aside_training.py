@@ -9,9 +9,9 @@ docs/experiments/e8/paper/) and orca-beep, on the same 1000 cases per crowd size
 test seed 0, shielded): each model in its own world on both placements (uniform, door), and
 in the other world on the uniform one.
 
-Since E8 people step aside by default. Its sarl-beep models are the shipped ones
+People step aside by default since E8. E8's sarl-beep models are the shipped ones
 (benchmarks/seeds.py's: models/VARIANT.zip and models/seeds/); its navformer-beep models,
-shipped until E10's recipe replaced them, are in docs/experiments/e8/navformer-beep-seedK.zip;
+shipped until E10's recipe replaced them, lie in docs/experiments/e8/navformer-beep-seedK.zip;
 the paper-world ones in docs/experiments/e8/paper/VARIANT-seedK.zip (each with its summary).
 Both worlds are named explicitly, so the figures do not depend on the default.
 
