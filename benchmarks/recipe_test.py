@@ -26,13 +26,13 @@ from placement import PLACEMENTS, SIZES, seed_cells
 from seeds import model_seed
 from step_aside_training import (
     SEEDS,
-    THRESHOLDS,
     VARIANTS,
     PerSeed,
     e8_models,
     paired,
     run_group,
     validation,
+    validation_table,
 )
 
 from elevnav.evaluation import SEED_METRICS, load_policy_or_baseline, over_seeds
@@ -88,19 +88,8 @@ def markdown(doc: dict) -> str:
         "",
         "Validation (500 shared cases, 8 humans), every 1000 episodes:",
         "",
-        "| group | seed | best success (episode) | minutes to 0.9 / 0.95 / 0.97 | run minutes "
-        "| validation by 1000 episodes |",
-        "|---|---:|---|---|---:|---|",
+        *validation_table(doc["validation"], "group"),
     ]
-    for v in doc["validation"]:
-        reach = " / ".join(
-            "never" if (m := v["minutes_to_success"][t]) is None else f"{m:.1f}" for t in THRESHOLDS
-        )
-        lines.append(
-            f"| {v['group']} | {v['seed']} | {v['best']['success']:.3f} "
-            f"({v['best']['episode']}) | {reach} | {v['minutes']:.1f} | "
-            f"{' '.join(f'{s:.2f}' for s in v['by_1000'])} |"
-        )
     return "\n".join(lines) + "\n"
 
 

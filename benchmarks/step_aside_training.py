@@ -207,20 +207,28 @@ def markdown(doc: dict) -> str:
         "",
         "E8 runs' validation (500 shared cases, 8 humans, their own world), every 1000 episodes:",
         "",
-        "| variant | seed | best success (episode) | minutes to 0.9 / 0.95 / 0.97 | run minutes "
+        *validation_table(doc["e8_validation"], "variant"),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def validation_table(runs: list[dict], first: str) -> list[str]:
+    """Markdown rows of runs' `validation` dicts, the column `first` (a key of each) first."""
+    lines = [
+        f"| {first} | seed | best success (episode) | minutes to 0.9 / 0.95 / 0.97 | run minutes "
         "| validation by 1000 episodes |",
         "|---|---:|---|---|---:|---|",
     ]
-    for v in doc["e8_validation"]:
+    for v in runs:
         reach = " / ".join(
             "never" if (m := v["minutes_to_success"][t]) is None else f"{m:.1f}" for t in THRESHOLDS
         )
         lines.append(
-            f"| {v['variant']} | {v['seed']} | {v['best']['success']:.3f} "
+            f"| {v[first]} | {v['seed']} | {v['best']['success']:.3f} "
             f"({v['best']['episode']}) | {reach} | {v['minutes']:.1f} | "
             f"{' '.join(f'{s:.2f}' for s in v['by_1000'])} |"
         )
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def main() -> None:
