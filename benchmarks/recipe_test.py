@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 
 from placement import PLACEMENTS, SIZES, seed_cells
@@ -45,8 +46,8 @@ E8_RESULTS = ROOT / "docs" / "step-aside"
 
 def arm_models(files: list[Path], e8: dict[int, str]) -> dict[int, str]:
     """Training seed -> the arm's model file (its seed from its meta.json), checked to be a
-    seed of each of E8's and to be trained in its world (so the arm's
-    differences are its recipe's, not a world's)."""
+    seed of each of E8's and to be trained in its world but for the placement, which the test
+    sets (so the arm's differences are its recipe's, not a world's; E12 trains on `mixed`)."""
     if missing := [str(m) for m in files if not m.exists()]:
         raise SystemExit(f"no model file {', '.join(missing)}")
     models = {model_seed(m): m for m in files}
@@ -54,7 +55,7 @@ def arm_models(files: list[Path], e8: dict[int, str]) -> dict[int, str]:
         raise SystemExit(f"the arm's seeds {sorted(models)} are not E8's {sorted(e8)}")
     world = load_policy_or_baseline(e8[0])[1]
     for k, m in models.items():
-        if load_policy_or_baseline(str(m))[1] != world:
+        if replace(load_policy_or_baseline(str(m))[1], placement=world.placement) != world:
             raise SystemExit(f"{m} (seed {k}) was trained in another world than {e8[0]}")
     return {k: str(models[k]) for k in sorted(models)}
 

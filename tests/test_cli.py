@@ -243,6 +243,11 @@ def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
     )
     one = subprocess.run([*cmd, "--models", str(e8[0]), *args], capture_output=True, text=True)
     assert one.returncode == 1 and "the arm's seeds [2] are not E8's [0, 1, 2]" in one.stderr
+    paper = [str(root / "docs" / "experiments" / "e8" / "paper" / m.name) for m in e8]
+    other = subprocess.run(
+        [*cmd, "--models", ",".join(paper), *args], capture_output=True, text=True
+    )
+    assert other.returncode == 1 and "was trained in another world" in other.stderr
 
 
 def test_paired_arms_pairs_by_seed(tmp_path):
@@ -302,3 +307,39 @@ def test_paired_arms_pairs_by_seed(tmp_path):
     assert bad.returncode == 2 and b"must look like NAME=FILE" in bad.stderr
     bad = subprocess.run([*cmd, "--reference", "s/k=30"], capture_output=True, text=True)
     assert bad.returncode == 2 and "no arm 's/k=30'" in bad.stderr and "Traceback" not in bad.stderr
+
+
+@pytest.mark.slow
+def test_door_ceiling_counts_what_any_policy_or_the_search_solves(tmp_path):
+    from pathlib import Path
+
+    from elevnav.evaluation import evaluate
+    from elevnav.world.config import preset
+
+    root = Path(__file__).resolve().parents[1]
+    model = root / "models" / "navformer-beep.zip"
+    out = tmp_path / "ceiling.json"
+    script = root / "benchmarks" / "door_ceiling.py"
+    args = ["--cases", "80", "--restarts", "2", "--policies", f"orca-beep,{model}"]
+    proc = subprocess.run(
+        [sys.executable, str(script), *args, "--workers", "1", "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads(out.read_text())
+    cfg = preset("paper", placement="door")
+    for row, name in zip(doc["policies"], ("orca-beep", str(model))):
+        assert row["success"] == evaluate(name, cfg, [8], 80, 0, progress=False)[0].success
+    best = max(r["success"] for r in doc["policies"])
+    assert best <= doc["solved_by_a_policy"] <= doc["solved"] < 1
+    assert doc["solved"] == pytest.approx(doc["solved_by_a_policy"] + doc["search"]["solved"] / 80)
+    assert len(doc["unsolved_cases"]) == round((1 - doc["solved"]) * 80)
+    bad = subprocess.run(
+        [sys.executable, str(script), "--search", "orca-beep", "--cases", "40"],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 1 and "only value models (.zip files) can search" in bad.stderr
+    assert "Traceback" not in bad.stderr

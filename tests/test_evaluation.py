@@ -13,10 +13,12 @@ import pytest
 
 from elevnav.config import from_dict
 from elevnav.evaluation import (
+    case_scenarios,
     evaluate,
     over_seeds,
     results_csv,
     results_json,
+    run_test_cases,
     tables_markdown,
 )
 from elevnav.policies import make_policy
@@ -35,6 +37,15 @@ def test_metrics_are_consistent_and_deterministic():
         assert r.beeps > 0 and r.path_length > 0
     c = evaluate(make_policy("orca-beep"), cfg, [5, 8], 12, seed=2, num_envs=5, progress=False)
     assert a != c
+
+
+def test_test_scenarios_are_the_cases_the_test_runs():
+    cfg = preset("paper", placement="door")
+    ran = run_test_cases(make_policy("orca-beep"), cfg, 7, 6, seed=3)
+    drawn = case_scenarios(cfg, 7, 6, seed=3)
+    assert len(drawn) == 6 and all(len(s.humans) == 7 for s in drawn)
+    assert all(np.array_equal(e.scenario.humans, s.humans) for e, s in zip(ran, drawn))
+    assert not np.array_equal(drawn[0].humans, case_scenarios(cfg, 7, 1, seed=4)[0].humans)
 
 
 def test_over_seeds_gives_the_mean_and_interval_of_each_size():

@@ -22,7 +22,7 @@ from elevnav.config import to_dict
 from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, make_policy
 from elevnav.policies.base import Policy
-from elevnav.rollout import Episode, run_episodes
+from elevnav.rollout import Episode, episode_scenario, run_episodes
 from elevnav.stats import metric_ci95
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import COLLISION_CAUSES, World
@@ -32,6 +32,8 @@ __all__ = [
     "CrowdResult",
     "evaluate",
     "run_test_cases",
+    "case_indices",
+    "case_scenarios",
     "run_validation_cases",
     "load_policy_or_baseline",
     "tables_markdown",
@@ -309,6 +311,17 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
     return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
 
 
+def case_indices(humans: int, episodes: int, first: int = 0) -> range:
+    """The episode indices of test cases `first`..`first + episodes - 1` with `humans` humans."""
+    start = humans * 1_000_000 + first
+    return range(start, start + episodes)
+
+
+def case_scenarios(cfg: WorldConfig, humans: int, episodes: int, seed: int) -> list[Scenario]:
+    """The scenarios of the first `episodes` test cases with `humans` humans (seed `seed`)."""
+    return [episode_scenario(seed, "test", i, cfg, humans) for i in case_indices(humans, episodes)]
+
+
 def run_test_cases(
     policy: Policy,
     cfg: WorldConfig,
@@ -322,11 +335,10 @@ def run_test_cases(
     on_episode=None,
 ) -> list[Episode]:
     """Test cases `first`..`first + episodes - 1` with `humans` humans, run by `policy`."""
-    start = humans * 1_000_000 + first
     return run_episodes(
         World(cfg),
         policy,
-        range(start, start + episodes),
+        case_indices(humans, episodes, first),
         seed,
         "test",
         (humans, humans),

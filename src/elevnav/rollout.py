@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from elevnav.policies.base import Policy
+from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import COLLISION, EVENTS, RUNNING, World, WorldState
 from elevnav.world.scenarios import Scenario, random_scenario
 
-__all__ = ["PHASES", "Episode", "episode_rng", "run_episodes"]
+__all__ = ["PHASES", "Episode", "episode_scenario", "draw_scenario", "episode_rng", "run_episodes"]
 
 PHASES = {"imitation": 0, "train": 1, "validation": 2, "test": 3}
 """Seed ranges: episode i of phase p is seeded by (seed, PHASES[p], i)."""
@@ -26,6 +27,18 @@ PHASES = {"imitation": 0, "train": 1, "validation": 2, "test": 3}
 def episode_rng(seed: int, phase: str, index: int) -> np.random.Generator:
     """The generator of episode `index` of `phase` under run seed `seed`."""
     return np.random.default_rng(np.random.SeedSequence([seed, PHASES[phase], index]))
+
+
+def draw_scenario(cfg: WorldConfig, rng: np.random.Generator, humans: tuple[int, int]) -> Scenario:
+    """An episode's random scenario, the first draws of its generator: the crowd size from
+    `humans` (inclusive), then the crowd."""
+    return random_scenario(cfg, int(rng.integers(humans[0], humans[1] + 1)), rng)
+
+
+def episode_scenario(seed: int, phase: str, index: int, cfg: WorldConfig, humans: int) -> Scenario:
+    """The scenario that episode `index` of `phase` under `seed` meets with `humans` humans
+    (what `run_episodes` draws for it)."""
+    return draw_scenario(cfg, episode_rng(seed, phase, index), (humans, humans))
 
 
 @dataclass
@@ -97,10 +110,7 @@ def run_episodes(
 
     def start(k: int):
         rng = episode_rng(seed, phase, indices[k])
-        if scenarios is not None:
-            sc = scenarios[k]
-        else:
-            sc = random_scenario(world.cfg, int(rng.integers(humans[0], humans[1] + 1)), rng)
+        sc = scenarios[k] if scenarios is not None else draw_scenario(world.cfg, rng, humans)
         fresh = world.initial_state([sc], n_max, [rng])
         return (k, Episode(index=indices[k], scenario=sc), rng), fresh
 
