@@ -1,19 +1,21 @@
-"""A training recipe's seeds tested against E8's recipe (shipped until E10), paired by seed.
+"""A training recipe's seeds tested against another's (by default E8's), paired by seed.
 
 An arm is one variant's models of another recipe in the default world (people who step
 aside), one per seed, each run's summary beside it (FILE.summary.json): by default the arm's
 folder's VARIANT-seedK.zip, or any files (`--models`, e.g. the shipped models/VARIANT.zip
 and models/seeds/). It is tested like the shipped models (benchmarks/seeds.py):
 the same 1000 cases per crowd size (5-8 humans, test seed 0, shielded) on both placements
-(uniform, door), each model in its own world. E8's results are read where
-step_aside_training.py wrote them (evaluated into docs/step-aside/ if missing);
-the arm's go to ARM/results/ (`--e8-results` puts E8's elsewhere, e.g. for another
---episodes). ARM/test.json and test.md give both groups' mean [95 % interval over seeds],
-the arm minus E8's recipe paired by seed, and every run's
-validation (500 shared cases, 8 humans) with its minutes to 0.9 / 0.95 / 0.97.
+(uniform, door), each model in its own world. The reference is E8's recipe (shipped until
+E10), its results read where step_aside_training.py wrote them (evaluated into docs/step-aside/
+if missing), or another arm (`--reference NAME=FILE,...` with `--reference-results DIR`, e.g.
+an arm tested before: its results are read there by name, so nothing is evaluated twice).
+The arm's results go to ARM/results/. ARM/test.json and test.md give both groups' mean [95 %
+interval over seeds], the arm minus the reference paired by seed, and every run's
+validation (500 shared cases, 8 humans, on the placement it trained on) with its minutes to
+0.9 / 0.95 / 0.97.
 
 Run: python benchmarks/recipe_test.py ARM [--models FILE,...] [--variant navformer-beep]
-     [--episodes 1000] [--workers 2]
+     [--reference NAME=FILE,... --reference-results DIR] [--episodes 1000] [--workers 2]
 """
 
 from __future__ import annotations
@@ -44,20 +46,26 @@ ROOT = Path(__file__).resolve().parents[1]
 E8_RESULTS = ROOT / "docs" / "step-aside"
 
 
-def arm_models(files: list[Path], e8: dict[int, str]) -> dict[int, str]:
-    """Training seed -> the arm's model file (its seed from its meta.json), checked to be a
-    seed of each of E8's and to be trained in its world but for the placement, which the test
-    sets (so the arm's differences are its recipe's, not a world's; E12 trains on `mixed`)."""
+def seeded(files: list[Path]) -> dict[int, str]:
+    """Training seed (from each model's meta.json) -> its model file, in seed order."""
     if missing := [str(m) for m in files if not m.exists()]:
         raise SystemExit(f"no model file {', '.join(missing)}")
-    models = {model_seed(m): m for m in files}
-    if sorted(models) != sorted(e8):
-        raise SystemExit(f"the arm's seeds {sorted(models)} are not E8's {sorted(e8)}")
-    world = load_policy_or_baseline(e8[0])[1]
+    models = {model_seed(m): str(m) for m in files}
+    return {k: models[k] for k in sorted(models)}
+
+
+def arm_models(files: list[Path], reference: dict[int, str], name: str) -> dict[int, str]:
+    """Training seed -> the arm's model file, checked to be a seed of each of the reference's
+    (`name`) and to be trained in its world but for the placement, which the test sets (so
+    the arm's differences are its recipe's, not a world's; E12 trains on `mixed`)."""
+    models = seeded(files)
+    if list(models) != sorted(reference):
+        raise SystemExit(f"the arm's seeds {list(models)} are not {name}'s {sorted(reference)}")
+    world = load_policy_or_baseline(reference[min(reference)])[1]
     for k, m in models.items():
-        if replace(load_policy_or_baseline(str(m))[1], placement=world.placement) != world:
-            raise SystemExit(f"{m} (seed {k}) was trained in another world than {e8[0]}")
-    return {k: str(models[k]) for k in sorted(models)}
+        if replace(load_policy_or_baseline(m)[1], placement=world.placement) != world:
+            raise SystemExit(f"{m} (seed {k}) was trained in another world than {name}'s")
+    return models
 
 
 def markdown(doc: dict) -> str:
@@ -87,7 +95,8 @@ def markdown(doc: dict) -> str:
         )
     lines += [
         "",
-        "Validation (500 shared cases, 8 humans), every 1000 episodes:",
+        "Validation (the 500 cases every run validates on, 8 humans, on the placement it "
+        "trained on), every 1000 episodes:",
         "",
         *validation_table(doc["validation"], "group"),
     ]
@@ -104,24 +113,32 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--workers", type=int, help="Ray workers on this machine")
     parser.add_argument(
-        "--e8-results",
+        "--reference", help="the recipe to pair with, NAME=FILE,FILE,... (default: E8's models)"
+    )
+    parser.add_argument(
+        "--reference-results",
         type=Path,
         default=E8_RESULTS,
-        help="where E8's results are (read if there, else evaluated into it)",
+        help="where the reference's results are (read if there, else evaluated into it)",
     )
     args = parser.parse_args()
-    reference, name = "E8's recipe", args.arm.name
-    e8 = e8_models(args.variant)
+    name = args.arm.name
+    if args.reference:
+        reference, _, ref_files = args.reference.partition("=")
+        ref_key = reference
+        ref = seeded([Path(f) for f in ref_files.split(",")])
+    else:
+        reference, ref_key, ref = "E8's recipe", "e8", e8_models(args.variant)
     files = (
         [Path(f) for f in args.models.split(",")]
         if args.models
         else [args.arm / f"{args.variant}-seed{k}.zip" for k in SEEDS]
     )
-    models = {reference: e8, name: arm_models(files, e8)}
-    out = {reference: args.e8_results, name: args.arm / "results"}
+    models = {reference: ref, name: arm_models(files, ref, reference)}
+    out = {reference: args.reference_results, name: args.arm / "results"}
     for folder in out.values():
         folder.mkdir(parents=True, exist_ok=True)
-    key = {reference: "e8", name: name}
+    key = {reference: ref_key, name: name}
     got: dict[tuple[str, str], PerSeed] = {
         (group, p): run_group(
             out[group], key[group], args.variant, m, "yield", p, args.episodes, args.workers

@@ -222,7 +222,7 @@ def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
     arm = tmp_path / "same"  # E8's own files as an arm: every difference is 0
     e8 = [root / "docs" / "experiments" / "e8" / f"navformer-beep-seed{k}.zip" for k in (2, 0, 1)]
     cmd = [sys.executable, str(root / "benchmarks" / "recipe_test.py"), str(arm)]
-    args = ["--episodes", "2", "--e8-results", str(tmp_path / "e8")]
+    args = ["--episodes", "2", "--reference-results", str(tmp_path / "e8")]
     proc = subprocess.run(
         [*cmd, "--models", ",".join(map(str, e8)), *args],
         capture_output=True,
@@ -242,7 +242,9 @@ def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
         proc.returncode == 1 and "no model file" in proc.stderr and "Traceback" not in proc.stderr
     )
     one = subprocess.run([*cmd, "--models", str(e8[0]), *args], capture_output=True, text=True)
-    assert one.returncode == 1 and "the arm's seeds [2] are not E8's [0, 1, 2]" in one.stderr
+    assert (
+        one.returncode == 1 and "the arm's seeds [2] are not E8's recipe's [0, 1, 2]" in one.stderr
+    )
     paper = [str(root / "docs" / "experiments" / "e8" / "paper" / m.name) for m in e8]
     other = subprocess.run(
         [*cmd, "--models", ",".join(paper), *args], capture_output=True, text=True
