@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from elevnav.policies import OrcaBeepPolicy, OrcaPolicy, ValuePolicy, make_policy
+from elevnav.policies.value import ensemble
 from elevnav.rollout import run_episodes
 from elevnav.world.config import preset
 from elevnav.world.dynamics import World
@@ -43,6 +45,27 @@ def test_terminal_steps_are_worth_their_reward_only():
     success = look.event[0] == 1
     assert success.any()
     np.testing.assert_array_equal(q[0, success], look.reward[0, success])
+
+
+class _PreferRightOfDoor(torch.nn.Module):
+    def forward(self, robot, humans, mask):
+        return robot[:, 5:6] * 4.0, mask.float()
+
+
+def test_an_ensemble_acts_on_the_mean_of_its_members_values():
+    world = World(preset("paper"))
+    state = _state(world, [[3.0, 8.0]])
+    look = world.lookahead(state, 17)
+    left, right = (
+        ValuePolicy(n(), 17, world.cfg.discount) for n in (_PreferLeftOfDoor, _PreferRightOfDoor)
+    )
+    both = ensemble([left, right])
+    expected = (left.action_values(look) + right.action_values(look)) / 2
+    np.testing.assert_allclose(both.action_values(look), expected, rtol=1e-6)
+    assert both.act(world, state).action[0] == 8  # the left-preferring value is the larger
+    assert ensemble([right]).act(world, state).action[0] == right.act(world, state).action[0]
+    with pytest.raises(ValueError, match="share their actions"):
+        ensemble([left, ValuePolicy(_PreferRightOfDoor(), 33, world.cfg.discount)])
 
 
 def test_orca_drives_into_an_empty_cabin():

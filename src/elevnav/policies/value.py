@@ -120,3 +120,19 @@ class ValuePolicy:
                     choices = np.flatnonzero(allowed[i])
                     actions[i] = choices[rng.integers(len(choices))]
         return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
+
+
+def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
+    """One value policy whose V is the mean of `policies`' (models of one variant trained in
+    one world, e.g. the seeds of a recipe): the same actions, discount and shield as the
+    first. Averaging the seeds' values averages out the errors each seed makes alone."""
+    if not policies:
+        raise ValueError("an ensemble needs at least one policy")
+    first = policies[0]
+    if any((p.n_actions, p.discount) != (first.n_actions, first.discount) for p in policies):
+        raise ValueError("an ensemble's policies must share their actions and discount")
+
+    def mean_value(robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        return np.mean([p._value(robot, humans, mask) for p in policies], axis=0)
+
+    return ValuePolicy(None, first.n_actions, first.discount, shield=first.shield, value=mean_value)
