@@ -37,7 +37,7 @@ from elevnav.evaluation import (
 )
 from elevnav.io import write_text_atomic
 from elevnav.rollout import run_episodes
-from elevnav.world.config import preset
+from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import World
 from elevnav.world.reach import door_blocked
 
@@ -69,7 +69,7 @@ def label(name: str) -> str:
     return str(Path(name).relative_to(ROOT)) if name.startswith(str(ROOT)) else name
 
 
-def door_world():
+def door_world() -> WorldConfig:
     """The test world: the paper preset, the crowd by the door, the default step-aside."""
     return preset("paper", placement="door")
 
