@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from placement import test_world
 
 from elevnav.config import to_dict
 from elevnav.evaluation import (
@@ -37,9 +38,9 @@ from elevnav.evaluation import (
 )
 from elevnav.io import write_text_atomic
 from elevnav.rollout import run_episodes
-from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import World
 from elevnav.world.reach import door_blocked
+from elevnav.world.scenarios import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = (
@@ -69,33 +70,31 @@ def label(name: str) -> str:
     return str(Path(name).relative_to(ROOT)) if name.startswith(str(ROOT)) else name
 
 
-def door_world() -> WorldConfig:
-    """The test world: the paper preset, the crowd by the door, the default step-aside."""
-    return preset("paper", placement="door")
-
-
 def successes(name: str, humans: int, cases: int) -> list[bool]:
     """Per test case (test seed 0, shielded): did `name` succeed."""
     torch.set_num_threads(1)
-    cfg = door_world()
+    cfg = test_world("door")
     policy = load_policy_or_baseline(name, cfg)[0]
     return [e.event == "success" for e in run_test_cases(policy, cfg, humans, cases, 0)]
 
 
-def search(name: str, humans: int, cases: list[int], restarts: int, epsilon: float) -> list[int]:
-    """The cases of `cases` that some of `restarts` exploring runs of model `name` get
-    through (restart r explores with the generators of seed r)."""
+def search(
+    name: str, cases: list[int], scenes: list[Scenario], restarts: int, epsilon: float
+) -> list[int]:
+    """The cases of `cases` (their scenarios `scenes`) that some of `restarts` exploring runs
+    of model `name` get through (restart r explores with the generators of seed r)."""
     torch.set_num_threads(1)
-    cfg = door_world()
+    cfg = test_world("door")
     policy = load_policy_or_baseline(name, cfg)[0]
     policy.epsilon = epsilon  # type: ignore[attr-defined]
-    scenes = case_scenarios(cfg, humans, max(cases, default=-1) + 1, 0)
+    scene = dict(zip(cases, scenes))
     todo, solved = list(cases), []
     for r in range(1, restarts + 1):
         if not todo:
             break
+        n_max = max(len(scene[k].humans) for k in todo)
         eps = run_episodes(
-            World(cfg), policy, todo, r, "test", (0, 0), humans, scenarios=[scenes[k] for k in todo]
+            World(cfg), policy, todo, r, "test", (0, 0), n_max, scenarios=[scene[k] for k in todo]
         )
         solved += [k for k, e in zip(todo, eps) if e.event == "success"]
         todo = [k for k in todo if k not in solved]
@@ -121,6 +120,8 @@ def main() -> None:
     if not searchers or any(not m.endswith(".zip") for m in searchers):
         raise SystemExit(f"--search {args.search}: only value models (.zip files) can search")
     n, cases = args.humans, args.cases
+    cfg = test_world("door")
+    scenes = case_scenarios(cfg, n, cases, 0)
     with ProcessPoolExecutor(args.workers) as pool:
         got = dict(
             zip(
@@ -134,15 +135,13 @@ def main() -> None:
         found = pool.map(
             search,
             searchers,
-            [n] * len(searchers),
             share,
+            [[scenes[k] for k in ks] for ks in share],
             [args.restarts] * len(searchers),
             [args.epsilon] * len(searchers),
         )
         by_search = dict(zip(searchers, found))
     left = [k for k in unsolved if not any(k in f for f in by_search.values())]
-    cfg = door_world()
-    scenes = case_scenarios(cfg, n, cases, 0)
     blocked = [door_blocked(cfg, scenes[k]) for k in range(cases)]
     doc = {
         "humans": n,

@@ -15,11 +15,12 @@ import argparse
 import json
 from pathlib import Path
 
+from placement import test_world
+
 from elevnav.evaluation import evaluate, model_sha256
 from elevnav.io import write_text_atomic
 from elevnav.models import load_policy
 from elevnav.policies.value import ensemble
-from elevnav.world.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = (
@@ -45,7 +46,7 @@ def main() -> None:
     sizes = [int(n) for n in args.humans.split(",")]
     rows = []
     for placement in args.placements.split(","):
-        cfg = preset("paper", placement=placement)
+        cfg = test_world(placement)
         for r in evaluate(policy, cfg, sizes, args.episodes, 0, progress=False):
             rows.append({"placement": placement, **r.__dict__})
             print(
