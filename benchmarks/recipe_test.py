@@ -5,17 +5,22 @@ aside), one per seed, each run's summary beside it (FILE.summary.json): by defau
 folder's VARIANT-seedK.zip, or any files (`--models`, e.g. the shipped models/VARIANT.zip
 and models/seeds/). It is tested like the shipped models (benchmarks/seeds.py):
 the same 1000 cases per crowd size (5-8 humans, test seed 0, shielded) on both placements
-(uniform, door), each model in its own world. The reference is E8's recipe (shipped until
+(uniform, door; `--placements uniform` for variants without the beep, for which a third of
+the door crowds are blocked), each model in its own world. A group's variant is its models'
+(their meta.json's), so an arm may be paired with another variant's seeds (E15: navformer
+against sarl). The reference is E8's recipe (shipped until
 E10), its results read where step_aside_training.py wrote them (evaluated into docs/step-aside/
 if missing), or another arm (`--reference NAME=FILE,...` with `--reference-results DIR`, e.g.
 an arm tested before: its results are read there by name, so nothing is evaluated twice).
-The arm's results go to ARM/results/. ARM/test.json and test.md give both groups' mean [95 %
+The arm's results go to ARM/results/. ARM/test.json and test.md (`--out NAME`: ARM/NAME.json
+and .md) give both groups' mean [95 %
 interval over seeds], the arm minus the reference paired by seed, and every run's
 validation (500 shared cases, 8 humans, on the placement it trained on) with its minutes to
 0.9 / 0.95 / 0.97.
 
 Run: python benchmarks/recipe_test.py ARM [--models FILE,...] [--variant navformer-beep]
-     [--reference NAME=FILE,... --reference-results DIR] [--episodes 1000] [--workers 2]
+     [--reference NAME=FILE,... --reference-results DIR] [--placements uniform,door]
+     [--out test] [--episodes 1000] [--workers 2]
 """
 
 from __future__ import annotations
@@ -26,10 +31,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from placement import PLACEMENTS, SIZES, seed_cells
-from seeds import model_seed
+from seeds import VARIANTS, model_seed, model_variant
 from step_aside_training import (
     SEEDS,
-    VARIANTS,
     PerSeed,
     e8_models,
     paired,
@@ -41,6 +45,7 @@ from step_aside_training import (
 from elevnav.evaluation import SEED_METRICS, load_policy_or_baseline, over_seeds
 from elevnav.io import write_text_atomic
 from elevnav.stats import ci_text
+from elevnav.world.config import WorldConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 E8_RESULTS = ROOT / "docs" / "step-aside"
@@ -54,18 +59,39 @@ def seeded(files: list[Path]) -> dict[int, str]:
     return {k: models[k] for k in sorted(models)}
 
 
+def test_relevant(model: str) -> WorldConfig:
+    """The world a model was trained in, but for what the test sets or cannot meet: the
+    placement (set by the test; E12 trains on `mixed`) and, for a variant without the beep,
+    the horizon of humans who responded to one (no human ever does)."""
+    world = replace(load_policy_or_baseline(model)[1], placement="uniform")
+    return (
+        world
+        if model_variant(Path(model)).endswith("-beep")
+        else replace(world, yield_time_horizon_obst=None)
+    )
+
+
 def arm_models(files: list[Path], reference: dict[int, str], name: str) -> dict[int, str]:
     """Training seed -> the arm's model file, checked to be a seed of each of the reference's
-    (`name`) and to be trained in its world but for the placement, which the test sets (so
-    the arm's differences are its recipe's, not a world's; E12 trains on `mixed`)."""
+    (`name`), of one variant, and to be trained in the reference's world (`test_relevant`:
+    so the arm's differences are its recipe's or its variant's, not a world's)."""
     models = seeded(files)
     if list(models) != sorted(reference):
         raise SystemExit(f"the arm's seeds {list(models)} are not {name}'s {sorted(reference)}")
-    world = load_policy_or_baseline(reference[min(reference)])[1]
+    group_variant(models)
+    world = test_relevant(reference[min(reference)])
     for k, m in models.items():
-        if replace(load_policy_or_baseline(m)[1], placement=world.placement) != world:
+        if test_relevant(m) != world:
             raise SystemExit(f"{m} (seed {k}) was trained in another world than {name}'s")
     return models
+
+
+def group_variant(models: dict[int, str]) -> str:
+    """The one variant of a group's models."""
+    names = sorted({model_variant(Path(m)) for m in models.values()})
+    if len(names) != 1:
+        raise SystemExit(f"a group's models must be of one variant, got {', '.join(names)}")
+    return names[0]
 
 
 def markdown(doc: dict) -> str:
@@ -75,11 +101,14 @@ def markdown(doc: dict) -> str:
         "each model in its own world (the default); mean [95 % interval over the training "
         "seeds].",
         "",
-        "| group | placement | humans | success | collision | time (s) | beeps |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        "| group | variant | placement | humans | success | collision | time (s) | beeps |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in doc["rows"]:
-        lines.append(f"| {r['group']} | {r['placement']} | {r['humans']} | {seed_cells(r)} |")
+        lines.append(
+            f"| {r['group']} | {doc['variants'][r['group']]} | {r['placement']} | {r['humans']} "
+            f"| {seed_cells(r)} |"
+        )
     lines += [
         "",
         f"Success, {doc['arm']} minus {doc['reference']}, paired by training seed:",
@@ -109,7 +138,14 @@ def main() -> None:
     parser.add_argument(
         "--models", help="its model files, FILE,FILE,... (default: ARM/VARIANT-seedK.zip, K=0-2)"
     )
-    parser.add_argument("--variant", default="navformer-beep", choices=VARIANTS)
+    parser.add_argument(
+        "--variant",
+        default="navformer-beep",
+        choices=VARIANTS,
+        help="the default arm's files' (ARM/VARIANT-seedK.zip) and E8 reference's variant",
+    )
+    parser.add_argument("--placements", default=",".join(PLACEMENTS), help="comma-separated")
+    parser.add_argument("--out", default="test", help="ARM/OUT.json and .md")
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--workers", type=int, help="Ray workers on this machine")
     parser.add_argument(
@@ -135,19 +171,23 @@ def main() -> None:
         else [args.arm / f"{args.variant}-seed{k}.zip" for k in SEEDS]
     )
     models = {reference: ref, name: arm_models(files, ref, reference)}
+    variants = {group: group_variant(m) for group, m in models.items()}
+    placements = args.placements.split(",")
+    if unknown := set(placements) - set(PLACEMENTS):
+        raise SystemExit(f"unknown placement {', '.join(sorted(unknown))}: not in {PLACEMENTS}")
     out = {reference: args.reference_results, name: args.arm / "results"}
     for folder in out.values():
         folder.mkdir(parents=True, exist_ok=True)
     key = {reference: ref_key, name: name}
     got: dict[tuple[str, str], PerSeed] = {
         (group, p): run_group(
-            out[group], key[group], args.variant, m, "yield", p, args.episodes, args.workers
+            out[group], key[group], variants[group], m, "yield", p, args.episodes, args.workers
         )
         for group, m in models.items()
-        for p in PLACEMENTS
+        for p in placements
     }
     doc = {
-        "variant": args.variant,
+        "variants": variants,
         "arm": name,
         "reference": reference,
         "episodes": args.episodes,
@@ -161,18 +201,18 @@ def main() -> None:
         ],
         "paired": [
             {"placement": p, **row}
-            for p in PLACEMENTS
+            for p in placements
             for row in paired(got[name, p], got[reference, p])
         ],
         "validation": [
-            {"group": group} | validation(args.variant, k, model)
+            {"group": group} | validation(variants[group], k, model)
             for group, m in models.items()
             for k, model in m.items()
         ],
     }
-    write_text_atomic(args.arm / "test.json", json.dumps(doc, indent=2) + "\n")
+    write_text_atomic(args.arm / f"{args.out}.json", json.dumps(doc, indent=2) + "\n")
     text = markdown(doc)
-    write_text_atomic(args.arm / "test.md", text)
+    write_text_atomic(args.arm / f"{args.out}.md", text)
     print(text)
 
 

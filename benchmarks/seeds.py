@@ -50,10 +50,20 @@ VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
 VAL_CASES, VAL_HUMANS = 500, 8
 
 
+def _train_config(path: Path) -> dict:
+    """The training config a model file's meta.json keeps."""
+    with zipfile.ZipFile(path) as z:
+        return json.loads(z.read("meta.json"))["train"]["config"]
+
+
 def model_seed(path: Path) -> int:
     """The seed a model file's meta.json says it was trained with."""
-    with zipfile.ZipFile(path) as z:
-        return int(json.loads(z.read("meta.json"))["train"]["config"]["seed"])
+    return int(_train_config(path)["seed"])
+
+
+def model_variant(path: Path) -> str:
+    """The variant (sarl, navformer-beep, ...) a model file's meta.json says it is."""
+    return str(_train_config(path)["name"])
 
 
 def seed_models(variant: str) -> dict[int, Path]:

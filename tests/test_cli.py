@@ -313,6 +313,40 @@ def test_paired_arms_pairs_by_seed(tmp_path):
 
 
 @pytest.mark.slow
+def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
+    from pathlib import Path
+
+    from elevnav.evaluation import evaluate
+    from elevnav.world.config import preset
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "rules.json"
+    script = root / "benchmarks" / "decision_rules.py"
+    args = ["--cases", "6", "--free", "2", "--workers", "1", "--json", str(out)]
+    proc = subprocess.run(
+        [sys.executable, str(script), *args], capture_output=True, text=True, timeout=900
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads(out.read_text())
+    rows = {(r["rule"], r["set"]): r for r in doc["rows"]}
+    assert sorted(rows) == sorted(
+        (r, s) for r in ("plain", "gate", "depth2") for s in ("door", "uniform", "free", "blocked")
+    )
+    model = str(root / "models" / "navformer-beep.zip")
+    for placement in ("door", "uniform"):  # the plain rows are the test's own cases
+        want = evaluate(model, preset("paper", placement=placement), [8], 6, 0, progress=False)
+        assert rows["plain", placement]["success"] == want[0].success
+        assert rows["plain", placement]["beeps"] == want[0].beeps
+    for (rule, name), r in rows.items():
+        plain = rows["plain", name]["success"]
+        assert r["minus_plain"] == pytest.approx(r["success"] - plain)
+    bad = subprocess.run(
+        [sys.executable, str(script), "--rules", "gate,deeper"], capture_output=True, text=True
+    )
+    assert bad.returncode == 1 and "unknown rule deeper" in bad.stderr
+    assert "Traceback" not in bad.stderr
+
+
 def test_door_ceiling_counts_what_any_policy_or_the_search_solves(tmp_path):
     from pathlib import Path
 

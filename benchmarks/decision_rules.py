@@ -1,0 +1,208 @@
+"""Two changes to how a value model decides, at test time (issue 9: the door crowd, the beep
+used where the way is free).
+
+- `gate`: the beep is allowed only where the way in is blocked now, by the flood fill of
+  SPEC.md section 1 (`elevnav.world.reach.door_blocked`) on the humans' current places. If the
+  beeps where the way is free were habit, a gate would remove them at no cost in success.
+- `depth2`: a two-step lookahead. Every action is stepped through the world, then the model's
+  own one-step lookahead scores the best next action there: Q(s, a) = r + discount *
+  max_a' [r' + discount * V(s'')]. If the door crowd's failures (stuck, not slow: E12) came
+  from the one-step lookahead's myopia, one more step would lift them. It costs 34 times
+  the network calls.
+
+Both keep the safety shield. MODEL runs plain and with each rule on four sets of cases with
+HUMANS humans (shielded, test seed 0, the default world): the first CASES test cases with the
+crowd by the door and uniform, and the first FREE free and blocked random scenes of
+benchmarks/free_door_beeps.py. Each rule's success is paired with the plain model's case by
+case: the mean difference with its 95 % interval over the cases.
+
+Run: python benchmarks/decision_rules.py [--model models/navformer-beep.zip] [--humans 8]
+     [--cases 500] [--free 200] [--rules gate,depth2] [--workers 2] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import torch
+from free_door_beeps import split_cases
+from placement import test_world
+
+from elevnav.config import to_dict
+from elevnav.evaluation import (
+    case_indices,
+    case_scenarios,
+    load_policy_or_baseline,
+    model_sha256,
+)
+from elevnav.io import write_text_atomic
+from elevnav.policies.base import Decision
+from elevnav.policies.value import ValuePolicy
+from elevnav.rollout import Episode, run_episodes
+from elevnav.stats import RATE, UNBOUNDED, mean_ci95
+from elevnav.world.dynamics import COLLISION, RUNNING, World, WorldState
+from elevnav.world.geometry import N_MOVES
+from elevnav.world.reach import door_blocked
+from elevnav.world.scenarios import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+RULES = ("gate", "depth2")
+
+
+def _decision(world: World, state: WorldState, actions: np.ndarray) -> Decision:
+    return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
+
+
+class Gated:
+    """`policy`, whose beep is allowed only in scenes whose way in is blocked now."""
+
+    name = "gate"
+
+    def __init__(self, policy: ValuePolicy):
+        self.policy = policy
+
+    def act(self, world: World, state: WorldState, rngs=None) -> Decision:
+        """The best allowed action, a beep only where the door is blocked."""
+        p = self.policy
+        look = world.lookahead(state, p.n_actions)
+        blocked = np.array(
+            [
+                door_blocked(world.cfg, Scenario(state.human_pos[i][m], state.robot_pos[i]))
+                for i, m in enumerate(state.mask)
+            ]
+        )
+        beep = np.arange(p.n_actions) >= N_MOVES
+        allowed = p.allowed(look) & (blocked[:, None] | ~beep[None])
+        allowed |= ~allowed.any(axis=1, keepdims=True)
+        q = np.where(allowed, p.action_values(look), -np.inf)
+        return _decision(world, state, np.argmax(q, axis=1))
+
+
+class TwoStep:
+    """`policy` with a two-step lookahead (the same shield at the first step)."""
+
+    name = "depth2"
+
+    def __init__(self, policy: ValuePolicy):
+        self.policy = policy
+
+    def act(self, world: World, state: WorldState, rngs=None) -> Decision:
+        """The action maximising r + discount * (the best one-step value after it)."""
+        p = self.policy
+        b, a = len(state.step), p.n_actions
+        after, outcome = world.step(
+            state.take(np.repeat(np.arange(b), a)), np.tile(np.arange(a), b)
+        )
+        look = world.lookahead(after, a)
+        best = np.max(np.where(p.allowed(look), p.action_values(look), -np.inf), axis=1)
+        q = outcome.reward + p.discount * np.where(outcome.event == RUNNING, best, 0.0)
+        safe = (outcome.event != COLLISION).reshape(b, a)
+        allowed = safe | ~safe.any(axis=1, keepdims=True) if p.shield else np.ones_like(safe)
+        return _decision(world, state, np.argmax(np.where(allowed, q.reshape(b, a), -np.inf), 1))
+
+
+CaseSet = tuple[str, list[int], list[Scenario]]
+"""A placement, episode indices and their scenes."""
+
+
+def run(model: str, rule: str, cases: CaseSet) -> list[Episode]:
+    """The episodes of `model` (plain or with `rule`) on `cases` (test seed 0)."""
+    placement, indices, scenes = cases
+    torch.set_num_threads(1)
+    cfg = test_world(placement)
+    policy = load_policy_or_baseline(model, cfg)[0]
+    assert isinstance(policy, ValuePolicy), "decision rules act on value models"
+    wrapped = {"plain": policy, "gate": Gated(policy), "depth2": TwoStep(policy)}[rule]
+    n_max = max(len(s.humans) for s in scenes)
+    return run_episodes(World(cfg), wrapped, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
+
+
+def case_sets(humans: int, cases: int, free: int) -> dict[str, CaseSet]:
+    """The door and uniform test cases (the episodes `evaluate` runs), and the free and
+    blocked scenes (as free_door_beeps.py runs them)."""
+    tests = list(case_indices(humans, cases))
+    split = split_cases(test_world("uniform"), humans, free)
+    return {
+        "door": ("door", tests, case_scenarios(test_world("door"), humans, cases, 0)),
+        "uniform": ("uniform", tests, case_scenarios(test_world("uniform"), humans, cases, 0)),
+        "free": ("uniform", list(range(free)), split["free"]),
+        "blocked": ("uniform", list(range(free)), split["blocked"]),
+    }
+
+
+def row(episodes: list[Episode], plain: list[Episode]) -> dict:
+    """Success, beeps and time of `episodes`, and their success minus `plain`'s, by case."""
+    won = np.array([e.event == "success" for e in episodes], dtype=float)
+    base = np.array([e.event == "success" for e in plain], dtype=float)
+    diff, ci = mean_ci95(list(won - base), UNBOUNDED)
+    return {
+        "success": float(won.mean()),
+        "success_ci95": mean_ci95(list(won), RATE)[1],
+        "collision": float(np.mean([e.event == "collision" for e in episodes])),
+        "beeps": float(np.mean([e.beeps for e in episodes])),
+        "minus_plain": diff,
+        "minus_plain_ci95": ci,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--model", default="models/navformer-beep.zip")
+    parser.add_argument("--humans", type=int, default=8)
+    parser.add_argument("--cases", type=int, default=500)
+    parser.add_argument("--free", type=int, default=200)
+    parser.add_argument("--rules", default=",".join(RULES))
+    parser.add_argument("--workers", type=int, default=2, help="processes")
+    parser.add_argument("--json", type=Path, default=ROOT / "docs" / "decision-rules.json")
+    args = parser.parse_args()
+    rules = args.rules.split(",")
+    if unknown := set(rules) - set(RULES):
+        raise SystemExit(f"--rules: unknown rule {', '.join(sorted(unknown))}; known: {RULES}")
+    model = str(ROOT / args.model) if not Path(args.model).is_absolute() else args.model
+    if not model.endswith(".zip") or not Path(model).is_file():
+        raise SystemExit(f"--model {args.model}: no such value model (.zip)")
+    sets = case_sets(args.humans, args.cases, args.free)
+    jobs = [(r, s) for r in ["plain", *rules] for s in sets]
+    with ProcessPoolExecutor(args.workers) as pool:
+        futures = {job: pool.submit(run, model, job[0], sets[job[1]]) for job in jobs}
+        got = {job: f.result() for job, f in futures.items()}
+    doc = {
+        "model": args.model,
+        "model_sha256": model_sha256(model),
+        "humans": args.humans,
+        "test_seed": 0,
+        "shield": True,
+        "world": to_dict(test_world("uniform")),
+        "sets": {name: {"placement": p, "cases": len(k)} for name, (p, k, _) in sets.items()},
+        "rows": [{"rule": r, "set": s} | row(got[r, s], got["plain", s]) for r, s in jobs],
+    }
+    write_text_atomic(args.json, json.dumps(doc, indent=2) + "\n")
+    print(markdown(doc))
+    print(f"wrote {args.json}")
+
+
+def markdown(doc: dict) -> str:
+    """The table: success, beeps and the paired difference per rule and set of cases."""
+    lines = [
+        f"{doc['model']}, {doc['humans']} humans, shielded, test seed 0; success minus the "
+        "plain model's on the same cases, mean [95 % over cases]",
+        "",
+        "| rule | cases | n | success | beeps | collision | minus plain |",
+        "|---|---|---:|---:|---:|---:|---|",
+    ]
+    for r in doc["rows"]:
+        lo, hi = r["minus_plain_ci95"]
+        lines.append(
+            f"| {r['rule']} | {r['set']} | {doc['sets'][r['set']]['cases']} | {r['success']:.3f} "
+            f"| {r['beeps']:.2f} | {r['collision']:.3f} | {r['minus_plain']:+.3f} "
+            f"[{lo:+.3f}, {hi:+.3f}] |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
