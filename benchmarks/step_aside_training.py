@@ -213,15 +213,18 @@ def markdown(doc: dict) -> str:
 
 
 def validation_table(runs: list[dict], first: str) -> list[str]:
-    """Markdown rows of runs' `validation` dicts, the column `first` (a key of each) first."""
+    """Markdown rows of runs' `validation` dicts, the column `first` (a key of each) first; a
+    threshold a run's summary does not keep (runs before 0.97 was tracked) shows as n/a."""
     lines = [
         f"| {first} | seed | best success (episode) | minutes to 0.9 / 0.95 / 0.97 | run minutes "
         "| validation by 1000 episodes |",
         "|---|---:|---|---|---:|---|",
     ]
     for v in runs:
+        reached = v["minutes_to_success"]
         reach = " / ".join(
-            "never" if (m := v["minutes_to_success"][t]) is None else f"{m:.1f}" for t in THRESHOLDS
+            "n/a" if t not in reached else "never" if reached[t] is None else f"{reached[t]:.1f}"
+            for t in THRESHOLDS
         )
         lines.append(
             f"| {v[first]} | {v['seed']} | {v['best']['success']:.3f} "
