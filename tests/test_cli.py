@@ -253,6 +253,40 @@ def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
     assert other.returncode == 1 and "was trained in another world" in other.stderr
 
 
+def test_recipe_test_pairs_variants_without_the_beep_on_one_placement(tmp_path):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    e15, e5 = root / "docs" / "experiments" / "e15", root / "docs" / "experiments" / "e5"
+    arm = tmp_path / "navformer"  # E15 (people who step aside) against E5 (the paper's crowd)
+    ref = ",".join(str(e5 / f"navformer-seed{k}.zip") for k in (0, 1, 2))
+    files = [e15 / "navformer" / f"navformer-seed{k}.zip" for k in (0, 1, 2)]
+    cmd = [sys.executable, str(root / "benchmarks" / "recipe_test.py"), str(arm)]
+    args = ["--episodes", "2", "--placements", "uniform", "--reference", f"e5={ref}"]
+    args += ["--reference-results", str(tmp_path / "e5"), "--out", "vs-e5"]
+    proc = subprocess.run(
+        [*cmd, "--models", ",".join(map(str, files)), *args],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    doc = json.loads((arm / "vs-e5.json").read_text())
+    assert doc["variants"] == {"e5": "navformer", "navformer": "navformer"}
+    assert {r["placement"] for r in doc["rows"]} == {"uniform"} and len(doc["paired"]) == 4
+    mixed = [files[0], *(e15 / "sarl" / f"sarl-seed{k}.zip" for k in (1, 2))]
+    bad = subprocess.run(
+        [*cmd, "--models", ",".join(map(str, mixed)), *args], capture_output=True, text=True
+    )
+    assert bad.returncode == 1 and "must be of one variant, got navformer, sarl" in bad.stderr
+    door = subprocess.run(
+        [*cmd, "--models", ",".join(map(str, files)), *args, "--placements", "lift"],
+        capture_output=True,
+        text=True,
+    )
+    assert door.returncode == 1 and "unknown placement lift" in door.stderr
+
+
 def test_paired_arms_pairs_by_seed(tmp_path):
     from pathlib import Path
 
@@ -337,7 +371,7 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
         want = evaluate(model, preset("paper", placement=placement), [8], 6, 0, progress=False)
         assert rows["plain", placement]["success"] == want[0].success
         assert rows["plain", placement]["beeps"] == want[0].beeps
-    for (rule, name), r in rows.items():
+    for (_, name), r in rows.items():
         plain = rows["plain", name]["success"]
         assert r["minus_plain"] == pytest.approx(r["success"] - plain)
     bad = subprocess.run(
