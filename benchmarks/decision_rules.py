@@ -16,8 +16,11 @@ crowd by the door and uniform, and the first FREE free and blocked random scenes
 benchmarks/free_door_beeps.py. Each rule's success is paired with the plain model's case by
 case: the mean difference with its 95 % interval over the cases.
 
-Run: python benchmarks/decision_rules.py [--model models/navformer-beep.zip] [--humans 8]
-     [--cases 500] [--free 200] [--rules gate,depth2] [--workers 2] [--json OUT]
+Run: python benchmarks/decision_rules.py [--models models/navformer-beep.zip,...] [--humans 8]
+     [--cases 500] [--free 200] [--rules gate,depth2] [--sets door,uniform,free,blocked]
+     [--workers 2] [--json docs/decision-rules.json]
+Rows already in the JSON (the same model file, crowd size, cases and world) are kept, not
+run again; with several models (a recipe's seeds) it also gives the mean over them.
 """
 
 from __future__ import annotations
@@ -149,36 +152,89 @@ def row(episodes: list[Episode], plain: list[Episode]) -> dict:
     }
 
 
+def cached_rows(path: Path, setup: dict) -> dict[tuple[str, str, str], dict]:
+    """(model SHA-256, rule, set) -> its row from an earlier run written to `path` with the
+    same `setup` (crowd size, cases, free scenes, world), so a rerun runs only what is new."""
+    if not path.is_file():
+        return {}
+    doc = json.loads(path.read_text())
+    if {k: doc.get(k) for k in setup} != setup:
+        return {}
+    return {(r["model_sha256"], r["rule"], r["set"]): r for r in doc["rows"]}
+
+
+def over_models(rows: list[dict], models: list[str]) -> list[dict]:
+    """Per rule and set: success and the difference from plain, mean [95 %] over `models`
+    (e.g. a recipe's training seeds)."""
+    out = []
+    for rule, name in dict.fromkeys((r["rule"], r["set"]) for r in rows):
+        mine = [
+            next(r for r in rows if (r["model"], r["rule"], r["set"]) == (m, rule, name))
+            for m in models
+        ]
+        success, success_ci = mean_ci95([r["success"] for r in mine], RATE)
+        diff, diff_ci = mean_ci95([r["minus_plain"] for r in mine])
+        out.append(
+            {"rule": rule, "set": name, "success": success, "success_ci95": success_ci}
+            | {"beeps": float(np.mean([r["beeps"] for r in mine]))}
+            | {"minus_plain": diff, "minus_plain_ci95": diff_ci}
+            | {"by_model": [r["minus_plain"] for r in mine]}
+        )
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--model", default="models/navformer-beep.zip")
+    parser.add_argument("--models", default="models/navformer-beep.zip", help="comma-separated")
     parser.add_argument("--humans", type=int, default=8)
     parser.add_argument("--cases", type=int, default=500)
     parser.add_argument("--free", type=int, default=200)
     parser.add_argument("--rules", default=",".join(RULES))
+    parser.add_argument("--sets", default="door,uniform,free,blocked")
     parser.add_argument("--workers", type=int, default=2, help="processes")
     parser.add_argument("--json", type=Path, default=ROOT / "docs" / "decision-rules.json")
     args = parser.parse_args()
     rules = args.rules.split(",")
     if unknown := set(rules) - set(RULES):
         raise SystemExit(f"--rules: unknown rule {', '.join(sorted(unknown))}; known: {RULES}")
-    model = str(ROOT / args.model) if not Path(args.model).is_absolute() else args.model
-    if not model.endswith(".zip") or not Path(model).is_file():
-        raise SystemExit(f"--model {args.model}: no such value model (.zip)")
-    sets = case_sets(args.humans, args.cases, args.free)
-    jobs = [(r, s) for r in ["plain", *rules] for s in sets]
+    models = args.models.split(",")
+    for m in models:
+        if not m.endswith(".zip") or not (ROOT / m).is_file():
+            raise SystemExit(f"--models: {m} is no value model (.zip) in the repository")
+    every = case_sets(args.humans, args.cases, args.free)
+    names = args.sets.split(",")
+    if unknown := set(names) - set(every):
+        raise SystemExit(f"--sets: unknown set {', '.join(sorted(unknown))}; known: {list(every)}")
+    sets = {n: every[n] for n in names}
+    setup = {"humans": args.humans, "cases": args.cases, "free": args.free}
+    setup["world"] = to_dict(test_world("uniform"))
+    sha = {m: model_sha256(ROOT / m) for m in models}
+    earlier = cached_rows(args.json, setup)
+    wanted = [(m, r, n) for m in models for r in ["plain", *rules] for n in sets]
+    todo = {(m, n) for m, r, n in wanted if (sha[m], r, n) not in earlier}
+    jobs = [(m, r, n) for m, r, n in wanted if (m, n) in todo]
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = {job: pool.submit(run, model, job[0], sets[job[1]]) for job in jobs}
+        futures = {job: pool.submit(run, str(ROOT / job[0]), job[1], sets[job[2]]) for job in jobs}
         got = {job: f.result() for job, f in futures.items()}
-    doc = {
-        "model": args.model,
-        "model_sha256": model_sha256(model),
-        "humans": args.humans,
+    rows = [
+        {"model": m, "model_sha256": sha[m], "rule": r, "set": n}
+        | (
+            row(got[m, r, n], got[m, "plain", n])
+            if (m, n) in todo
+            else {
+                k: v
+                for k, v in earlier[sha[m], r, n].items()
+                if k not in ("model", "model_sha256", "rule", "set")
+            }
+        )
+        for m, r, n in wanted
+    ]
+    doc = setup | {
         "test_seed": 0,
         "shield": True,
-        "world": to_dict(test_world("uniform")),
-        "sets": {name: {"placement": p, "cases": len(k)} for name, (p, k, _) in sets.items()},
-        "rows": [{"rule": r, "set": s} | row(got[r, s], got["plain", s]) for r, s in jobs],
+        "sets": {n: {"placement": p, "cases": len(k)} for n, (p, k, _) in sets.items()},
+        "rows": rows,
+        "over_models": over_models(rows, models) if len(models) > 1 else [],
     }
     write_text_atomic(args.json, json.dumps(doc, indent=2) + "\n")
     print(markdown(doc))
@@ -186,21 +242,37 @@ def main() -> None:
 
 
 def markdown(doc: dict) -> str:
-    """The table: success, beeps and the paired difference per rule and set of cases."""
+    """The tables: success, beeps and the paired difference per model, rule and set of
+    cases; then the mean over the models."""
     lines = [
-        f"{doc['model']}, {doc['humans']} humans, shielded, test seed 0; success minus the "
-        "plain model's on the same cases, mean [95 % over cases]",
+        f"{doc['humans']} humans, shielded, test seed 0; success minus the plain model's on "
+        "the same cases, mean [95 % over cases]",
         "",
-        "| rule | cases | n | success | beeps | collision | minus plain |",
-        "|---|---|---:|---:|---:|---:|---|",
+        "| model | rule | cases | n | success | beeps | minus plain |",
+        "|---|---|---|---:|---:|---:|---|",
     ]
     for r in doc["rows"]:
         lo, hi = r["minus_plain_ci95"]
         lines.append(
-            f"| {r['rule']} | {r['set']} | {doc['sets'][r['set']]['cases']} | {r['success']:.3f} "
-            f"| {r['beeps']:.2f} | {r['collision']:.3f} | {r['minus_plain']:+.3f} "
+            f"| {r['model']} | {r['rule']} | {r['set']} | {doc['sets'][r['set']]['cases']} "
+            f"| {r['success']:.3f} | {r['beeps']:.2f} | {r['minus_plain']:+.3f} "
             f"[{lo:+.3f}, {hi:+.3f}] |"
         )
+    if doc["over_models"]:
+        lines += [
+            "",
+            "Over the models (mean [95 % over models]):",
+            "",
+            "| rule | cases | success | beeps | minus plain | by model |",
+            "|---|---|---|---:|---|---|",
+        ]
+        for r in doc["over_models"]:
+            (slo, shi), (lo, hi) = r["success_ci95"], r["minus_plain_ci95"]
+            lines.append(
+                f"| {r['rule']} | {r['set']} | {r['success']:.3f} [{slo:.3f}, {shi:.3f}] "
+                f"| {r['beeps']:.2f} | {r['minus_plain']:+.3f} [{lo:+.3f}, {hi:+.3f}] "
+                f"| {' / '.join(f'{d:+.3f}' for d in r['by_model'])} |"
+            )
     return "\n".join(lines) + "\n"
 
 

@@ -374,11 +374,19 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     for (_, name), r in rows.items():
         plain = rows["plain", name]["success"]
         assert r["minus_plain"] == pytest.approx(r["success"] - plain)
-    bad = subprocess.run(
-        [sys.executable, str(script), "--rules", "gate,deeper"], capture_output=True, text=True
+    again = subprocess.run(  # every row is in the JSON: nothing runs, the same document
+        [sys.executable, str(script), *args, "--workers", "1"], capture_output=True, text=True
     )
-    assert bad.returncode == 1 and "unknown rule deeper" in bad.stderr
-    assert "Traceback" not in bad.stderr
+    assert again.returncode == 0 and json.loads(out.read_text()) == doc
+    for flag, value, message in (
+        ("--rules", "gate,deeper", "unknown rule deeper"),
+        ("--sets", "door,lift", "unknown set lift"),
+        ("--models", "orca", "orca is no value model"),
+    ):
+        bad = subprocess.run(
+            [sys.executable, str(script), flag, value], capture_output=True, text=True
+        )
+        assert bad.returncode == 1 and message in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_door_ceiling_counts_what_any_policy_or_the_search_solves(tmp_path):
