@@ -138,7 +138,7 @@ def case_sets(humans: int, cases: int, free: int) -> dict[str, CaseSet]:
 
 
 def row(episodes: list[Episode], plain: list[Episode]) -> dict:
-    """Success, beeps and time of `episodes`, and their success minus `plain`'s, by case."""
+    """Success, collisions and beeps of `episodes`, and their success minus `plain`'s, by case."""
     won = np.array([e.event == "success" for e in episodes], dtype=float)
     base = np.array([e.event == "success" for e in plain], dtype=float)
     diff, ci = mean_ci95(list(won - base), UNBOUNDED)

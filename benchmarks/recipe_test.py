@@ -5,7 +5,7 @@ aside), one per seed, each run's summary beside it (FILE.summary.json): by defau
 folder's VARIANT-seedK.zip, or any files (`--models`, e.g. the shipped models/VARIANT.zip
 and models/seeds/). It is tested like the shipped models (benchmarks/seeds.py):
 the same 1000 cases per crowd size (5-8 humans, test seed 0, shielded) on both placements
-(uniform, door; `--placements uniform` for variants without the beep, for which a third of
+(uniform, door; `--placements uniform` for variants without the beep, for which up to a third of
 the door crowds are blocked), each model in its own world. A group's variant is its models'
 (their meta.json's), so an arm may be paired with another variant's seeds (E15: navformer
 against sarl). The reference is E8's recipe (shipped until
@@ -59,7 +59,7 @@ def seeded(files: list[Path]) -> dict[int, str]:
     return {k: models[k] for k in sorted(models)}
 
 
-def test_relevant(model: str) -> WorldConfig:
+def compared_world(model: str) -> WorldConfig:
     """The world a model was trained in, but for what the test sets or cannot meet: the
     placement (set by the test; E12 trains on `mixed`) and, for a variant without the beep,
     the horizon of humans who responded to one (no human ever does)."""
@@ -73,15 +73,15 @@ def test_relevant(model: str) -> WorldConfig:
 
 def arm_models(files: list[Path], reference: dict[int, str], name: str) -> dict[int, str]:
     """Training seed -> the arm's model file, checked to be a seed of each of the reference's
-    (`name`), of one variant, and to be trained in the reference's world (`test_relevant`:
+    (`name`), of one variant, and to be trained in the reference's world (`compared_world`:
     so the arm's differences are its recipe's or its variant's, not a world's)."""
     models = seeded(files)
     if list(models) != sorted(reference):
         raise SystemExit(f"the arm's seeds {list(models)} are not {name}'s {sorted(reference)}")
     group_variant(models)
-    world = test_relevant(reference[min(reference)])
+    world = compared_world(reference[min(reference)])
     for k, m in models.items():
-        if test_relevant(m) != world:
+        if compared_world(m) != world:
             raise SystemExit(f"{m} (seed {k}) was trained in another world than {name}'s")
     return models
 
@@ -159,6 +159,9 @@ def main() -> None:
     )
     args = parser.parse_args()
     name = args.arm.name
+    placements = args.placements.split(",")
+    if unknown := set(placements) - set(PLACEMENTS):
+        raise SystemExit(f"unknown placement {', '.join(sorted(unknown))}: not in {PLACEMENTS}")
     if args.reference:
         reference, _, ref_files = args.reference.partition("=")
         ref_key = reference
@@ -172,9 +175,6 @@ def main() -> None:
     )
     models = {reference: ref, name: arm_models(files, ref, reference)}
     variants = {group: group_variant(m) for group, m in models.items()}
-    placements = args.placements.split(",")
-    if unknown := set(placements) - set(PLACEMENTS):
-        raise SystemExit(f"unknown placement {', '.join(sorted(unknown))}: not in {PLACEMENTS}")
     out = {reference: args.reference_results, name: args.arm / "results"}
     for folder in out.values():
         folder.mkdir(parents=True, exist_ok=True)
