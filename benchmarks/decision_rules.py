@@ -4,11 +4,11 @@ used where the way is free).
 - `gate`: the beep is allowed only where the way in is blocked now, by the flood fill of
   SPEC.md section 1 (`elevnav.world.reach.door_blocked`) on the humans' current places. If the
   beeps where the way is free were habit, a gate would remove them at no cost in success.
-- `depth2`: a two-step lookahead. Every action is stepped through the world, then the model's
-  own one-step lookahead scores the best next action there: Q(s, a) = r + discount *
-  max_a' [r' + discount * V(s'')]. If the door crowd's failures (stuck, not slow: E12) came
-  from the one-step lookahead's myopia, one more step would lift them. It costs 34 times
-  the network calls.
+- `depth2`: a two-step lookahead (`ValuePolicy(depth=2)`). Every action is stepped through
+  the world, then the model's own one-step lookahead scores the best next action there:
+  Q(s, a) = r + discount * max_a' [r' + discount * V(s'')]. If the door crowd's failures
+  (stuck, not slow: E12) came from the one-step lookahead's myopia, one more step would lift
+  them. It costs 34 times the network calls.
 
 Both keep the safety shield. MODEL runs plain and with each rule on four sets of cases with
 HUMANS humans (shielded, test seed 0, the default world): the first CASES test cases with the
@@ -47,17 +47,13 @@ from elevnav.policies.base import Decision
 from elevnav.policies.value import ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.stats import RATE, UNBOUNDED, mean_ci95
-from elevnav.world.dynamics import COLLISION, RUNNING, World, WorldState
+from elevnav.world.dynamics import World, WorldState
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.reach import door_blocked
 from elevnav.world.scenarios import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RULES = ("gate", "depth2")
-
-
-def _decision(world: World, state: WorldState, actions: np.ndarray) -> Decision:
-    return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
 
 
 class Gated:
@@ -82,30 +78,8 @@ class Gated:
         allowed = p.allowed(look) & (blocked[:, None] | ~beep[None])
         allowed |= ~allowed.any(axis=1, keepdims=True)
         q = np.where(allowed, p.action_values(look), -np.inf)
-        return _decision(world, state, np.argmax(q, axis=1))
-
-
-class TwoStep:
-    """`policy` with a two-step lookahead (the same shield at the first step)."""
-
-    name = "depth2"
-
-    def __init__(self, policy: ValuePolicy):
-        self.policy = policy
-
-    def act(self, world: World, state: WorldState, rngs=None) -> Decision:
-        """The action maximising r + discount * (the best one-step value after it)."""
-        p = self.policy
-        b, a = len(state.step), p.n_actions
-        after, outcome = world.step(
-            state.take(np.repeat(np.arange(b), a)), np.tile(np.arange(a), b)
-        )
-        look = world.lookahead(after, a)
-        best = np.max(np.where(p.allowed(look), p.action_values(look), -np.inf), axis=1)
-        q = outcome.reward + p.discount * np.where(outcome.event == RUNNING, best, 0.0)
-        safe = (outcome.event != COLLISION).reshape(b, a)
-        allowed = safe | ~safe.any(axis=1, keepdims=True) if p.shield else np.ones_like(safe)
-        return _decision(world, state, np.argmax(np.where(allowed, q.reshape(b, a), -np.inf), 1))
+        actions = np.argmax(q, axis=1)
+        return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
 
 
 CaseSet = tuple[str, list[int], list[Scenario]]
@@ -119,7 +93,8 @@ def run(model: str, rule: str, cases: CaseSet) -> list[Episode]:
     cfg = test_world(placement)
     policy = load_policy_or_baseline(model, cfg)[0]
     assert isinstance(policy, ValuePolicy), "decision rules act on value models"
-    wrapped = {"plain": policy, "gate": Gated(policy), "depth2": TwoStep(policy)}[rule]
+    policy.depth = 2 if rule == "depth2" else 1
+    wrapped = Gated(policy) if rule == "gate" else policy
     n_max = max(len(s.humans) for s in scenes)
     return run_episodes(World(cfg), wrapped, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
 

@@ -348,6 +348,7 @@ def test_paired_arms_pairs_by_seed(tmp_path):
 
 @pytest.mark.slow
 def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
+    from dataclasses import replace
     from pathlib import Path
 
     from elevnav.evaluation import evaluate
@@ -374,6 +375,18 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     for (_, name), r in rows.items():
         plain = rows["plain", name]["success"]
         assert r["minus_plain"] == pytest.approx(r["success"] - plain)
+    from elevnav.cli import main
+    from elevnav.models import load_policy
+
+    deeper, world = load_policy(model)  # the rule is the policy's own two-step lookahead
+    deeper.depth = 2
+    want = evaluate(deeper, replace(world, placement="door"), [8], 6, 0, progress=False)[0]
+    assert (rows["depth2", "door"]["success"], rows["depth2", "door"]["beeps"]) == (
+        want.success,
+        want.beeps,
+    )
+    assert main(["evaluate", "orca", "--lookahead", "2", "--episodes", "1"]) == 2
+    assert main(["evaluate", model, "--lookahead", "2", "--workers", "2"]) == 2
     again = subprocess.run(  # every row is in the JSON: nothing runs, the same document
         [sys.executable, str(script), *args, "--workers", "1"], capture_output=True, text=True
     )

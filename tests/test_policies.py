@@ -10,7 +10,7 @@ from elevnav.policies import OrcaBeepPolicy, OrcaPolicy, ValuePolicy, make_polic
 from elevnav.policies.value import ensemble
 from elevnav.rollout import run_episodes
 from elevnav.world.config import preset
-from elevnav.world.dynamics import World
+from elevnav.world.dynamics import RUNNING, World
 from elevnav.world.scenarios import Scenario
 
 
@@ -45,6 +45,26 @@ def test_terminal_steps_are_worth_their_reward_only():
     success = look.event[0] == 1
     assert success.any()
     np.testing.assert_array_equal(q[0, success], look.reward[0, success])
+
+
+def test_a_two_step_lookahead_scores_each_action_by_the_best_one_after_it():
+    world = World(preset("paper"))
+    state = _state(world, [[0.0, 1.5], [-2.5, 3.0]], robot=(0.0, -1.2))
+    one = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount)
+    two = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2)
+    q, event = two.two_step_values(world, state)
+    for a in range(34):  # one action at a time, through the public step and lookahead
+        after, first = world.step(state, np.array([a]))
+        assert event[0, a] == first.event[0]
+        if first.event[0] != RUNNING:  # the episode ended: the reward alone
+            assert q[0, a] == first.reward[0]
+            continue
+        look = world.lookahead(after, 34)
+        best = np.max(np.where(one.allowed(look), one.action_values(look), -np.inf))
+        assert q[0, a] == pytest.approx(first.reward[0] + world.cfg.discount * best)
+    assert two.act(world, state).action[0] == np.argmax(np.where(two._allowed(event), q, -np.inf))
+    with pytest.raises(ValueError, match="depth must be 1"):
+        ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=3)
 
 
 class _PreferRightOfDoor(torch.nn.Module):

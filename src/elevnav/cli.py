@@ -110,6 +110,7 @@ def _baseline_world(args: argparse.Namespace, policies: list[str]):
 def _evaluate(args: argparse.Namespace) -> int:
     from elevnav.config import override
     from elevnav.evaluation import evaluate, load_policy_or_baseline, tables_markdown, write_outputs
+    from elevnav.policies.value import ValuePolicy
     from elevnav.world.scenarios import load_scenarios
 
     policy, cfg, name = load_policy_or_baseline(
@@ -123,6 +124,12 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.num_envs < 1:
         raise ValueError(f"--num-envs must be >= 1, got {args.num_envs}")
     distributed = args.workers is not None or args.address is not None
+    if args.lookahead != 1:
+        if not isinstance(policy, ValuePolicy):
+            raise ValueError(f"--lookahead is for value models; {args.policy} is a baseline")
+        if distributed:
+            raise ValueError("--lookahead 2 runs here only, not with --workers or --address")
+        policy.depth = args.lookahead
     results = evaluate(
         args.policy if distributed else policy,
         cfg,
@@ -312,6 +319,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="a model without the safety shield (the paper's policy: it may take "
         "an action its lookahead sees collide)",
+    )
+    ev.add_argument(
+        "--lookahead",
+        type=int,
+        choices=(1, 2),
+        default=1,
+        help="steps a value model looks ahead: 1 (the paper's) or 2 (34 times the network "
+        "calls; E16 in docs/experiments.md)",
     )
     ev.add_argument(
         "--workers",

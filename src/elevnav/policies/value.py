@@ -28,7 +28,11 @@ class ValuePolicy:
     With `shield` (the default) the policy never takes an action whose lookahead predicts a
     collision (with a human or a wall) while one without exists, exploring or not; where
     every action collides it picks among all, as without the shield. `shield=False` is the
-    paper's unshielded policy. A non-finite value from the network raises NonFiniteError:
+    paper's unshielded policy. `depth=2` looks two steps ahead (not in the paper): each
+    action is stepped through the world and scored by its reward plus the discount times the
+    best one-step score after it, at 34 times the network calls (E16 in docs/experiments.md:
+    +0.037 success by the door, +0.010 uniform, 8 humans, 3 seeds); the shield still judges
+    the first step. A non-finite value from the network raises NonFiniteError:
     the policy refuses to act on it. `value` replaces the network by another function of
     the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`); `fused=False` runs
     the network traced by PyTorch even where it has a fused forward."""
@@ -44,9 +48,13 @@ class ValuePolicy:
         shield: bool = True,
         value: ValueFn | None = None,
         fused: bool = True,
+        depth: int = 1,
     ):
         if (net is None) == (value is None):
             raise ValueError("a ValuePolicy takes a network or a value function, one of them")
+        if depth not in (1, 2):
+            raise ValueError(f"depth must be 1 (the paper's lookahead) or 2, got {depth}")
+        self.depth = depth
         self.net = net
         self.n_actions = n_actions
         self.discount = discount
@@ -101,19 +109,36 @@ class ValuePolicy:
     def allowed(self, look: Lookahead) -> np.ndarray:
         """(B, A) the actions the policy may take: under the shield those predicted not to
         collide (every action in a scene where all collide); every action without it."""
+        return self._allowed(look.event)
+
+    def _allowed(self, event: np.ndarray) -> np.ndarray:
         if not self.shield:
-            return np.ones(look.event.shape, dtype=np.bool_)
-        safe = look.event != COLLISION
+            return np.ones(event.shape, dtype=np.bool_)
+        safe = event != COLLISION
         return safe | ~safe.any(axis=1, keepdims=True)
+
+    def two_step_values(self, world: World, state: WorldState) -> tuple[np.ndarray, np.ndarray]:
+        """(B, A) reward + discount * (the best allowed one-step score after the action), and
+        (B, A) the event of each action's first step."""
+        b, a = len(state.step), self.n_actions
+        after, first = world.step(state.take(np.repeat(np.arange(b), a)), np.tile(np.arange(a), b))
+        look = world.lookahead(after, a)
+        best = np.max(np.where(self.allowed(look), self.action_values(look), -np.inf), axis=1)
+        q = first.reward + self.discount * np.where(first.event == RUNNING, best, 0.0)
+        return q.reshape(b, a), first.event.reshape(b, a)
 
     def act(
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
     ) -> Decision:
         """The best allowed action of every scene (epsilon-greedy when epsilon > 0 and rngs
         given: a uniformly random allowed action with probability epsilon)."""
-        look = world.lookahead(state, self.n_actions)
-        allowed = self.allowed(look)
-        actions = np.argmax(np.where(allowed, self.action_values(look), -np.inf), axis=1)
+        if self.depth == 2:
+            q, event = self.two_step_values(world, state)
+        else:
+            look = world.lookahead(state, self.n_actions)
+            q, event = self.action_values(look), look.event
+        allowed = self._allowed(event)
+        actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
         if self.epsilon > 0 and rngs is not None:
             for i, rng in enumerate(rngs):
                 if rng.random() < self.epsilon:
@@ -124,7 +149,7 @@ class ValuePolicy:
 
 def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
     """One value policy whose V is the mean of `policies`' (models of one variant trained in
-    one world, e.g. the seeds of a recipe): the same actions, discount and shield as the
+    one world, e.g. the seeds of a recipe): the same actions, discount, shield and depth as the
     first. Averaging the seeds' values averages out the errors each seed makes alone."""
     if not policies:
         raise ValueError("an ensemble needs at least one policy")
@@ -135,4 +160,11 @@ def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
     def mean_value(robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
         return np.mean([p._value(robot, humans, mask) for p in policies], axis=0)
 
-    return ValuePolicy(None, first.n_actions, first.discount, shield=first.shield, value=mean_value)
+    return ValuePolicy(
+        None,
+        first.n_actions,
+        first.discount,
+        shield=first.shield,
+        value=mean_value,
+        depth=first.depth,
+    )
