@@ -10,7 +10,7 @@ used where the way is free).
   (stuck, not slow: E12) came from the one-step lookahead's myopia, one more step would lift
   them. It costs 34 times the network calls.
 
-Both keep the safety shield. MODEL runs plain and with each rule on four sets of cases with
+Both keep the safety shield. Each model runs plain and with each rule on four sets of cases with
 HUMANS humans (shielded, test seed 0, the default world): the first CASES test cases with the
 crowd by the door and uniform, and the first FREE free and blocked random scenes of
 benchmarks/free_door_beeps.py. Each rule's success is paired with the plain model's case by

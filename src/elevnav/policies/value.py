@@ -31,7 +31,7 @@ class ValuePolicy:
     paper's unshielded policy. `depth=2` looks two steps ahead (not in the paper): each
     action is stepped through the world and scored by its reward plus the discount times the
     best one-step score after it, at 34 times the network calls (E16 in docs/experiments.md:
-    +0.037 success by the door, +0.010 uniform, 8 humans, 3 seeds); the shield still judges
+    +0.037 success by the door, +0.012 uniform, 8 humans, 3 seeds); the shield still judges
     the first step. A non-finite value from the network raises NonFiniteError:
     the policy refuses to act on it. `value` replaces the network by another function of
     the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`); `fused=False` runs
