@@ -54,6 +54,7 @@ from elevnav.world.scenarios import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RULES = ("gate", "depth2")
+SETS = ("door", "uniform", "free", "blocked")
 
 
 class Gated:
@@ -99,17 +100,21 @@ def run(model: str, rule: str, cases: CaseSet) -> list[Episode]:
     return run_episodes(World(cfg), wrapped, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
 
 
-def case_sets(humans: int, cases: int, free: int) -> dict[str, CaseSet]:
-    """The door and uniform test cases (the episodes `evaluate` runs), and the free and
-    blocked scenes (as free_door_beeps.py runs them)."""
+def case_sets(names: list[str], humans: int, cases: int, free: int) -> dict[str, CaseSet]:
+    """The sets `names` of SETS: the door and uniform test cases (the episodes `evaluate`
+    runs), the free and blocked scenes (as free_door_beeps.py runs them, drawn only when
+    asked for: sorting them runs the flood fill on every scene drawn)."""
     tests = list(case_indices(humans, cases))
-    split = split_cases(test_world("uniform"), humans, free)
-    return {
-        "door": ("door", tests, case_scenarios(test_world("door"), humans, cases, 0)),
-        "uniform": ("uniform", tests, case_scenarios(test_world("uniform"), humans, cases, 0)),
-        "free": ("uniform", list(range(free)), split["free"]),
-        "blocked": ("uniform", list(range(free)), split["blocked"]),
-    }
+    split = (
+        split_cases(test_world("uniform"), humans, free) if {"free", "blocked"} & {*names} else {}
+    )
+    out: dict[str, CaseSet] = {}
+    for name in names:
+        if name in ("door", "uniform"):
+            out[name] = (name, tests, case_scenarios(test_world(name), humans, cases, 0))
+        else:
+            out[name] = ("uniform", list(range(free)), split[name])
+    return out
 
 
 def row(episodes: list[Episode], plain: list[Episode]) -> dict:
@@ -165,7 +170,7 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=500)
     parser.add_argument("--free", type=int, default=200)
     parser.add_argument("--rules", default=",".join(RULES))
-    parser.add_argument("--sets", default="door,uniform,free,blocked")
+    parser.add_argument("--sets", default=",".join(SETS))
     parser.add_argument("--workers", type=int, default=2, help="processes")
     parser.add_argument("--json", type=Path, default=ROOT / "docs" / "decision-rules.json")
     args = parser.parse_args()
@@ -176,11 +181,10 @@ def main() -> None:
     for m in models:
         if not m.endswith(".zip") or not (ROOT / m).is_file():
             raise SystemExit(f"--models: {m} is no value model (.zip) in the repository")
-    every = case_sets(args.humans, args.cases, args.free)
     names = args.sets.split(",")
-    if unknown := set(names) - set(every):
-        raise SystemExit(f"--sets: unknown set {', '.join(sorted(unknown))}; known: {list(every)}")
-    sets = {n: every[n] for n in names}
+    if unknown := set(names) - set(SETS):
+        raise SystemExit(f"--sets: unknown set {', '.join(sorted(unknown))}; known: {list(SETS)}")
+    sets = case_sets(names, args.humans, args.cases, args.free)
     setup = {"humans": args.humans, "cases": args.cases, "free": args.free}
     setup["world"] = to_dict(test_world("uniform"))
     sha = {m: model_sha256(ROOT / m) for m in models}
@@ -193,15 +197,8 @@ def main() -> None:
         got = {job: f.result() for job, f in futures.items()}
     rows = [
         {"model": m, "model_sha256": sha[m], "rule": r, "set": n}
-        | (
-            row(got[m, r, n], got[m, "plain", n])
-            if (m, n) in todo
-            else {
-                k: v
-                for k, v in earlier[sha[m], r, n].items()
-                if k not in ("model", "model_sha256", "rule", "set")
-            }
-        )
+        | (row(got[m, r, n], got[m, "plain", n]) if (m, n) in todo else earlier[sha[m], r, n])
+        | {"model": m}
         for m, r, n in wanted
     ]
     doc = setup | {
