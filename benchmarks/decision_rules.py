@@ -9,8 +9,11 @@ used where the way is free).
   Q(s, a) = r + discount * max_a' [r' + discount * V(s'')]. If the door crowd's failures
   (stuck, not slow: E12) came from the one-step lookahead's myopia, one more step would lift
   them. It costs 34 times the network calls.
+- `depthD-beamK`: a search D steps deep over the K best actions by the one-step score at each
+  level (`ValuePolicy(depth=D, beam=K)`); `gate+depthD[-beamK]`: the gate on such a search
+  (judged on the first step only).
 
-Both keep the safety shield. Each model runs plain and with each rule on four sets of cases with
+All keep the safety shield. Each model runs plain and with each rule on four sets of cases with
 HUMANS humans (shielded, test seed 0, the default world): the first CASES test cases with the
 crowd by the door and uniform, and the first FREE free and blocked random scenes of
 benchmarks/free_door_beeps.py. Each rule's success is paired with the plain model's case by
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -53,12 +57,17 @@ from elevnav.world.reach import door_blocked
 from elevnav.world.scenarios import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-RULES = ("gate", "depth2")
+RULE = re.compile(
+    r"(?P<gate>gate)|(?P<gated>gate\+)?depth(?P<depth>[1-9])(-beam(?P<beam>[1-9]\d?))?"
+)
+"""gate, a search D steps deep (depthD), over the K best actions per level (depthD-beamK), or
+the gate on a search (gate+depthD-beamK)."""
 SETS = ("door", "uniform", "free", "blocked")
 
 
 class Gated:
-    """`policy`, whose beep is allowed only in scenes whose way in is blocked now."""
+    """`policy` (searching as deep as it does), whose first action may be a beep only in
+    scenes whose way in is blocked now."""
 
     name = "gate"
 
@@ -68,7 +77,7 @@ class Gated:
     def act(self, world: World, state: WorldState, rngs=None) -> Decision:
         """The best allowed action, a beep only where the door is blocked."""
         p = self.policy
-        look = world.lookahead(state, p.n_actions)
+        q, event = p.search_values(world, state, p.depth)
         blocked = np.array(
             [
                 door_blocked(world.cfg, Scenario(state.human_pos[i][m], state.robot_pos[i]))
@@ -76,10 +85,9 @@ class Gated:
             ]
         )
         beep = np.arange(p.n_actions) >= N_MOVES
-        allowed = p.allowed(look) & (blocked[:, None] | ~beep[None])
+        allowed = p._allowed(event) & (blocked[:, None] | ~beep[None])
         allowed |= ~allowed.any(axis=1, keepdims=True)
-        q = np.where(allowed, p.action_values(look), -np.inf)
-        actions = np.argmax(q, axis=1)
+        actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
         return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
 
 
@@ -94,8 +102,10 @@ def run(model: str, rule: str, cases: CaseSet) -> list[Episode]:
     cfg = test_world(placement)
     policy = load_policy_or_baseline(model, cfg)[0]
     assert isinstance(policy, ValuePolicy), "decision rules act on value models"
-    policy.depth = 2 if rule == "depth2" else 1
-    wrapped = Gated(policy) if rule == "gate" else policy
+    match = RULE.fullmatch(rule)
+    parts = match.groupdict() if match else {}  # plain: no match
+    policy.search(int(parts.get("depth") or 1), int(parts["beam"]) if parts.get("beam") else None)
+    wrapped = Gated(policy) if parts.get("gate") or parts.get("gated") else policy
     n_max = max(len(s.humans) for s in scenes)
     return run_episodes(World(cfg), wrapped, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
 
@@ -169,14 +179,18 @@ def main() -> None:
     parser.add_argument("--humans", type=int, default=8)
     parser.add_argument("--cases", type=int, default=500)
     parser.add_argument("--free", type=int, default=200)
-    parser.add_argument("--rules", default=",".join(RULES))
+    parser.add_argument("--rules", default="gate,depth2")
     parser.add_argument("--sets", default=",".join(SETS))
     parser.add_argument("--workers", type=int, default=2, help="processes")
     parser.add_argument("--json", type=Path, default=ROOT / "docs" / "decision-rules.json")
     args = parser.parse_args()
     rules = args.rules.split(",")
-    if unknown := set(rules) - set(RULES):
-        raise SystemExit(f"--rules: unknown rule {', '.join(sorted(unknown))}; known: {RULES}")
+    if unknown := {r for r in rules if not RULE.fullmatch(r)}:
+        raise SystemExit(
+            f"--rules: unknown rule {', '.join(sorted(unknown))}; known: gate, depthD, "
+            "depthD-beamK (a search D steps deep over the K best actions per level), "
+            "gate+depthD[-beamK]"
+        )
     models = args.models.split(",")
     for m in models:
         if not m.endswith(".zip") or not (ROOT / m).is_file():
@@ -190,14 +204,14 @@ def main() -> None:
     sha = {m: model_sha256(ROOT / m) for m in models}
     earlier = cached_rows(args.json, setup)
     wanted = [(m, r, n) for m in models for r in ["plain", *rules] for n in sets]
-    todo = {(m, n) for m, r, n in wanted if (sha[m], r, n) not in earlier}
-    jobs = [(m, r, n) for m, r, n in wanted if (m, n) in todo]
+    new = [(m, r, n) for m, r, n in wanted if (sha[m], r, n) not in earlier]
+    jobs = list(dict.fromkeys(new + [(m, "plain", n) for m, _, n in new]))  # pairs need plain
     with ProcessPoolExecutor(args.workers) as pool:
         futures = {job: pool.submit(run, str(ROOT / job[0]), job[1], sets[job[2]]) for job in jobs}
         got = {job: f.result() for job, f in futures.items()}
     rows = [
         {"model": m, "model_sha256": sha[m], "rule": r, "set": n}
-        | (row(got[m, r, n], got[m, "plain", n]) if (m, n) in todo else earlier[sha[m], r, n])
+        | (row(got[m, r, n], got[m, "plain", n]) if (m, r, n) in got else earlier[sha[m], r, n])
         | {"model": m}
         for m, r, n in wanted
     ]

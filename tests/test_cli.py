@@ -379,7 +379,7 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     from elevnav.models import load_policy
 
     deeper, world = load_policy(model)  # the rule is the policy's own two-step lookahead
-    deeper.depth = 2
+    deeper.search(2)
     want = evaluate(deeper, replace(world, placement="door"), [8], 6, 0, progress=False)[0]
     assert (rows["depth2", "door"]["success"], rows["depth2", "door"]["beeps"]) == (
         want.success,
@@ -391,8 +391,22 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
         [sys.executable, str(script), *args, "--workers", "1"], capture_output=True, text=True
     )
     assert again.returncode == 0 and json.loads(out.read_text()) == doc
+    beam = subprocess.run(  # a beam over all 34 actions is the full search; plain is kept
+        [sys.executable, str(script), *args, "--rules", "depth2-beam34,gate+depth2-beam2"]
+        + ["--sets", "door"],
+        capture_output=True,
+        text=True,
+    )
+    assert beam.returncode == 0, beam.stderr[-2000:]
+    wide = {r["rule"]: r for r in json.loads(out.read_text())["rows"]}
+    assert sorted(wide) == ["depth2-beam34", "gate+depth2-beam2", "plain"]
+    assert wide["plain"] == rows["plain", "door"]
+    for key in ("success", "beeps", "collision"):
+        assert wide["depth2-beam34"][key] == rows["depth2", "door"][key]
+    assert main(["evaluate", "orca", "--beam", "4", "--episodes", "1"]) == 2
     for flag, value, message in (
         ("--rules", "gate,deeper", "unknown rule deeper"),
+        ("--rules", "depth2-beam", "unknown rule depth2-beam"),
         ("--sets", "door,lift", "unknown set lift"),
         ("--models", "orca", "orca is no value model"),
     ):

@@ -52,7 +52,7 @@ def test_a_two_step_lookahead_scores_each_action_by_the_best_one_after_it():
     state = _state(world, [[0.0, 1.5], [-2.5, 3.0]], robot=(0.0, -1.2))
     one = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount)
     two = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2)
-    q, event = two.two_step_values(world, state)
+    q, event = two.search_values(world, state, 2)
     for a in range(34):  # one action at a time, through the public step and lookahead
         after, first = world.step(state, np.array([a]))
         assert event[0, a] == first.event[0]
@@ -63,8 +63,34 @@ def test_a_two_step_lookahead_scores_each_action_by_the_best_one_after_it():
         best = np.max(np.where(one.allowed(look), one.action_values(look), -np.inf))
         assert q[0, a] == pytest.approx(first.reward[0] + world.cfg.discount * best)
     assert two.act(world, state).action[0] == np.argmax(np.where(two._allowed(event), q, -np.inf))
-    with pytest.raises(ValueError, match="depth must be 1"):
-        ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=3)
+    with pytest.raises(ValueError, match="depth must be >= 1"):
+        ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=0)
+
+
+def test_a_deeper_search_recurses_and_a_beam_searches_only_the_best_first_actions():
+    world = World(preset("paper"))
+    state = _state(world, [[0.0, 1.5], [-2.5, 3.0]], robot=(0.0, -1.2))
+    two = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2)
+    three = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=3, beam=4)
+    q3, _ = three.search_values(world, state, 3)
+    q1, event = three.search_values(world, state, 1)
+    beam = np.argsort(-np.where(three._allowed(event), q1, -np.inf)[0], kind="stable")[:4]
+    assert set(np.flatnonzero(np.isfinite(q3[0]))) == set(beam)
+    for a in beam:  # depth 3 of a = its reward + discount * the best depth-2 score after it
+        after, first = world.step(state, np.array([a]))
+        q2, event2 = three.search_values(world, after, 2)
+        best = np.max(np.where(three._allowed(event2), q2, -np.inf))
+        expected = first.reward[0] + world.cfg.discount * best * (first.event[0] == RUNNING)
+        assert q3[0, a] == pytest.approx(expected)
+    q2_beam, _ = ValuePolicy(
+        _PreferLeftOfDoor(), 34, world.cfg.discount, depth=2, beam=34
+    ).search_values(world, state, 2)
+    np.testing.assert_array_equal(q2_beam, two.search_values(world, state, 2)[0])
+    greedy = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount)
+    narrow = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2, beam=1)
+    assert narrow.act(world, state).action[0] == greedy.act(world, state).action[0]
+    with pytest.raises(ValueError, match="beam must be"):
+        ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2, beam=35)
 
 
 class _PreferRightOfDoor(torch.nn.Module):

@@ -124,12 +124,14 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.num_envs < 1:
         raise ValueError(f"--num-envs must be >= 1, got {args.num_envs}")
     distributed = args.workers is not None or args.address is not None
-    if args.lookahead != 1:
+    if args.lookahead != 1 or args.beam is not None:
         if not isinstance(policy, ValuePolicy):
-            raise ValueError(f"--lookahead is for value models; {args.policy} is a baseline")
+            raise ValueError(
+                f"--lookahead/--beam are for value models; {args.policy} is a baseline"
+            )
         if distributed:
-            raise ValueError("--lookahead 2 runs here only, not with --workers or --address")
-        policy.depth = args.lookahead
+            raise ValueError("--lookahead/--beam run here only, not with --workers or --address")
+        policy.search(args.lookahead, args.beam)
     results = evaluate(
         args.policy if distributed else policy,
         cfg,
@@ -323,10 +325,17 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--lookahead",
         type=int,
-        choices=(1, 2),
         default=1,
-        help="steps a value model looks ahead: 1 (the paper's) or 2 (34 times the network "
-        "calls; E16 in docs/experiments.md)",
+        metavar="D",
+        help="steps a value model searches ahead: 1 (the paper's), 2 (34 times the network "
+        "calls; E16 in docs/experiments.md) or more",
+    )
+    ev.add_argument(
+        "--beam",
+        type=int,
+        metavar="K",
+        help="with --lookahead > 1, search only the K best actions by the one-step score at "
+        "each level (E17 in docs/experiments.md; default: every action)",
     )
     ev.add_argument(
         "--workers",

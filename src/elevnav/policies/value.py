@@ -28,10 +28,13 @@ class ValuePolicy:
     With `shield` (the default) the policy never takes an action whose lookahead predicts a
     collision (with a human or a wall) while one without exists, exploring or not; where
     every action collides it picks among all, as without the shield. `shield=False` is the
-    paper's unshielded policy. `depth=2` looks two steps ahead (not in the paper): each
-    action is stepped through the world and scored by its reward plus the discount times the
-    best one-step score after it, at 34 times the network calls (E16 in docs/experiments.md:
-    +0.037 success by the door, +0.012 uniform, 8 humans, 3 seeds); the shield still judges
+    paper's unshielded policy. `depth` > 1 searches deeper (not in the paper): each action
+    is stepped through the world and scored by its reward plus the discount times the best
+    score of depth - 1 after it; with `beam` = k only the k best allowed actions by the
+    one-step score are searched at each level (the others are not taken), else every one:
+    depth 2 costs 34 times the network calls (E16 in docs/experiments.md: +0.037 success by
+    the door, +0.012 uniform, 8 humans, 3 seeds), depth 2 with a beam of k about k + 1
+    times; the shield judges the first step.
     the first step. A non-finite value from the network raises NonFiniteError:
     the policy refuses to act on it. `value` replaces the network by another function of
     the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`); `fused=False` runs
@@ -49,14 +52,13 @@ class ValuePolicy:
         value: ValueFn | None = None,
         fused: bool = True,
         depth: int = 1,
+        beam: int | None = None,
     ):
         if (net is None) == (value is None):
             raise ValueError("a ValuePolicy takes a network or a value function, one of them")
-        if depth not in (1, 2):
-            raise ValueError(f"depth must be 1 (the paper's lookahead) or 2, got {depth}")
-        self.depth = depth
         self.net = net
         self.n_actions = n_actions
+        self.search(depth, beam)
         self.discount = discount
         self.epsilon = epsilon
         self.shield = shield
@@ -64,6 +66,15 @@ class ValuePolicy:
         if value is None and net is not None and fused and FusedValue.supports(net):
             value = FusedValue(net)
         self._value_fn = value
+
+    def search(self, depth: int, beam: int | None = None) -> None:
+        """Decide by a search `depth` steps deep over the `beam` best actions per level (every
+        action where None); depth 1 is the paper's one-step lookahead."""
+        if depth < 1:
+            raise ValueError(f"depth must be >= 1 (1: the paper's lookahead), got {depth}")
+        if beam is not None and not 1 <= beam <= self.n_actions:
+            raise ValueError(f"beam must be None or 1..{self.n_actions} actions, got {beam}")
+        self.depth, self.beam = depth, beam
 
     def _value(self, robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """V (B,) of a batch: through the network's fused float32 forward where it has one
@@ -117,26 +128,41 @@ class ValuePolicy:
         safe = event != COLLISION
         return safe | ~safe.any(axis=1, keepdims=True)
 
-    def two_step_values(self, world: World, state: WorldState) -> tuple[np.ndarray, np.ndarray]:
-        """(B, A) reward + discount * (the best allowed one-step score after the action), and
-        (B, A) the event of each action's first step."""
+    def search_values(
+        self, world: World, state: WorldState, depth: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(B, A) each action's score searched `depth` steps deep (reward + discount * V(next)
+        at depth 1; reward + discount * the best allowed score of depth - 1 after the action
+        deeper; -inf for an action outside the beam), and (B, A) the event of its first step."""
         b, a = len(state.step), self.n_actions
-        after, first = world.step(state.take(np.repeat(np.arange(b), a)), np.tile(np.arange(a), b))
-        look = world.lookahead(after, a)
-        best = np.max(np.where(self.allowed(look), self.action_values(look), -np.inf), axis=1)
-        q = first.reward + self.discount * np.where(first.event == RUNNING, best, 0.0)
-        return q.reshape(b, a), first.event.reshape(b, a)
+        if depth == 1:
+            look = world.lookahead(state, a)
+            return self.action_values(look), look.event
+        if self.beam is None or self.beam == a:
+            rows, actions = np.repeat(np.arange(b), a), np.tile(np.arange(a), b)
+            event = None
+        else:
+            q1, event = self.search_values(world, state, 1)
+            ranked = np.argsort(-np.where(self._allowed(event), q1, -np.inf), axis=1, kind="stable")
+            rows = np.repeat(np.arange(b), self.beam)
+            actions = ranked[:, : self.beam].ravel()
+        after, first = world.step(state.take(rows), actions)
+        q_next, event_next = self.search_values(world, after, depth - 1)
+        best = np.max(np.where(self._allowed(event_next), q_next, -np.inf), axis=1)
+        q = np.full((b, a), -np.inf)
+        q[rows, actions] = first.reward + self.discount * np.where(
+            first.event == RUNNING, best, 0.0
+        )
+        if event is None:
+            event = first.event.reshape(b, a)
+        return q, event
 
     def act(
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
     ) -> Decision:
         """The best allowed action of every scene (epsilon-greedy when epsilon > 0 and rngs
         given: a uniformly random allowed action with probability epsilon)."""
-        if self.depth == 2:
-            q, event = self.two_step_values(world, state)
-        else:
-            look = world.lookahead(state, self.n_actions)
-            q, event = self.action_values(look), look.event
+        q, event = self.search_values(world, state, self.depth)
         allowed = self._allowed(event)
         actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
         if self.epsilon > 0 and rngs is not None:
@@ -167,4 +193,5 @@ def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
         shield=first.shield,
         value=mean_value,
         depth=first.depth,
+        beam=first.beam,
     )
