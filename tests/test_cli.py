@@ -5,8 +5,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+
+SARL = str(Path(__file__).resolve().parents[1] / "models" / "sarl.zip")
 
 
 @pytest.mark.slow
@@ -56,6 +59,9 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
     [
         (["evaluate", "orca", "--num-envs", "0"], "--num-envs must be >= 1"),
         (["evaluate", "orca", "--episodes", "0"], "--episodes must be >= 1"),
+        (["evaluate", "orca", "--lookahead", "2"], "is for value models, not orca"),
+        (["evaluate", SARL, "--lookahead", "0"], "depth must be >= 1"),
+        (["evaluate", SARL, "--lookahead", "2", "--beam", "40"], "beam must be"),
         (["demo", "--episodes", "0"], "--episodes must be >= 1"),
         (["train", "--resume", "nowhere", "--set", "seed=1"], "drop CONFIG and --set"),
         (["sweep", "sarl", "--seeds", "0,x"], "--seeds must be integers"),
@@ -71,7 +77,6 @@ def test_bad_input_is_a_named_error(args, message):
 @pytest.mark.slow
 def test_the_wheel_carries_the_shipped_models(tmp_path):
     import zipfile
-    from pathlib import Path
 
     from elevnav.demo import models_dir
 
@@ -140,7 +145,6 @@ def test_bench_train_prints_and_writes_json(tmp_path):
     ],
 )
 def test_benchmark_scripts_run(tmp_path, script, args):
-    from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "benchmarks" / script
     out = tmp_path / "out.json"
@@ -157,7 +161,6 @@ def test_benchmark_scripts_run(tmp_path, script, args):
 
 @pytest.mark.slow
 def test_placement_script_writes_each_model_once(tmp_path):
-    from pathlib import Path
 
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "placement.py"
     cmd = [
@@ -185,7 +188,6 @@ def test_placement_script_writes_each_model_once(tmp_path):
 
 @pytest.mark.slow
 def test_step_aside_training_script_summarises_every_group(tmp_path):
-    from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     shared = sorted((root / "docs" / "seeds").glob("*.json"))
@@ -217,7 +219,6 @@ def test_step_aside_training_script_summarises_every_group(tmp_path):
 
 @pytest.mark.slow
 def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
-    from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     arm = tmp_path / "same"  # E8's own files as an arm: every difference is 0
@@ -254,7 +255,6 @@ def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
 
 
 def test_recipe_test_pairs_variants_without_the_beep_on_one_placement(tmp_path):
-    from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     e15, e5 = root / "docs" / "experiments" / "e15", root / "docs" / "experiments" / "e5"
@@ -288,7 +288,6 @@ def test_recipe_test_pairs_variants_without_the_beep_on_one_placement(tmp_path):
 
 
 def test_paired_arms_pairs_by_seed(tmp_path):
-    from pathlib import Path
 
     def trial(sweep: str, name: str, curve: list[float]) -> None:
         folder = tmp_path / sweep / "trials" / name
@@ -349,7 +348,6 @@ def test_paired_arms_pairs_by_seed(tmp_path):
 @pytest.mark.slow
 def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     from dataclasses import replace
-    from pathlib import Path
 
     from elevnav.evaluation import evaluate
     from elevnav.world.config import preset
@@ -375,7 +373,6 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     for (_, name), r in rows.items():
         plain = rows["plain", name]["success"]
         assert r["minus_plain"] == pytest.approx(r["success"] - plain)
-    from elevnav.cli import main
     from elevnav.models import load_policy
 
     deeper, world = load_policy(model)  # the rule is the policy's own two-step lookahead
@@ -385,8 +382,6 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
         want.success,
         want.beeps,
     )
-    assert main(["evaluate", "orca", "--lookahead", "2", "--episodes", "1"]) == 2
-    assert main(["evaluate", model, "--lookahead", "2", "--workers", "2"]) == 2
     again = subprocess.run(  # every row is in the JSON: nothing runs, the same document
         [sys.executable, str(script), *args, "--workers", "1"], capture_output=True, text=True
     )
@@ -403,7 +398,6 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     assert wide["plain"] == rows["plain", "door"]
     for key in ("success", "beeps", "collision"):
         assert wide["depth2-beam34"][key] == rows["depth2", "door"][key]
-    assert main(["evaluate", "orca", "--beam", "4", "--episodes", "1"]) == 2
     for flag, value, message in (
         ("--rules", "gate,deeper", "unknown rule deeper"),
         ("--rules", "depth2-beam", "unknown rule depth2-beam"),
@@ -417,7 +411,6 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
 
 
 def test_door_ceiling_counts_what_any_policy_or_the_search_solves(tmp_path):
-    from pathlib import Path
 
     from elevnav.evaluation import evaluate
     from elevnav.world.config import preset

@@ -187,6 +187,11 @@ def test_distributed_evaluation_equals_local():
     local = evaluate(model, cfg, [7, 8], 24, seed=3, num_envs=8, progress=False)
     remote = evaluate(model, cfg, [7, 8], 24, seed=3, num_envs=8, progress=False, workers=2)
     assert [asdict(r) for r in remote] == [asdict(r) for r in local]
+    greedy, deep, deep_remote = (  # a deeper search goes to the workers too
+        evaluate(model, cfg, [8], 6, 3, 8, progress=False, workers=w, search=search)[0]
+        for w, search in ((None, None), (None, (2, 3)), (2, (2, 3)))
+    )
+    assert asdict(deep_remote) == asdict(deep) != asdict(greedy)
 
 
 def test_without_ray_the_sweep_says_what_to_install():

@@ -110,7 +110,6 @@ def _baseline_world(args: argparse.Namespace, policies: list[str]):
 def _evaluate(args: argparse.Namespace) -> int:
     from elevnav.config import override
     from elevnav.evaluation import evaluate, load_policy_or_baseline, tables_markdown, write_outputs
-    from elevnav.policies.value import ValuePolicy
     from elevnav.world.scenarios import load_scenarios
 
     policy, cfg, name = load_policy_or_baseline(
@@ -124,14 +123,6 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.num_envs < 1:
         raise ValueError(f"--num-envs must be >= 1, got {args.num_envs}")
     distributed = args.workers is not None or args.address is not None
-    if args.lookahead != 1 or args.beam is not None:
-        if not isinstance(policy, ValuePolicy):
-            raise ValueError(
-                f"--lookahead/--beam are for value models; {args.policy} is a baseline"
-            )
-        if distributed:
-            raise ValueError("--lookahead/--beam run here only, not with --workers or --address")
-        policy.search(args.lookahead, args.beam)
     results = evaluate(
         args.policy if distributed else policy,
         cfg,
@@ -144,6 +135,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         workers=args.workers,
         address=args.address,
         shield=not args.no_shield,
+        search=None if (args.lookahead, args.beam) == (1, None) else (args.lookahead, args.beam),
     )
     print(tables_markdown({name: results}))
     for path in write_outputs(name, args.seed, results, cfg, args.json, args.csv, args.policy):

@@ -20,7 +20,7 @@ import numpy as np
 
 from elevnav.config import to_dict
 from elevnav.io import write_text_atomic
-from elevnav.policies import BASELINES, make_policy
+from elevnav.policies import BASELINES, ValuePolicy, make_policy
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, episode_scenario, run_episodes
 from elevnav.stats import metric_ci95
@@ -204,8 +204,10 @@ def evaluate(
     workers: int | None = None,
     address: str | None = None,
     shield: bool = True,
+    search: tuple[int, int | None] | None = None,
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
+    `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`).
 
     With `workers` (Ray on this machine with that many cores) or `address` (a Ray cluster)
     the cases are split into batches run by Ray tasks; `policy` must then be a baseline's
@@ -225,9 +227,15 @@ def evaluate(
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
+    if search is not None and (
+        policy in BASELINES if isinstance(policy, str) else not isinstance(policy, ValuePolicy)
+    ):
+        name = policy if isinstance(policy, str) else policy.name
+        raise ValueError(f"a deeper search (--lookahead/--beam) is for value models, not {name}")
     if workers is None and address is None:
         if isinstance(policy, str):
             policy, _, _ = load_policy_or_baseline(policy, cfg, shield)
+        _search(policy, search)
         jobs = _jobs(humans, episodes, scenarios, max(total, 1))
         runs = [
             _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, lambda _ep: tick())
@@ -248,6 +256,7 @@ def evaluate(
             workers,
             address,
             shield,
+            search,
             tick,
         )
     by_row: dict[int, list[Episode]] = {}
@@ -268,6 +277,7 @@ def _run_on_ray(
     workers: int | None,
     address: str | None,
     shield: bool,
+    search: tuple[int, int | None] | None,
     tick,
 ) -> tuple[list[list[Episode]], list[_Job]]:
     """The jobs of an evaluation as Ray tasks (a few per core), their episodes in order."""
@@ -282,7 +292,7 @@ def _run_on_ray(
         total = len(scenarios) if scenarios is not None else episodes * len(humans)
         jobs = _jobs(humans, episodes, scenarios, max(num_envs, -(-total // (4 * cpus))))
         task = ray.remote(num_cpus=1)(_remote_job)
-        shared = ray.put((name, model, shield, cfg, seed, num_envs, n_max, scenarios))
+        shared = ray.put((name, model, shield, search, cfg, seed, num_envs, n_max, scenarios))
         pending = {task.remote(shared, job): k for k, job in enumerate(jobs)}
         runs: list[list[Episode]] = [[] for _ in jobs]
         while pending:
@@ -300,7 +310,7 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
     from elevnav.process import keep_freed_memory
 
     keep_freed_memory()
-    name, model, shield, cfg, seed, num_envs, n_max, scenarios = shared
+    name, model, shield, search, cfg, seed, num_envs, n_max, scenarios = shared
     if model is None:
         policy, _, _ = load_policy_or_baseline(name, cfg)
     else:
@@ -308,7 +318,15 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
             path = Path(tmp) / Path(name).name
             path.write_bytes(model)
             policy, _, _ = load_policy_or_baseline(str(path), cfg, shield)
+    _search(policy, search)
     return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
+
+
+def _search(policy: Policy, search: tuple[int, int | None] | None) -> None:
+    """Make a value policy search (depth, beam) deep, where `search` is given."""
+    if search is not None:
+        assert isinstance(policy, ValuePolicy)
+        policy.search(*search)
 
 
 def case_indices(humans: int, episodes: int, first: int = 0) -> range:
