@@ -21,7 +21,7 @@ case: the mean difference with its 95 % interval over the cases.
 
 Run: python benchmarks/decision_rules.py [--models models/navformer-beep.zip,...] [--humans 8]
      [--cases 500] [--free 200] [--rules gate,depth2] [--sets door,uniform,free,blocked]
-     [--workers 2] [--json docs/decision-rules.json]
+     [--workers 2] [--set reward_beep=-0.3 ...] [--json docs/decision-rules.json]
 Rows already in the JSON (the same model file, crowd size, cases and world) are kept, not
 run again; with several models (a recipe's seeds) it also gives the mean over them.
 """
@@ -39,7 +39,7 @@ import torch
 from free_door_beeps import split_cases
 from placement import test_world
 
-from elevnav.config import to_dict
+from elevnav.config import override, to_dict
 from elevnav.evaluation import (
     case_indices,
     case_scenarios,
@@ -51,6 +51,7 @@ from elevnav.policies.base import Decision
 from elevnav.policies.value import ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.stats import RATE, UNBOUNDED, mean_ci95
+from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World, WorldState
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.reach import door_blocked
@@ -95,11 +96,17 @@ CaseSet = tuple[str, list[int], list[Scenario]]
 """A placement, episode indices and their scenes."""
 
 
-def run(model: str, rule: str, cases: CaseSet) -> list[Episode]:
-    """The episodes of `model` (plain or with `rule`) on `cases` (test seed 0)."""
+def world(placement: str, overrides: list[str]) -> WorldConfig:
+    """The test world on `placement` with the `--set` `overrides`."""
+    return override(test_world(placement), overrides)
+
+
+def run(model: str, rule: str, cases: CaseSet, overrides: list[str]) -> list[Episode]:
+    """The episodes of `model` (plain or with `rule`) on `cases` (test seed 0) in the test
+    world with `overrides`."""
     placement, indices, scenes = cases
     torch.set_num_threads(1)
-    cfg = test_world(placement)
+    cfg = world(placement, overrides)
     policy = load_policy_or_baseline(model, cfg)[0]
     assert isinstance(policy, ValuePolicy), "decision rules act on value models"
     match = RULE.fullmatch(rule)
@@ -110,18 +117,22 @@ def run(model: str, rule: str, cases: CaseSet) -> list[Episode]:
     return run_episodes(World(cfg), wrapped, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
 
 
-def case_sets(names: list[str], humans: int, cases: int, free: int) -> dict[str, CaseSet]:
+def case_sets(
+    names: list[str], humans: int, cases: int, free: int, overrides: list[str]
+) -> dict[str, CaseSet]:
     """The sets `names` of SETS: the door and uniform test cases (the episodes `evaluate`
     runs), the free and blocked scenes (as free_door_beeps.py runs them, drawn only when
     asked for: sorting them runs the flood fill on every scene drawn)."""
     tests = list(case_indices(humans, cases))
     split = (
-        split_cases(test_world("uniform"), humans, free) if {"free", "blocked"} & {*names} else {}
+        split_cases(world("uniform", overrides), humans, free)
+        if {"free", "blocked"} & {*names}
+        else {}
     )
     out: dict[str, CaseSet] = {}
     for name in names:
         if name in ("door", "uniform"):
-            out[name] = (name, tests, case_scenarios(test_world(name), humans, cases, 0))
+            out[name] = (name, tests, case_scenarios(world(name, overrides), humans, cases, 0))
         else:
             out[name] = ("uniform", list(range(free)), split[name])
     return out
@@ -182,6 +193,9 @@ def main() -> None:
     parser.add_argument("--rules", default="gate,depth2")
     parser.add_argument("--sets", default=",".join(SETS))
     parser.add_argument("--workers", type=int, default=2, help="processes")
+    parser.add_argument(
+        "--set", action="append", default=[], help="a world field, e.g. reward_beep=-0.3"
+    )
     parser.add_argument("--json", type=Path, default=ROOT / "docs" / "decision-rules.json")
     args = parser.parse_args()
     rules = args.rules.split(",")
@@ -198,16 +212,23 @@ def main() -> None:
     names = args.sets.split(",")
     if unknown := set(names) - set(SETS):
         raise SystemExit(f"--sets: unknown set {', '.join(sorted(unknown))}; known: {list(SETS)}")
-    sets = case_sets(names, args.humans, args.cases, args.free)
+    try:
+        world("uniform", args.set)
+    except ValueError as error:
+        raise SystemExit(f"--set: {error}") from None
+    sets = case_sets(names, args.humans, args.cases, args.free, args.set)
     setup = {"humans": args.humans, "cases": args.cases, "free": args.free}
-    setup["world"] = to_dict(test_world("uniform"))
+    setup["world"] = to_dict(world("uniform", args.set))
     sha = {m: model_sha256(ROOT / m) for m in models}
     earlier = cached_rows(args.json, setup)
     wanted = [(m, r, n) for m in models for r in ["plain", *rules] for n in sets]
     new = [(m, r, n) for m, r, n in wanted if (sha[m], r, n) not in earlier]
     jobs = list(dict.fromkeys(new + [(m, "plain", n) for m, _, n in new]))  # pairs need plain
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = {job: pool.submit(run, str(ROOT / job[0]), job[1], sets[job[2]]) for job in jobs}
+        futures = {
+            job: pool.submit(run, str(ROOT / job[0]), job[1], sets[job[2]], args.set)
+            for job in jobs
+        }
         got = {job: f.result() for job, f in futures.items()}
     rows = [
         {"model": m, "model_sha256": sha[m], "rule": r, "set": n}

@@ -402,6 +402,7 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
         ("--rules", "gate,deeper", "unknown rule deeper"),
         ("--rules", "depth2-beam", "unknown rule depth2-beam"),
         ("--sets", "door,lift", "unknown set lift"),
+        ("--set", "reward_beep=x", "--set: "),
         ("--models", "orca", "orca is no value model"),
     ):
         bad = subprocess.run(
