@@ -145,7 +145,6 @@ def test_bench_train_prints_and_writes_json(tmp_path):
     ],
 )
 def test_benchmark_scripts_run(tmp_path, script, args):
-
     path = Path(__file__).resolve().parents[1] / "benchmarks" / script
     out = tmp_path / "out.json"
     proc = subprocess.run(
@@ -161,7 +160,6 @@ def test_benchmark_scripts_run(tmp_path, script, args):
 
 @pytest.mark.slow
 def test_placement_script_writes_each_model_once(tmp_path):
-
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "placement.py"
     cmd = [
         sys.executable,
@@ -188,7 +186,6 @@ def test_placement_script_writes_each_model_once(tmp_path):
 
 @pytest.mark.slow
 def test_step_aside_training_script_summarises_every_group(tmp_path):
-
     root = Path(__file__).resolve().parents[1]
     shared = sorted((root / "docs" / "seeds").glob("*.json"))
     stamps = [f.stat().st_mtime_ns for f in shared]
@@ -219,7 +216,6 @@ def test_step_aside_training_script_summarises_every_group(tmp_path):
 
 @pytest.mark.slow
 def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
-
     root = Path(__file__).resolve().parents[1]
     arm = tmp_path / "same"  # E8's own files as an arm: every difference is 0
     e8 = [root / "docs" / "experiments" / "e8" / f"navformer-beep-seed{k}.zip" for k in (2, 0, 1)]
@@ -255,7 +251,6 @@ def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
 
 
 def test_recipe_test_pairs_variants_without_the_beep_on_one_placement(tmp_path):
-
     root = Path(__file__).resolve().parents[1]
     e15, e5 = root / "docs" / "experiments" / "e15", root / "docs" / "experiments" / "e5"
     arm = tmp_path / "navformer"  # E15 (people who step aside) against E5 (the paper's crowd)
@@ -288,7 +283,6 @@ def test_recipe_test_pairs_variants_without_the_beep_on_one_placement(tmp_path):
 
 
 def test_paired_arms_pairs_by_seed(tmp_path):
-
     def trial(sweep: str, name: str, curve: list[float]) -> None:
         folder = tmp_path / sweep / "trials" / name
         folder.mkdir(parents=True)
@@ -412,7 +406,6 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
 
 
 def test_door_ceiling_counts_what_any_policy_or_the_search_solves(tmp_path):
-
     from elevnav.evaluation import evaluate
     from elevnav.world.config import preset
 

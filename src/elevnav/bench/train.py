@@ -72,7 +72,7 @@ def decision_ms(policy: ValuePolicy, world: World, humans: int = 8, repeats: int
     torch.set_num_threads(1)
     sc = random_scenario(world.cfg, humans, np.random.default_rng(0))
     state = world.initial_state([sc], humans, [np.random.default_rng(0)])
-    for _ in range(50):
+    for _ in range(min(50, repeats)):  # compiles and warms up
         policy.act(world, state)
     best = np.inf
     for _ in range(5):
