@@ -2,7 +2,8 @@
 used where the way is free).
 
 - `gate`: the beep is allowed only where the way in is blocked now, by the flood fill of
-  SPEC.md section 1 (`elevnav.world.reach.door_blocked`) on the humans' current places. If the
+  SPEC.md section 1 (`elevnav.world.reach.way_blocked`) on the humans' current places
+  (`ValuePolicy(beep_gate=True)`). If the
   beeps where the way is free were habit, a gate would remove them at no cost in success.
 - `depth2`: a two-step lookahead (`ValuePolicy(depth=2)`). Every action is stepped through
   the world, then the model's own one-step lookahead scores the best next action there:
@@ -47,14 +48,11 @@ from elevnav.evaluation import (
     model_sha256,
 )
 from elevnav.io import write_text_atomic
-from elevnav.policies.base import Decision
 from elevnav.policies.value import ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.stats import RATE, UNBOUNDED, mean_ci95
 from elevnav.world.config import WorldConfig
-from elevnav.world.dynamics import World, WorldState
-from elevnav.world.geometry import N_MOVES
-from elevnav.world.reach import door_blocked
+from elevnav.world.dynamics import World
 from elevnav.world.scenarios import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,32 +62,6 @@ RULE = re.compile(
 """gate, a search D steps deep (depthD), over the K best actions per level (depthD-beamK), or
 the gate on a search (gate+depthD-beamK)."""
 SETS = ("door", "uniform", "free", "blocked")
-
-
-class Gated:
-    """`policy` (searching as deep as it does), whose first action may be a beep only in
-    scenes whose way in is blocked now."""
-
-    name = "gate"
-
-    def __init__(self, policy: ValuePolicy):
-        self.policy = policy
-
-    def act(self, world: World, state: WorldState, rngs=None) -> Decision:
-        """The best allowed action, a beep only where the door is blocked."""
-        p = self.policy
-        q, event = p.search_values(world, state, p.depth)
-        blocked = np.array(
-            [
-                door_blocked(world.cfg, Scenario(state.human_pos[i][m], state.robot_pos[i]))
-                for i, m in enumerate(state.mask)
-            ]
-        )
-        beep = np.arange(p.n_actions) >= N_MOVES
-        allowed = p._allowed(event) & (blocked[:, None] | ~beep[None])
-        allowed |= ~allowed.any(axis=1, keepdims=True)
-        actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
-        return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
 
 
 CaseSet = tuple[str, list[int], list[Scenario]]
@@ -112,9 +84,9 @@ def run(model: str, rule: str, cases: CaseSet, overrides: list[str]) -> list[Epi
     match = RULE.fullmatch(rule)
     parts = match.groupdict() if match else {}  # plain: no match
     policy.search(int(parts.get("depth") or 1), int(parts["beam"]) if parts.get("beam") else None)
-    wrapped = Gated(policy) if parts.get("gate") or parts.get("gated") else policy
+    policy.beep_gate = bool(parts.get("gate") or parts.get("gated"))
     n_max = max(len(s.humans) for s in scenes)
-    return run_episodes(World(cfg), wrapped, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
+    return run_episodes(World(cfg), policy, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
 
 
 def case_sets(

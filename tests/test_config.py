@@ -120,3 +120,6 @@ def test_train_config_preset_override_builds_that_world():
     assert cfg.world == preset("metric", door_width=1.0)
     with pytest.raises(ConfigError, match="batch_size = 100001 must be <= capacity"):
         load_train_config("sarl", ["batch_size=100001"])
+    with pytest.raises(ConfigError, match="beep_gate = True needs beep = true"):
+        load_train_config("sarl", ["beep_gate=true"])
+    assert load_train_config("sarl-beep", ["beep_gate=true"]).beep_gate

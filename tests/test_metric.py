@@ -45,6 +45,55 @@ def test_an_empty_cabin_is_open_and_a_row_at_the_door_blocks_it():
     assert not door_blocked(METRIC, _scene(METRIC, [[0.0, 1.5]]))
 
 
+def _blocked_by_definition(cfg, humans, robot, resolution=0.05):
+    """The flood fill spelled out on whole arrays: every cell against every human and wall,
+    grown one ring at a time until it stops."""
+    from elevnav.world.geometry import robot_walls
+
+    r, h = cfg.robot_radius, resolution * cfg.robot_radius
+    xs = np.arange(-cfg.cabin_width / 2 + r, cfg.cabin_width / 2 - r + h / 2, h)
+    ys = np.arange(-cfg.hall_depth, cfg.goal_y + 2 * h, h)
+    px, py = np.meshgrid(xs, ys, indexing="ij")
+    free = np.ones(px.shape, bool)
+    for (ax, ay), (bx, by) in robot_walls(cfg):
+        ex, ey = bx - ax, by - ay
+        t = np.clip(((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey), 0.0, 1.0)
+        free &= np.hypot(px - ax - t * ex, py - ay - t * ey) >= r
+    for x, y in humans:
+        free &= np.hypot(px - x, py - y) >= cfg.human_radius + r
+    reach = np.zeros_like(free)
+    reach[np.argmin(np.abs(xs - robot[0])), np.argmin(np.abs(ys - robot[1]))] = True
+    reach &= free
+    while True:
+        grown = reach.copy()
+        grown[1:] |= reach[:-1]
+        grown[:-1] |= reach[1:]
+        grown[:, 1:] |= reach[:, :-1]
+        grown[:, :-1] |= reach[:, 1:]
+        grown &= free
+        if np.array_equal(grown, reach):
+            return not reach[:, ys >= cfg.goal_y - 1e-9].any()
+        reach = grown
+
+
+@pytest.mark.parametrize(
+    "name, placement", [("paper", "uniform"), ("paper", "door"), ("metric", "uniform")]
+)
+def test_the_flood_fill_answers_as_its_definition(name, placement):
+    from elevnav.world.reach import way_blocked
+    from elevnav.world.scenarios import random_scenario
+
+    cfg = preset(name, placement=placement)
+    rng = np.random.default_rng(7)
+    answers = []
+    for k in range(120):
+        sc = random_scenario(cfg, cfg.crowd[1] - k % 3, rng)
+        robot = sc.robot + rng.uniform(-1.0, 1.0, 2) * (k % 2)  # the start, or near it
+        answers.append(way_blocked(cfg, sc.humans, robot))
+        assert answers[-1] == _blocked_by_definition(cfg, sc.humans, robot), k
+    assert 0 < sum(answers) < len(answers)  # both answers were checked
+
+
 def test_the_blocked_fraction_grows_with_the_crowd_and_is_deterministic():
     few, many = (blocked_fraction(METRIC, n, 60, seed=3) for n in (1, 4))
     assert few < many

@@ -93,6 +93,31 @@ def test_a_deeper_search_recurses_and_a_beam_searches_only_the_best_first_action
         ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2, beam=35)
 
 
+def test_the_beep_gate_opens_only_where_the_way_in_is_blocked_and_yields_to_the_shield():
+    from elevnav.world.dynamics import COLLISION
+    from elevnav.world.geometry import N_MOVES
+
+    world = World(preset("paper"))
+    row = [[-3.0, 1.2], [-1.0, 1.2], [1.0, 1.2], [3.0, 1.2]]  # shoulder to shoulder: blocked
+    free, blocked = (_state(world, h, robot=(0.0, -3.0)) for h in (row[:3], row))
+    policy = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, beep_gate=True)
+    assert policy.gate(world, free).tolist() == [[True] * N_MOVES + [False] * N_MOVES]
+    assert policy.gate(world, blocked).all()
+    assert ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount).gate(world, free) is None
+    for _ in range(3):  # stepping on, no beep while the way stays free
+        decision = policy.act(world, free)
+        assert not decision.beep[0]
+        free, _ = world.step(free, decision.action)
+    event = np.full((1, 34), COLLISION, dtype=np.int8)
+    event[0, N_MOVES + 2] = RUNNING  # only a beep is safe: the shield opens the gate for it
+    gate = policy.gate(world, _state(world, row[:3], robot=(0.0, -3.0)))
+    assert np.flatnonzero(policy._allowed(event, gate)).tolist() == [N_MOVES + 2]
+    event[0, 3] = RUNNING  # a safe move too: the gate holds
+    assert np.flatnonzero(policy._allowed(event, gate)).tolist() == [3]
+    event[:] = COLLISION  # nothing safe: every move the gate lets through
+    assert np.flatnonzero(policy._allowed(event, gate)).tolist() == list(range(N_MOVES))
+
+
 class _PreferRightOfDoor(torch.nn.Module):
     def forward(self, robot, humans, mask):
         return robot[:, 5:6] * 4.0, mask.float()

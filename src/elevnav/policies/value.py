@@ -13,6 +13,7 @@ from elevnav.nets.fused import FusedValue
 from elevnav.policies.base import Decision
 from elevnav.world.dynamics import COLLISION, RUNNING, Lookahead, World, WorldState
 from elevnav.world.geometry import N_MOVES
+from elevnav.world.reach import way_blocked
 
 ValueFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """V (B,) of float32 robot (B, R), humans (B, N, 7) and mask (B, N) int8."""
@@ -35,7 +36,9 @@ class ValuePolicy:
     depth 2 costs 34 times the network calls (E16 in docs/experiments.md: +0.037 success by
     the door, +0.012 uniform, 8 humans, 3 seeds), depth 2 with a beam of k about k + 1
     times; the shield judges the first step.
-    the first step. A non-finite value from the network raises NonFiniteError:
+    the first step. With `beep_gate` the beep is allowed only in scenes whose way in is
+    blocked now (`elevnav.world.reach.way_blocked` on the current places; judged on the first
+    step of a search). A non-finite value from the network raises NonFiniteError:
     the policy refuses to act on it. `value` replaces the network by another function of
     the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`); `fused=False` runs
     the network traced by PyTorch even where it has a fused forward."""
@@ -53,6 +56,7 @@ class ValuePolicy:
         fused: bool = True,
         depth: int = 1,
         beam: int | None = None,
+        beep_gate: bool = False,
     ):
         if (net is None) == (value is None):
             raise ValueError("a ValuePolicy takes a network or a value function, one of them")
@@ -62,6 +66,7 @@ class ValuePolicy:
         self.discount = discount
         self.epsilon = epsilon
         self.shield = shield
+        self.beep_gate = beep_gate
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
         if value is None and net is not None and fused and FusedValue.supports(net):
             value = FusedValue(net)
@@ -122,18 +127,38 @@ class ValuePolicy:
         collide (every action in a scene where all collide); every action without it."""
         return self._allowed(look.event)
 
-    def _allowed(self, event: np.ndarray) -> np.ndarray:
+    def _allowed(self, event: np.ndarray, gate: np.ndarray | None = None) -> np.ndarray:
+        """The actions `gate` (B, A) lets through (every one where None), of them under the
+        shield those predicted not to collide; where none is, the safe ones the gate shut
+        out (the shield comes first), and where no action is safe, every one it lets through."""
+        everything = np.ones(event.shape, dtype=np.bool_)
+        open_ = everything if gate is None else gate
         if not self.shield:
-            return np.ones(event.shape, dtype=np.bool_)
+            return open_
         safe = event != COLLISION
-        return safe | ~safe.any(axis=1, keepdims=True)
+        choice = np.where(safe.any(axis=1, keepdims=True), safe, everything)
+        return np.where((choice & open_).any(axis=1, keepdims=True), choice & open_, choice)
+
+    def gate(self, world: World, state: WorldState) -> np.ndarray | None:
+        """(B, A) the actions the beep gate lets through: the moves everywhere, the beeps
+        where the way in is blocked now; None without the gate."""
+        if not self.beep_gate:
+            return None
+        blocked = np.array(
+            [
+                way_blocked(world.cfg, state.human_pos[i][m], state.robot_pos[i])
+                for i, m in enumerate(state.mask)
+            ]
+        )
+        return blocked[:, None] | (np.arange(self.n_actions) < N_MOVES)[None]
 
     def search_values(
-        self, world: World, state: WorldState, depth: int
+        self, world: World, state: WorldState, depth: int, gate: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """(B, A) each action's score searched `depth` steps deep (reward + discount * V(next)
         at depth 1; reward + discount * the best allowed score of depth - 1 after the action
-        deeper; -inf for an action outside the beam), and (B, A) the event of its first step."""
+        deeper; -inf for an action outside the beam, chosen among those `gate` lets through),
+        and (B, A) the event of its first step."""
         b, a = len(state.step), self.n_actions
         if depth == 1:
             look = world.lookahead(state, a)
@@ -143,7 +168,8 @@ class ValuePolicy:
             event = None
         else:
             q1, event = self.search_values(world, state, 1)
-            ranked = np.argsort(-np.where(self._allowed(event), q1, -np.inf), axis=1, kind="stable")
+            allowed = self._allowed(event, gate)
+            ranked = np.argsort(-np.where(allowed, q1, -np.inf), axis=1, kind="stable")
             rows = np.repeat(np.arange(b), self.beam)
             actions = ranked[:, : self.beam].ravel()
         after, first = world.step(state.take(rows), actions)
@@ -162,8 +188,9 @@ class ValuePolicy:
     ) -> Decision:
         """The best allowed action of every scene (epsilon-greedy when epsilon > 0 and rngs
         given: a uniformly random allowed action with probability epsilon)."""
-        q, event = self.search_values(world, state, self.depth)
-        allowed = self._allowed(event)
+        gate = self.gate(world, state)
+        q, event = self.search_values(world, state, self.depth, gate)
+        allowed = self._allowed(event, gate)
         actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
         if self.epsilon > 0 and rngs is not None:
             for i, rng in enumerate(rngs):

@@ -85,6 +85,9 @@ class TrainConfig:
     """The value policy's safety shield while training and validating: it never takes an
     action its lookahead predicts to collide while another exists (False: the paper's
     unshielded policy)."""
+    beep_gate: bool = False
+    """With the beep: allow it, while training and validating, only where the way in is
+    blocked now (`ValuePolicy(beep_gate=True)`, E17 in docs/experiments.md); not the paper's."""
     store_timeouts: bool = False
     """Whether episodes that time out go into the memory (CrowdNav drops them). In RL their
     last step is dropped (the time limit truncates, it does not end the task, and the next
@@ -156,6 +159,8 @@ class TrainConfig:
                 raise bad(name, "must be in [0, 1]")
         if not 0 <= self.humans_min <= self.humans_max:
             raise bad("humans_min", f"must be in [0, humans_max = {self.humans_max}]")
+        if self.beep_gate and not self.beep:
+            raise bad("beep_gate", "needs beep = true (a gate on the beep)")
         if not 0 <= self.val_humans <= self.humans_max:
             raise bad("val_humans", f"must be in [0, humans_max = {self.humans_max}]")
 

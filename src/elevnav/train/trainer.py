@@ -465,8 +465,10 @@ def _train(
 
     # 2. Reinforcement learning. The policies keep their traced networks across batches
     # (traces share the network's weights).
-    policy = ValuePolicy(net, cfg.n_actions, discount, shield=cfg.shield)
-    greedy = ValuePolicy(net, cfg.n_actions, discount, shield=cfg.shield)
+    policy, greedy = (
+        ValuePolicy(net, cfg.n_actions, discount, shield=cfg.shield, beep_gate=cfg.beep_gate)
+        for _ in range(2)
+    )
     while state["phase"] == "rl" and state["episode"] < cfg.rl_episodes:
         first = state["episode"]
         last = min(first + cfg.num_envs, cfg.rl_episodes)

@@ -9,13 +9,16 @@ robot's disc there keeps clear of every human and every wall the robot collides 
 
 from __future__ import annotations
 
+from functools import lru_cache
+
+import numba as nb
 import numpy as np
 
 from elevnav.world.config import WorldConfig
 from elevnav.world.geometry import robot_walls
 from elevnav.world.scenarios import Scenario, random_scenario
 
-__all__ = ["door_blocked", "blocked_fraction"]
+__all__ = ["door_blocked", "way_blocked", "blocked_fraction"]
 
 
 def _segment_distances(px: np.ndarray, py: np.ndarray, walls: np.ndarray) -> np.ndarray:
@@ -28,9 +31,10 @@ def _segment_distances(px: np.ndarray, py: np.ndarray, walls: np.ndarray) -> np.
     return best
 
 
-def door_blocked(cfg: WorldConfig, scenario: Scenario, resolution: float = 0.05) -> bool:
-    """Whether no collision-free path leads the robot in while every human stands still
-    (4-connected flood fill on cells `resolution` x robot_radius wide)."""
+@lru_cache(maxsize=16)
+def _grid(cfg: WorldConfig, resolution: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cells' x (X,) and y (Y,) centres and which cells (X, Y) keep the robot clear of
+    every wall."""
     r = cfg.robot_radius
     h = resolution * r
     hx = cfg.cabin_width / 2
@@ -38,24 +42,59 @@ def door_blocked(cfg: WorldConfig, scenario: Scenario, resolution: float = 0.05)
     ys = np.arange(-cfg.hall_depth, cfg.goal_y + 2 * h, h)  # a row past the goal line
     px, py = np.meshgrid(xs, ys, indexing="ij")
     free = _segment_distances(px, py, robot_walls(cfg)) >= r
-    for x, y in scenario.humans:
-        free &= np.hypot(px - x, py - y) >= cfg.human_radius + r
-    i = int(np.argmin(np.abs(xs - scenario.robot[0])))
-    j = int(np.argmin(np.abs(ys - scenario.robot[1])))
+    free.setflags(write=False)
+    return xs, ys, free
+
+
+@nb.njit(cache=True)
+def _reaches(free: np.ndarray, i: int, j: int, goal_row: int) -> bool:
+    """Whether the 4-connected free cells reached from cell (i, j) include one of row
+    >= goal_row."""
+    nx, ny = free.shape
+    seen = np.zeros((nx, ny), np.bool_)
+    stack = np.empty(nx * ny, np.int64)
+    stack[0], top, seen[i, j] = i * ny + j, 1, True
+    while top:
+        top -= 1
+        ci, cj = divmod(stack[top], ny)
+        if cj >= goal_row:
+            return True
+        for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            a, b = ci + di, cj + dj
+            if 0 <= a < nx and 0 <= b < ny and free[a, b] and not seen[a, b]:
+                seen[a, b] = True
+                stack[top] = a * ny + b
+                top += 1
+    return False
+
+
+def way_blocked(
+    cfg: WorldConfig, humans: np.ndarray, robot: np.ndarray, resolution: float = 0.05
+) -> bool:
+    """Whether no collision-free path leads a robot at `robot` (2,) in while the humans at
+    `humans` (n, 2) stand still (4-connected flood fill on cells `resolution` x robot_radius
+    wide). Each human clears only the cells within its reach of its own."""
+    xs, ys, walls_free = _grid(cfg, resolution)
+    free = walls_free.copy()
+    reach = cfg.human_radius + cfg.robot_radius
+    h = xs[1] - xs[0] if len(xs) > 1 else 1.0
+    for x, y in humans:  # cells farther than reach + a cell in x or y keep clear of it
+        i0, i1 = np.searchsorted(xs, [x - reach - h, x + reach + h])
+        j0, j1 = np.searchsorted(ys, [y - reach - h, y + reach + h])
+        px, py = xs[i0:i1, None], ys[None, j0:j1]
+        free[i0:i1, j0:j1] &= np.hypot(px - x, py - y) >= reach
+    i = int(np.argmin(np.abs(xs - robot[0])))
+    j = int(np.argmin(np.abs(ys - robot[1])))
     if not free[i, j]:
         return True
-    reach = np.zeros_like(free)
-    reach[i, j] = True
-    while True:
-        grown = reach.copy()
-        grown[1:] |= reach[:-1]
-        grown[:-1] |= reach[1:]
-        grown[:, 1:] |= reach[:, :-1]
-        grown[:, :-1] |= reach[:, 1:]
-        grown &= free
-        if np.array_equal(grown, reach):
-            return not bool(reach[:, ys >= cfg.goal_y - 1e-9].any())
-        reach = grown
+    goal_row = int(np.searchsorted(ys >= cfg.goal_y - 1e-9, True))  # the first such row
+    return not _reaches(free, i, j, goal_row)
+
+
+def door_blocked(cfg: WorldConfig, scenario: Scenario, resolution: float = 0.05) -> bool:
+    """Whether no collision-free path leads the robot in while every human stands still
+    (4-connected flood fill on cells `resolution` x robot_radius wide)."""
+    return way_blocked(cfg, scenario.humans, scenario.robot, resolution)
 
 
 def blocked_fraction(cfg: WorldConfig, humans: int, cases: int, seed: int = 0) -> float:
