@@ -84,7 +84,7 @@ def run(model: str, rule: str, cases: CaseSet, overrides: list[str]) -> list[Epi
     match = RULE.fullmatch(rule)
     parts = match.groupdict() if match else {}  # plain: no match
     policy.search(int(parts.get("depth") or 1), int(parts["beam"]) if parts.get("beam") else None)
-    policy.beep_gate = bool(parts.get("gate") or parts.get("gated"))
+    policy.beep_gate |= bool(parts.get("gate") or parts.get("gated"))  # or trained with it
     n_max = max(len(s.humans) for s in scenes)
     return run_episodes(World(cfg), policy, indices, 0, "test", (0, 0), n_max, scenarios=scenes)
 

@@ -118,6 +118,17 @@ def test_the_beep_gate_opens_only_where_the_way_in_is_blocked_and_yields_to_the_
     assert np.flatnonzero(policy._allowed(event, gate)).tolist() == list(range(N_MOVES))
 
 
+def test_a_model_trained_with_the_gate_acts_with_it(tmp_path):
+    from elevnav.models import load_policy, save_model
+    from elevnav.nets import make_network
+
+    net, cfg = make_network("sarl"), preset("paper")
+    for gate in (False, True):
+        extra = {"train": {"config": {"beep_gate": gate}}}
+        save_model(tmp_path / "m.zip", net, "sarl", {}, 34, cfg, extra)
+        assert load_policy(tmp_path / "m.zip")[0].beep_gate is gate
+
+
 class _PreferRightOfDoor(torch.nn.Module):
     def forward(self, robot, humans, mask):
         return robot[:, 5:6] * 4.0, mask.float()

@@ -131,10 +131,13 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
 
 def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, WorldConfig]:
     """The greedy value policy of a model file (with or without the safety shield, see
-    ValuePolicy), and the world it was trained in."""
+    ValuePolicy; with the beep gate where it was trained with one), and the world it was
+    trained in."""
     net, meta = load_model(path)
     try:
         world = saved_world(meta["world"], f"{Path(path).name} world")
     except ValueError as err:
         raise ModelFileError(f"{path}: {err}") from None
-    return ValuePolicy(net, int(meta["n_actions"]), world.discount, shield=shield), world
+    gate = bool(meta.get("train", {}).get("config", {}).get("beep_gate", False))
+    policy = ValuePolicy(net, int(meta["n_actions"]), world.discount, shield=shield, beep_gate=gate)
+    return policy, world
