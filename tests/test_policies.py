@@ -82,6 +82,10 @@ def test_a_deeper_search_recurses_and_a_beam_searches_only_the_best_first_action
         best = np.max(np.where(three._allowed(event2), q2, -np.inf))
         expected = first.reward[0] + world.cfg.discount * best * (first.event[0] == RUNNING)
         assert q3[0, a] == pytest.approx(expected)
+    gate = np.zeros((1, 34), dtype=bool)
+    gate[0, 10:17] = True  # a beam chosen under a gate keeps to what the gate lets through
+    q_gated, _ = three.search_values(world, state, 3, gate)
+    assert set(np.flatnonzero(np.isfinite(q_gated[0]))) <= set(range(10, 17))
     q2_beam, _ = ValuePolicy(
         _PreferLeftOfDoor(), 34, world.cfg.discount, depth=2, beam=34
     ).search_values(world, state, 2)

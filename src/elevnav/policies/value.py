@@ -33,10 +33,10 @@ class ValuePolicy:
     is stepped through the world and scored by its reward plus the discount times the best
     score of depth - 1 after it; with `beam` = k only the k best allowed actions by the
     one-step score are searched at each level (the others are not taken), else every one:
-    depth 2 costs 34 times the network calls (E16 in docs/experiments.md: +0.037 success by
-    the door, +0.012 uniform, 8 humans, 3 seeds), depth 2 with a beam of k about k + 1
-    times; the shield judges the first step.
-    the first step. With `beep_gate` the beep is allowed only in scenes whose way in is
+    depth 2 costs 34 times the network calls (E16 in docs/experiments.md), depth 2 with a
+    beam of k about k + 1 times, depth 3 with a beam of 4 about 21 times (E17: +0.068
+    success by the door, 8 humans, 3 seeds); the shield judges the first step. With
+    `beep_gate` the beep is allowed only in scenes whose way in is
     blocked now (`elevnav.world.reach.way_blocked` on the current places; judged on the first
     step of a search). A non-finite value from the network raises NonFiniteError:
     the policy refuses to act on it. `value` replaces the network by another function of
