@@ -24,7 +24,9 @@ Run: python benchmarks/decision_rules.py [--models models/navformer-beep.zip,...
      [--cases 500] [--free 200] [--rules gate,depth2] [--sets door,uniform,free,blocked]
      [--workers 2] [--set reward_beep=-0.3 ...] [--json docs/decision-rules.json]
 Rows already in the JSON (the same model file, crowd size, cases and world) are kept, not
-run again; with several models (a recipe's seeds) it also gives the mean over them.
+run again (the plain model runs again for the pairing where a rule is new); the code is not
+part of that key, so after changing a rule delete its rows. With several models (a recipe's
+seeds) it also gives the mean over them.
 """
 
 from __future__ import annotations
