@@ -3,8 +3,8 @@ used where the way is free).
 
 - `gate`: the beep is allowed only where the way in is blocked now, by the flood fill of
   SPEC.md section 1 (`elevnav.world.reach.way_blocked`) on the humans' current places
-  (`ValuePolicy(beep_gate=True)`). If the
-  beeps where the way is free were habit, a gate would remove them at no cost in success.
+  (`ValuePolicy(beep_gate=True)`). If the beeps where the way is free were habit, a gate
+  would remove them at no cost in success.
 - `depth2`: a two-step lookahead (`ValuePolicy(depth=2)`). Every action is stepped through
   the world, then the model's own one-step lookahead scores the best next action there:
   Q(s, a) = r + discount * max_a' [r' + discount * V(s'')]. If the door crowd's failures
