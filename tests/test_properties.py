@@ -17,7 +17,7 @@ from elevnav.world.scenarios import Scenario, parse_scenario, random_scenario
 SLOW = settings(max_examples=25, deadline=None)
 
 worlds = st.builds(
-    lambda door, radius, placement, response, compliance, delay, visible, kinematics: preset(
+    lambda door, radius, placement, response, compliance, delay, visible, kinematics, free: preset(
         "paper",
         door_width=door,
         human_radius=radius,
@@ -27,6 +27,7 @@ worlds = st.builds(
         reaction_delay=delay,
         robot_visible=visible,
         kinematics=kinematics,
+        reward_beep_free=free,
     ),
     door=st.floats(2.5, 8.0),
     radius=st.floats(0.5, 1.0),
@@ -36,6 +37,7 @@ worlds = st.builds(
     delay=st.sampled_from([0.0, 0.25, 0.5]),
     visible=st.booleans(),
     kinematics=st.sampled_from(["holonomic", "unicycle"]),
+    free=st.sampled_from([None, -0.5]),
 )
 
 

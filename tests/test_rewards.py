@@ -79,6 +79,17 @@ def test_stay_is_free_and_beeping_costs(make_state):
     assert terms["step"] == -0.01 and terms["beep"] == -0.1
 
 
+def test_a_beep_where_the_way_is_free_can_cost_apart(make_state):
+    row = [[-3.0, 2.0], [0.0, 2.0], [3.0, 2.0]]  # gaps of 1 across the cabin: nobody passes
+    for humans, beep in (([[0.0, 2.0]], -0.5), (row, -0.1)):  # free, blocked
+        world, state = make_state(humans=humans, reward_beep_free=-0.5)
+        look = world.lookahead(state, 34)
+        for a, reward in ((STAY, 0.0), (STAY + BEEP, beep), (UP + BEEP, -0.01 + beep)):
+            _, out = world.step(state, np.array([a]))
+            assert out.reward[0] == look.reward[0, a] == reward
+            assert dict(zip(TERMS, out.terms[0]))["beep"] == (beep if a >= BEEP else 0.0)
+
+
 def test_discomfort(make_state):
     world, state = make_state(humans=[[0.0, 2.4]], robot=[0.0, 0.0])
     _, rewards, outs = _run(world, state, [UP])

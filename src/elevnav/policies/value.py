@@ -13,7 +13,7 @@ from elevnav.nets.fused import FusedValue
 from elevnav.policies.base import Decision
 from elevnav.world.dynamics import COLLISION, RUNNING, Lookahead, World, WorldState
 from elevnav.world.geometry import N_MOVES
-from elevnav.world.reach import way_blocked
+from elevnav.world.reach import ways_blocked
 
 ValueFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """V (B,) of float32 robot (B, R), humans (B, N, 7) and mask (B, N) int8."""
@@ -144,12 +144,7 @@ class ValuePolicy:
         where the way in is blocked now; None without the gate."""
         if not self.beep_gate:
             return None
-        blocked = np.array(
-            [
-                way_blocked(world.cfg, state.human_pos[i][m], state.robot_pos[i])
-                for i, m in enumerate(state.mask)
-            ]
-        )
+        blocked = ways_blocked(world.cfg, state.human_pos, state.mask, state.robot_pos)
         return blocked[:, None] | (np.arange(self.n_actions) < N_MOVES)[None]
 
     def search_values(

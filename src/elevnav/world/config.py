@@ -124,6 +124,10 @@ class WorldConfig:
     """Reward of any other step."""
     reward_beep: float = -0.1
     """Added to the reward of every step that beeps."""
+    reward_beep_free: float | None = None
+    """Added instead of reward_beep to a step that beeps where the way in is free (not
+    blocked while nobody moves: `elevnav.world.reach`, on the places the step starts from);
+    None: reward_beep everywhere (the paper's). Not the paper's: a beep priced by need."""
     gamma: float = 0.9
     """Discount per unit of time x v_pref: each step is discounted by gamma**(dt * v_pref)."""
 

@@ -18,7 +18,7 @@ from elevnav.world.config import WorldConfig
 from elevnav.world.geometry import robot_walls
 from elevnav.world.scenarios import Scenario, random_scenario
 
-__all__ = ["door_blocked", "way_blocked", "blocked_fraction"]
+__all__ = ["door_blocked", "way_blocked", "ways_blocked", "blocked_fraction"]
 
 
 def _segment_distances(px: np.ndarray, py: np.ndarray, walls: np.ndarray) -> np.ndarray:
@@ -89,6 +89,16 @@ def way_blocked(
         return True
     goal_row = int(np.searchsorted(ys >= cfg.goal_y - 1e-9, True))  # the first such row
     return not _reaches(free, i, j, goal_row)
+
+
+def ways_blocked(
+    cfg: WorldConfig, human_pos: np.ndarray, mask: np.ndarray, robot_pos: np.ndarray
+) -> np.ndarray:
+    """(B,) `way_blocked` of B scenes: humans at `human_pos` (B, N, 2) where `mask` (B, N),
+    the robot at `robot_pos` (B, 2)."""
+    return np.array(
+        [way_blocked(cfg, h[m], r) for h, m, r in zip(human_pos, mask, robot_pos)], dtype=np.bool_
+    )
 
 
 def door_blocked(cfg: WorldConfig, scenario: Scenario, resolution: float = 0.05) -> bool:
