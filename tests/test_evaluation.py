@@ -121,7 +121,8 @@ def test_cli(tmp_path):
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(out.read_text())["results"][0]["episodes"] == 3
+    doc = json.loads(out.read_text())
+    assert doc["results"][0]["episodes"] == 3 and doc["decision"] == {"shield": True}
     bad = subprocess.run(
         [sys.executable, "-m", "elevnav", "evaluate", "nope.zip"],
         capture_output=True,
@@ -129,3 +130,18 @@ def test_cli(tmp_path):
         timeout=300,
     )
     assert bad.returncode == 2 and "does not exist" in bad.stderr
+
+
+def test_a_result_file_says_how_the_model_decided(tmp_path):
+    from elevnav.cli import main
+
+    model = str(Path(__file__).resolve().parents[1] / "models" / "navformer-beep.zip")
+    base = ["evaluate", model, "--humans", "5", "--episodes", "4", "--quiet", "--json"]
+    for extra, decision in (
+        ([], {"shield": True, "lookahead": 1, "beam": None, "beep_gate": False}),
+        (["--lookahead", "2", "--beam", "3", "--no-shield"], {"shield": False, "lookahead": 2}),
+    ):
+        assert main([*base, str(tmp_path / "r.json"), *extra]) == 0
+        doc = json.loads((tmp_path / "r.json").read_text())
+        assert doc["decision"].items() >= decision.items()
+    assert doc["decision"]["beam"] == 3

@@ -112,6 +112,22 @@ def test_the_metadata_says_how_to_use_it(exported):
     assert onnx_metadata(exported["sarl"][1])["move_columns"] == ["v_x", "v_y"]
 
 
+def test_a_model_trained_with_the_gate_acts_with_it_from_onnx(tmp_path):
+    net, world = make_network("sarl"), preset("paper")
+    for gate in (False, True):
+        save_model(
+            tmp_path / "m.zip",
+            net,
+            "sarl",
+            {},
+            34,
+            world,
+            {"train": {"config": {"beep_gate": gate}}},
+        )
+        assert export_onnx(tmp_path / "m.zip", tmp_path / "m.onnx")["beep_gate"] is gate
+        assert load_onnx_policy(tmp_path / "m.onnx")[0].beep_gate is gate
+
+
 def test_the_onnx_policy_takes_the_same_decisions(exported):
     model, onnx_file = exported["navformer-beep"]
     decisions = {}

@@ -152,6 +152,10 @@ def test_an_ensemble_acts_on_the_mean_of_its_members_values():
     assert ensemble([right]).act(world, state).action[0] == right.act(world, state).action[0]
     with pytest.raises(ValueError, match="share their actions"):
         ensemble([left, ValuePolicy(_PreferRightOfDoor(), 33, world.cfg.discount)])
+    gated = ValuePolicy(_PreferLeftOfDoor(), 17, world.cfg.discount, depth=3, beam=4)
+    gated.beep_gate = True
+    both = ensemble([gated, right])
+    assert (both.depth, both.beam, both.beep_gate) == (3, 4, True)  # decides as its first
 
 
 def test_orca_drives_into_an_empty_cabin():

@@ -109,7 +109,13 @@ def _baseline_world(args: argparse.Namespace, policies: list[str]):
 
 def _evaluate(args: argparse.Namespace) -> int:
     from elevnav.config import override
-    from elevnav.evaluation import evaluate, load_policy_or_baseline, tables_markdown, write_outputs
+    from elevnav.evaluation import (
+        decision_rule,
+        evaluate,
+        load_policy_or_baseline,
+        tables_markdown,
+        write_outputs,
+    )
     from elevnav.world.scenarios import load_scenarios
 
     policy, cfg, name = load_policy_or_baseline(
@@ -123,6 +129,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.num_envs < 1:
         raise ValueError(f"--num-envs must be >= 1, got {args.num_envs}")
     distributed = args.workers is not None or args.address is not None
+    search = None if (args.lookahead, args.beam) == (1, None) else (args.lookahead, args.beam)
     results = evaluate(
         args.policy if distributed else policy,
         cfg,
@@ -135,10 +142,14 @@ def _evaluate(args: argparse.Namespace) -> int:
         workers=args.workers,
         address=args.address,
         shield=not args.no_shield,
-        search=None if (args.lookahead, args.beam) == (1, None) else (args.lookahead, args.beam),
+        search=search,
     )
     print(tables_markdown({name: results}))
-    for path in write_outputs(name, args.seed, results, cfg, args.json, args.csv, args.policy):
+    decision = decision_rule(policy, not args.no_shield, search)
+    outputs = write_outputs(
+        name, args.seed, results, cfg, args.json, args.csv, args.policy, decision
+    )
+    for path in outputs:
         print(f"wrote {path}")
     return 0
 

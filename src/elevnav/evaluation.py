@@ -39,6 +39,7 @@ __all__ = [
     "tables_markdown",
     "model_sha256",
     "results_json",
+    "decision_rule",
     "results_csv",
     "summarize",
     "over_seeds",
@@ -419,16 +420,35 @@ def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
 
 
 def results_json(
-    name: str, seed: int, results: list[CrowdResult], cfg: WorldConfig, model: str | None = None
+    name: str,
+    seed: int,
+    results: list[CrowdResult],
+    cfg: WorldConfig,
+    model: str | None = None,
+    decision: dict | None = None,
 ) -> str:
-    """The `evaluate --json` document (SPEC.md section 5), with the whole test world `cfg`
-    and, for a model file `model`, its SHA-256: a result never stands for another model or
-    world than the one it was measured with."""
+    """The `evaluate --json` document (SPEC.md section 5), with the whole test world `cfg`,
+    for a model file `model` its SHA-256 and the `decision` rule it acted by (`decision_rule`):
+    a result never stands for another model, world or rule than the one it was measured with."""
     doc = {"policy": name, "seed": seed, "results": [asdict(r) for r in results]}
     doc |= {"world": to_dict(cfg)}
     if model is not None and (sha := model_sha256(model)):
         doc |= {"model_sha256": sha}
+    if decision is not None:
+        doc |= {"decision": decision}
     return json.dumps(doc, indent=2) + "\n"
+
+
+def decision_rule(
+    policy: Policy, shield: bool, search: tuple[int, int | None] | None = None
+) -> dict:
+    """How `policy` decides in an evaluation run with `shield` and `search`: for a value
+    model also its search depth (`lookahead`, 1: the paper's), `beam` and beep gate."""
+    out: dict = {"shield": shield}
+    if isinstance(policy, ValuePolicy):
+        depth, beam = search or (policy.depth, policy.beam)
+        out |= {"lookahead": depth, "beam": beam, "beep_gate": policy.beep_gate}
+    return out
 
 
 def model_sha256(model: str | Path) -> str:
@@ -457,11 +477,13 @@ def write_outputs(
     json_out: str | None,
     csv_out: str | None,
     model: str | None = None,
+    decision: dict | None = None,
 ) -> list[str]:
     """Write the requested JSON/CSV files atomically; returns what was written."""
     written = []
     if json_out:
-        write_text_atomic(Path(json_out), results_json(name, seed, results, cfg, model))
+        doc = results_json(name, seed, results, cfg, model, decision)
+        write_text_atomic(Path(json_out), doc)
         written.append(json_out)
     if csv_out:
         write_text_atomic(Path(csv_out), results_csv(name, seed, results))

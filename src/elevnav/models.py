@@ -138,6 +138,11 @@ def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, Wor
         world = saved_world(meta["world"], f"{Path(path).name} world")
     except ValueError as err:
         raise ModelFileError(f"{path}: {err}") from None
-    gate = bool(meta.get("train", {}).get("config", {}).get("beep_gate", False))
+    gate = trained_gate(meta)
     policy = ValuePolicy(net, int(meta["n_actions"]), world.discount, shield=shield, beep_gate=gate)
     return policy, world
+
+
+def trained_gate(meta: dict) -> bool:
+    """Whether a model file's metadata says it was trained with the beep gate (so acts with it)."""
+    return bool(meta.get("train", {}).get("config", {}).get("beep_gate", False))

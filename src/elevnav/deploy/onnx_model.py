@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from elevnav.io import write_bytes_atomic
-from elevnav.models import ModelFileError, load_model
+from elevnav.models import ModelFileError, load_model, trained_gate
 from elevnav.policies.value import ValuePolicy
 from elevnav.world.config import WorldConfig, saved_world
 from elevnav.world.dynamics import HUMAN_FEATURES, robot_features
@@ -111,6 +111,7 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
         "network": meta["network"],
         "network_kwargs": meta.get("network_kwargs", {}),
         "n_actions": int(meta["n_actions"]),
+        "beep_gate": trained_gate(meta),
         "discount": world.discount,
         "world": meta["world"],
         "kinematics": world.kinematics,
@@ -185,5 +186,8 @@ def load_onnx_policy(
     info = onnx_metadata(path)
     world = saved_world(info["world"], f"{Path(path).name} world")
     value = OnnxValue(path, threads)
-    policy = ValuePolicy(None, info["n_actions"], world.discount, shield=shield, value=value)
+    gate = bool(info.get("beep_gate", False))  # files exported before the gate have none
+    policy = ValuePolicy(
+        None, info["n_actions"], world.discount, shield=shield, value=value, beep_gate=gate
+    )
     return policy, world

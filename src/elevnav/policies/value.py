@@ -197,8 +197,8 @@ class ValuePolicy:
 
 def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
     """One value policy whose V is the mean of `policies`' (models of one variant trained in
-    one world, e.g. the seeds of a recipe): the same actions, discount, shield and depth as the
-    first. Averaging the seeds' values averages out the errors each seed makes alone."""
+    one world, e.g. the seeds of a recipe): the same actions, discount, shield, search and beep
+    gate as the first. Averaging the seeds' values averages out the errors each seed makes alone."""
     if not policies:
         raise ValueError("an ensemble needs at least one policy")
     first = policies[0]
@@ -216,4 +216,5 @@ def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
         value=mean_value,
         depth=first.depth,
         beam=first.beam,
+        beep_gate=first.beep_gate,
     )
