@@ -80,18 +80,23 @@ def _blocked_by_definition(cfg, humans, robot, resolution=0.05):
     "name, placement", [("paper", "uniform"), ("paper", "door"), ("metric", "uniform")]
 )
 def test_the_flood_fill_answers_as_its_definition(name, placement):
-    from elevnav.world.reach import way_blocked
+    from elevnav.world.reach import way_blocked, ways_blocked
     from elevnav.world.scenarios import random_scenario
 
     cfg = preset(name, placement=placement)
     rng = np.random.default_rng(7)
-    answers = []
+    n = cfg.crowd[1]
+    answers, humans, mask, robots = [], np.zeros((120, n, 2)), np.zeros((120, n), bool), []
     for k in range(120):
-        sc = random_scenario(cfg, cfg.crowd[1] - k % 3, rng)
+        sc = random_scenario(cfg, n - k % 3, rng)
         robot = sc.robot + rng.uniform(-1.0, 1.0, 2) * (k % 2)  # the start, or near it
         answers.append(way_blocked(cfg, sc.humans, robot))
         assert answers[-1] == _blocked_by_definition(cfg, sc.humans, robot), k
+        humans[k, : len(sc.humans)], mask[k, : len(sc.humans)] = sc.humans, True
+        humans[k, len(sc.humans) :] = sc.robot  # absent humans block nothing wherever they are
+        robots.append(robot)
     assert 0 < sum(answers) < len(answers)  # both answers were checked
+    assert ways_blocked(cfg, humans, mask, np.array(robots)).tolist() == answers  # one batch
 
 
 def test_the_blocked_fraction_grows_with_the_crowd_and_is_deterministic():

@@ -785,25 +785,20 @@ class World:
             out,
             self._scratch(n),
         )
-        free = self._free_beep(state)
-        if free is not None:
-            extra = np.where(beeps & free, self._free_beep_extra, 0.0)
-            out.reward[:] += extra
-            out.terms[:, TERMS.index("beep")] += extra
+        if self.cfg.reward_beep_free is not None and beeps.any():
+            where = np.flatnonzero(beeps)
+            free = ~ways_blocked(
+                self.cfg, state.human_pos[where], state.mask[where], state.robot_pos[where]
+            )
+            out.reward[where[free]] += self._free_beep_extra
+            out.terms[where[free], TERMS.index("beep")] += self._free_beep_extra
         return new, out
 
     @property
     def _free_beep_extra(self) -> float:
-        """What a beep where the way is free costs beyond reward_beep."""
+        """What a beep where the way in is free costs beyond reward_beep (`reward_beep_free`)."""
         assert self.cfg.reward_beep_free is not None
         return self.cfg.reward_beep_free - self.cfg.reward_beep
-
-    def _free_beep(self, state: WorldState) -> np.ndarray | None:
-        """(B,) whether each scene's way in is free now, where a beep there is priced apart
-        (`reward_beep_free`); None where it is not."""
-        if self.cfg.reward_beep_free is None:
-            return None
-        return ~ways_blocked(self.cfg, state.human_pos, state.mask, state.robot_pos)
 
     def collision_cause(self, before: WorldState, index: int, velocity: np.ndarray) -> str:
         """Why scene `index` collided in the step from `before` with the robot driving at
@@ -870,7 +865,7 @@ class World:
             np.empty(len(TERMS)),
             self._scratch(n),
         )
-        free = self._free_beep(state)
-        if free is not None:
+        if self.cfg.reward_beep_free is not None and n_actions > N_MOVES:
+            free = ~ways_blocked(self.cfg, state.human_pos, state.mask, state.robot_pos)
             out.reward[free, N_MOVES:] += self._free_beep_extra
         return out

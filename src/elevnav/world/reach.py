@@ -68,37 +68,71 @@ def _reaches(free: np.ndarray, i: int, j: int, goal_row: int) -> bool:
     return False
 
 
+@nb.njit(cache=True)
+def _blocked(walls_free, xs, ys, reach, goal_row, humans, present, robot, free):
+    """`way_blocked` of one scene, `free` its scratch grid."""
+    free[:] = walls_free
+    h = xs[1] - xs[0] if len(xs) > 1 else 1.0
+    for k in range(humans.shape[0]):  # cells farther than reach + a cell in x or y keep clear
+        if not present[k]:
+            continue
+        x, y = humans[k, 0], humans[k, 1]
+        i0, i1 = np.searchsorted(xs, x - reach - h), np.searchsorted(xs, x + reach + h)
+        j0, j1 = np.searchsorted(ys, y - reach - h), np.searchsorted(ys, y + reach + h)
+        for i in range(i0, i1):
+            for j in range(j0, j1):
+                if np.hypot(xs[i] - x, ys[j] - y) < reach:
+                    free[i, j] = False
+    i = np.argmin(np.abs(xs - robot[0]))
+    j = np.argmin(np.abs(ys - robot[1]))
+    return not free[i, j] or not _reaches(free, i, j, goal_row)
+
+
+@nb.njit(cache=True)
+def _blocked_scenes(walls_free, xs, ys, reach, goal_row, humans, present, robots, out):
+    free = np.empty_like(walls_free)
+    for b in range(humans.shape[0]):
+        out[b] = _blocked(
+            walls_free, xs, ys, reach, goal_row, humans[b], present[b], robots[b], free
+        )
+
+
+def ways_blocked(
+    cfg: WorldConfig,
+    human_pos: np.ndarray,
+    mask: np.ndarray,
+    robot_pos: np.ndarray,
+    resolution: float = 0.05,
+) -> np.ndarray:
+    """(B,) whether no collision-free path leads the robot of each of B scenes in, at
+    `robot_pos` (B, 2), while its humans at `human_pos` (B, N, 2) where `mask` (B, N) stand
+    still (4-connected flood fill on cells `resolution` x robot_radius wide; each human
+    clears only the cells within its reach of its own). One compiled call for the batch."""
+    xs, ys, walls_free = _grid(cfg, resolution)
+    goal_row = int(np.searchsorted(ys >= cfg.goal_y - 1e-9, True))  # the first such row
+    out = np.empty(len(robot_pos), np.bool_)
+    _blocked_scenes(
+        walls_free,
+        xs,
+        ys,
+        float(cfg.human_radius + cfg.robot_radius),
+        goal_row,
+        np.ascontiguousarray(human_pos, dtype=np.float64),
+        np.ascontiguousarray(mask, dtype=np.bool_),
+        np.ascontiguousarray(robot_pos, dtype=np.float64),
+        out,
+    )
+    return out
+
+
 def way_blocked(
     cfg: WorldConfig, humans: np.ndarray, robot: np.ndarray, resolution: float = 0.05
 ) -> bool:
     """Whether no collision-free path leads a robot at `robot` (2,) in while the humans at
-    `humans` (n, 2) stand still (4-connected flood fill on cells `resolution` x robot_radius
-    wide). Each human clears only the cells within its reach of its own."""
-    xs, ys, walls_free = _grid(cfg, resolution)
-    free = walls_free.copy()
-    reach = cfg.human_radius + cfg.robot_radius
-    h = xs[1] - xs[0] if len(xs) > 1 else 1.0
-    for x, y in humans:  # cells farther than reach + a cell in x or y keep clear of it
-        i0, i1 = np.searchsorted(xs, [x - reach - h, x + reach + h])
-        j0, j1 = np.searchsorted(ys, [y - reach - h, y + reach + h])
-        px, py = xs[i0:i1, None], ys[None, j0:j1]
-        free[i0:i1, j0:j1] &= np.hypot(px - x, py - y) >= reach
-    i = int(np.argmin(np.abs(xs - robot[0])))
-    j = int(np.argmin(np.abs(ys - robot[1])))
-    if not free[i, j]:
-        return True
-    goal_row = int(np.searchsorted(ys >= cfg.goal_y - 1e-9, True))  # the first such row
-    return not _reaches(free, i, j, goal_row)
-
-
-def ways_blocked(
-    cfg: WorldConfig, human_pos: np.ndarray, mask: np.ndarray, robot_pos: np.ndarray
-) -> np.ndarray:
-    """(B,) `way_blocked` of B scenes: humans at `human_pos` (B, N, 2) where `mask` (B, N),
-    the robot at `robot_pos` (B, 2)."""
-    return np.array(
-        [way_blocked(cfg, h[m], r) for h, m, r in zip(human_pos, mask, robot_pos)], dtype=np.bool_
-    )
+    `humans` (n, 2) stand still (`ways_blocked` of one scene)."""
+    humans = np.asarray(humans, dtype=np.float64).reshape(1, -1, 2)
+    present = np.ones(humans.shape[:2], np.bool_)
+    return bool(ways_blocked(cfg, humans, present, np.asarray(robot)[None], resolution)[0])
 
 
 def door_blocked(cfg: WorldConfig, scenario: Scenario, resolution: float = 0.05) -> bool:
