@@ -38,7 +38,8 @@ def test_bench_prints_and_writes_json(tmp_path):
     names = [r["name"] for r in report["results"]]
     assert any("B=1024" in n for n in names) and any("single env" in n for n in names)
     for r in report["results"]:
-        assert r["ours"] > 0 and r["reference"] > 0
+        assert r["ours"] > 0
+        assert r["reference"] is None if "flood fills" in r["name"] else r["reference"] > 0
 
 
 def test_bad_command_exits_nonzero():

@@ -29,6 +29,7 @@ from elevnav.world.config import WorldConfig, preset
 from elevnav.world.dynamics import World
 from elevnav.world.geometry import N_MOVES, STAY, human_walls
 from elevnav.world.orca import build_obstacles, compute_velocities
+from elevnav.world.reach import ways_blocked
 from elevnav.world.scenarios import Scenario, random_scenario
 
 __all__ = ["run_bench", "format_bench", "step_aside_times"]
@@ -209,6 +210,11 @@ def run_bench(
     one = state.take(slice(0, 1))
     ours_look = _best_rate(lambda: (world.lookahead(one, 2 * N_MOVES), 1)[1], repeats, min_time)
     record("lookahead decisions/s, 34 actions, 8 humans", "decisions/s", ours_look, ref_look)
+    humans, mask, robots = state.human_pos, state.mask, state.robot_pos
+    fills = _best_rate(
+        lambda: (ways_blocked(cfg, humans, mask, robots), batch)[1], repeats, min_time
+    )
+    record(f"way-blocked flood fills/s, B={batch}, 8 humans", "scenes/s", fills, None)
     return {
         "machine": {
             "platform": platform.platform(),
