@@ -340,6 +340,36 @@ def test_paired_arms_pairs_by_seed(tmp_path):
     assert bad.returncode == 2 and "no arm 's/k=30'" in bad.stderr and "Traceback" not in bad.stderr
 
 
+def test_paired_rules_pairs_two_recipes_by_seed(tmp_path):
+    def rows(path, model_success_beeps):
+        out = [
+            {"model": m, "rule": rule, "set": "free", "success": s, "beeps": b}
+            for m, rule, s, b in model_success_beeps
+        ]
+        path.write_text(json.dumps({"rows": out}))
+        return str(path)
+
+    a = rows(tmp_path / "a.json", [("a0", "plain", 0.9, 1.0), ("a1", "plain", 0.8, 1.2)])
+    b = rows(
+        tmp_path / "b.json",
+        [("b0", "plain", 0.95, 0.5), ("b1", "plain", 0.8, 0.4), ("b1", "depth2", 1.0, 0.0)],
+    )
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "paired_rules.py"
+    args = [sys.executable, str(script), "--a", f"A={a}", "--a-models", "a0,a1", "--b", f"B={b}"]
+    out = tmp_path / "paired.json"
+    proc = subprocess.run(
+        [*args, "--b-models", "b0,b1", "--json", str(out)], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    (row,) = json.loads(out.read_text())["rows"]  # depth2: only in B, and not for every seed
+    assert (row["rule"], row["set"]) == ("plain", "free")
+    assert row["b_minus_a_success_by_seed"] == pytest.approx([0.05, 0.0])
+    assert row["b_minus_a_beeps_by_seed"] == pytest.approx([-0.5, -0.8])
+    assert row["b_minus_a_beeps"][0] == pytest.approx(-0.65)
+    bad = subprocess.run([*args, "--b-models", "b0"], capture_output=True, text=True)
+    assert bad.returncode == 1 and "as many models each" in bad.stderr
+
+
 @pytest.mark.slow
 def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     from dataclasses import replace
