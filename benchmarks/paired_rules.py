@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 
 from elevnav.io import write_text_atomic
-from elevnav.stats import RATE, UNBOUNDED, ci_text, mean_ci95
+from elevnav.stats import ci_text, mean_ci95, metric_ci95
 
 
 def arm_rows(files: list[str], models: list[str]) -> dict[tuple[str, str], list[dict]]:
@@ -32,12 +32,11 @@ def compare(a: dict, b: dict) -> list[dict]:
     out = []
     for key in (k for k in a if k in b):
         row = {"rule": key[0], "set": key[1]}
-        for name, arm in (("a", a[key]), ("b", b[key])):
-            row[f"{name}_success"] = mean_ci95([r["success"] for r in arm], RATE)
-            row[f"{name}_beeps"] = mean_ci95([r["beeps"] for r in arm], UNBOUNDED)
         for metric in ("success", "beeps"):
+            for name, arm in (("a", a[key]), ("b", b[key])):
+                row[f"{name}_{metric}"] = metric_ci95(metric, [r[metric] for r in arm])
             diff = [rb[metric] - ra[metric] for ra, rb in zip(a[key], b[key])]
-            row[f"b_minus_a_{metric}"] = mean_ci95(diff, UNBOUNDED)
+            row[f"b_minus_a_{metric}"] = mean_ci95(diff)
             row[f"b_minus_a_{metric}_by_seed"] = diff
         out.append(row)
     return out
@@ -74,8 +73,8 @@ def main() -> None:
         )
     if args.json:
         arms = {
-            k: {"name": n, "files": f.split(","), "models": m}
-            for k, n, f, m in (("a", na, fa, ma), ("b", nb, fb, mb))
+            arm: {"name": name, "files": files.split(","), "models": models}
+            for arm, name, files, models in (("a", na, fa, ma), ("b", nb, fb, mb))
         }
         write_text_atomic(args.json, json.dumps(arms | {"rows": rows}, indent=2) + "\n")
         print(f"wrote {args.json}")
