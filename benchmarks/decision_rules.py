@@ -23,10 +23,11 @@ case: the mean difference with its 95 % interval over the cases.
 Run: python benchmarks/decision_rules.py [--models models/navformer-beep.zip,...] [--humans 8]
      [--cases 500] [--free 200] [--rules gate,depth2] [--sets door,uniform,free,blocked]
      [--workers 2] [--set reward_beep=-0.3 ...] [--json docs/decision-rules.json]
-Rows already in the JSON (the same model file, crowd size, cases and world) are kept, not
-run again (the plain model runs again for the pairing where a rule is new); the code is not
-part of that key, so after changing a rule delete its rows. With several models (a recipe's
-seeds) it also gives the mean over them.
+The JSON is rewritten as each run of a model on a set finishes (a progress line each), so an
+interrupted run keeps what it finished. Rows already in the JSON (the same model file, crowd
+size, cases and world) are kept, not run again (the plain model runs again for the pairing
+where a rule is new); the code is not part of that key, so after changing a rule delete its
+rows. With several models (a recipe's seeds) it also gives the mean over them.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,9 @@ SETS = ("door", "uniform", "free", "blocked")
 
 CaseSet = tuple[str, list[int], list[Scenario]]
 """A placement, episode indices and their scenes."""
+
+Job = tuple[str, str, str]
+"""A model, a rule and a set of cases."""
 
 
 def world(placement: str, overrides: list[str]) -> WorldConfig:
@@ -197,29 +201,58 @@ def main() -> None:
     earlier = cached_rows(args.json, setup)
     wanted = [(m, r, n) for m in models for r in ["plain", *rules] for n in sets]
     new = [(m, r, n) for m, r, n in wanted if (sha[m], r, n) not in earlier]
-    jobs = list(dict.fromkeys(new + [(m, "plain", n) for m, _, n in new]))  # pairs need plain
-    with ProcessPoolExecutor(args.workers) as pool:
-        futures = {
-            job: pool.submit(run, str(ROOT / job[0]), job[1], sets[job[2]], args.set)
-            for job in jobs
-        }
-        got = {job: f.result() for job, f in futures.items()}
-    rows = [
-        {"model": m, "model_sha256": sha[m], "rule": r, "set": n}
-        | (row(got[m, r, n], got[m, "plain", n]) if (m, r, n) in got else earlier[sha[m], r, n])
-        | {"model": m}
-        for m, r, n in wanted
-    ]
-    doc = setup | {
+    jobs = list(dict.fromkeys(j for m, r, n in new for j in ((m, "plain", n), (m, r, n))))
+    setup |= {
         "test_seed": 0,
         "shield": True,
         "sets": {n: {"placement": p, "cases": len(k)} for n, (p, k, _) in sets.items()},
-        "rows": rows,
-        "over_models": over_models(rows, models) if len(models) > 1 else [],
     }
+    got: dict[Job, list[Episode]] = {}
+    with ProcessPoolExecutor(args.workers) as pool:
+        futures = {
+            pool.submit(run, str(ROOT / job[0]), job[1], sets[job[2]], args.set): job
+            for job in jobs
+        }
+        for done, future in enumerate(as_completed(futures), 1):
+            job = futures[future]
+            got[job] = future.result()
+            partial = document(setup, rows_so_far(wanted, got, earlier, sha), models, False)
+            write_text_atomic(args.json, json.dumps(partial, indent=2) + "\n")  # resumable
+            won = np.mean([e.event == "success" for e in got[job]])
+            print(f"[{done}/{len(jobs)}] {' '.join(job)}: success {won:.3f}", flush=True)
+    doc = document(setup, rows_so_far(wanted, got, earlier, sha), models, True)
     write_text_atomic(args.json, json.dumps(doc, indent=2) + "\n")
     print(markdown(doc))
     print(f"wrote {args.json}")
+
+
+def rows_so_far(
+    wanted: list[Job],
+    got: dict[Job, list[Episode]],
+    earlier: dict[tuple[str, str, str], dict],
+    sha: dict[str, str],
+) -> list[dict]:
+    """The rows of `wanted` known now: from an earlier run, or run here with their plain
+    pairing (a row whose rule or plain episodes are still running is left out)."""
+    out = []
+    for m, r, n in wanted:
+        if (m, r, n) in got and (m, "plain", n) in got:
+            figures = row(got[m, r, n], got[m, "plain", n])
+        elif (sha[m], r, n) in earlier:
+            figures = earlier[sha[m], r, n]
+        else:
+            continue
+        out.append(
+            {"model": m, "model_sha256": sha[m], "rule": r, "set": n} | figures | {"model": m}
+        )
+    return out
+
+
+def document(setup: dict, rows: list[dict], models: list[str], final: bool) -> dict:
+    """The JSON document: the setup, the rows and, once every row is in (`final`), their mean
+    over several models."""
+    means = over_models(rows, models) if final and len(models) > 1 else []
+    return setup | {"rows": rows, "over_models": means}
 
 
 def markdown(doc: dict) -> str:

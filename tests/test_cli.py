@@ -407,10 +407,17 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
         want.success,
         want.beeps,
     )
+    assert proc.stdout.count("/12] ") == 12  # a progress line per model, rule and set
     again = subprocess.run(  # every row is in the JSON: nothing runs, the same document
         [sys.executable, str(script), *args, "--workers", "1"], capture_output=True, text=True
     )
     assert again.returncode == 0 and json.loads(out.read_text()) == doc
+    assert "/12] " not in again.stdout
+    cut = doc | {"rows": [r for r in doc["rows"] if r["set"] == "door"]}  # as if interrupted
+    out.write_text(json.dumps(cut))
+    resumed = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True)
+    assert resumed.returncode == 0 and json.loads(out.read_text()) == doc
+    assert resumed.stdout.count("/9] ") == 9  # the three other sets, each plain and two rules
     beam = subprocess.run(  # a beam over all 34 actions is the full search; plain is kept
         [sys.executable, str(script), *args, "--rules", "depth2-beam34,gate+depth2-beam2"]
         + ["--sets", "door"],
