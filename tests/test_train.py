@@ -122,6 +122,30 @@ def test_resume_equals_an_uninterrupted_run(tmp_path):
         train(load_train_config("sarl-beep", [*TINY, "seed=9"]), resume=part, progress=False)
 
 
+def test_a_finished_run_extended_equals_a_longer_run(tmp_path):
+    short = train(load_train_config("sarl-beep", TINY), runs_root=tmp_path / "a", progress=False)
+    longer = load_train_config("sarl-beep", [*TINY, "rl_episodes=24"])
+    full = train(longer, runs_root=tmp_path / "b", progress=False)
+    more = [sys.executable, "-m", "elevnav", "train", "--resume", str(short), "--quiet"]
+    proc = subprocess.run([*more, "--set", "rl_episodes=24"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    a, _ = load_model(full / "final.zip")
+    b, _ = load_model(short / "final.zip")
+    for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert ka == kb
+        torch.testing.assert_close(va, vb, rtol=0, atol=0)
+    runs = [json.loads((run / "summary.json").read_text()) for run in (full, short)]
+    for summary in runs:  # the same validations at episodes 8, 16 and 24
+        for row in summary["validation"]:
+            del row["minutes"]
+    assert runs[0]["validation"] == runs[1]["validation"] and len(runs[0]["validation"]) == 3
+    assert json.loads((short / "config.json").read_text())["rl_episodes"] == 24
+    fewer = subprocess.run([*more, "--set", "rl_episodes=16"], capture_output=True, text=True)
+    assert fewer.returncode != 0 and "below the 24 RL episodes" in fewer.stderr
+    other = subprocess.run([*more, "--set", "seed=3"], capture_output=True, text=True)
+    assert other.returncode != 0 and "only --set rl_episodes=N" in other.stderr
+
+
 def test_malicious_model_file_is_refused(tmp_path):
     class Evil:
         def __reduce__(self):

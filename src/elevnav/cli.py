@@ -43,14 +43,15 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from elevnav.config import from_dict
+    from elevnav.config import from_dict, override
     from elevnav.train import TrainConfig, load_train_config, train
 
     if args.resume:
-        if args.set or args.config:
+        if args.config or any(not s.startswith("rl_episodes=") for s in args.set):
             raise ValueError(
                 "--resume continues a run with its own config.json: drop CONFIG "
-                "and --set (start a new run to change the config)"
+                "and --set (start a new run to change the config; only "
+                "--set rl_episodes=N may extend a run)"
             )
         run = Path(args.resume)
         try:
@@ -58,6 +59,7 @@ def _train(args: argparse.Namespace) -> int:
         except OSError:
             raise ValueError(f"{run} is not a run folder (no config.json)") from None
         cfg = from_dict(TrainConfig, data, where="config.json")  # it holds every field
+        cfg = override(cfg, args.set)
     elif args.config is None:
         raise ValueError("give a CONFIG (a .toml file or a variant name) or --resume RUN")
     else:
@@ -266,7 +268,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a config field (world.FIELD for the world); repeatable",
     )
     tr.add_argument("--runs", default="runs", help="folder that receives the run folder")
-    tr.add_argument("--resume", metavar="RUN", help="continue an interrupted run folder")
+    tr.add_argument(
+        "--resume",
+        metavar="RUN",
+        help="continue an interrupted run folder (with --set rl_episodes=N, a finished one)",
+    )
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.set_defaults(run=_train)
     sw = sub.add_parser(

@@ -313,6 +313,27 @@ def _flush_subnormals() -> Iterator[None]:
         torch.set_flush_denormal(False)
 
 
+def _extend(saved: dict[str, Any], cfg: TrainConfig, state: dict[str, Any], run_dir: Path) -> None:
+    """Check that a run resumes with the config it was trained with (`saved`), but for
+    `rl_episodes`, which may grow past the episodes done: a finished run then goes on
+    (`state` back to RL, config.json rewritten), as a run given that many episodes from the
+    start would have (the schedule does not depend on where it ends)."""
+    mine = json.loads(json.dumps(to_dict(cfg)))
+    if {**saved, "rl_episodes": 0} != {**mine, "rl_episodes": 0}:
+        raise ValueError(
+            f"{run_dir} was trained with another config; resume it with its own (config.json)"
+        )
+    if cfg.rl_episodes < state["episode"]:
+        raise ValueError(
+            f"rl_episodes = {cfg.rl_episodes} is below the {state['episode']} RL episodes "
+            f"{run_dir} has done"
+        )
+    if cfg.rl_episodes != saved["rl_episodes"]:
+        write_text_atomic(run_dir / "config.json", json.dumps(mine, indent=2) + "\n")
+    if state["phase"] == "done" and state["episode"] < cfg.rl_episodes:
+        state["phase"] = "rl"
+
+
 def _load_checkpoint(path: Path) -> dict[str, Any]:
     try:
         raw = path.read_bytes()
@@ -366,15 +387,12 @@ def _train(
     ckpt: dict[str, Any] = {}
     if resume:
         ckpt = _load_checkpoint(run_dir / "checkpoint.pt")
-        if json.loads(ckpt["config"]) != json.loads(json.dumps(to_dict(cfg))):
-            raise ValueError(
-                f"{run_dir} was trained with another config; resume it with its own (config.json)"
-            )
+        state = json.loads(ckpt["state"])
+        _extend(json.loads(ckpt["config"]), cfg, state, run_dir)
         net.load_state_dict(ckpt["net"])
         target.load_state_dict(ckpt["target"])
         memory.load_state_dict(ckpt["memory"])
         gen.set_state(ckpt["generator"])
-        state = json.loads(ckpt["state"])
     else:
         write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
     lr = cfg.il_lr if state["phase"] == "imitation" else cfg.rl_lr
