@@ -4,11 +4,12 @@ beeps where the way is free).
 A scene is free when the flood fill of SPEC.md section 1 finds a collision-free path in with
 everybody standing still; the path may pass a human by a hair. Here each free scene of
 decision_rules.py (8 humans, the first FREE random scenes, seed 0) gets its clearance: the
-widest margin M of MARGINS for which the way stays free with every human M fatter (the robot
-keeping M more from each person; walls as before). Each model runs the scenes (shielded, test
-seed 0, one step ahead or with a decision rule) and the table gives per clearance band the
-scenes, beeps per episode and success. If the beeps left sit where the way is tight, they are
-a judgement about squeezing past a person, not a habit.
+widest margin M of MARGINS for which the way stays free with every human M fatter
+(`elevnav.world.reach.way_clearances`: the robot keeping M more from each person, walls as
+before). Each model runs the scenes (shielded, test seed 0, one step ahead or with a decision
+rule) and the table gives per clearance band the scenes, beeps per episode and success. If the
+beeps left sit where the way is tight, they are a judgement about squeezing past a person, not
+a habit.
 
 Run: python benchmarks/tight_ways.py [--models models/navformer-beep.zip,...] [--free 200]
      [--rules plain,depth3-beam4] [--workers 2] [--set reward_beep_free=-0.5 ...] [--json OUT]
@@ -19,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,28 +29,12 @@ from elevnav.config import to_dict
 from elevnav.evaluation import model_sha256
 from elevnav.io import write_text_atomic
 from elevnav.rollout import Episode
-from elevnav.stats import RATE, mean_ci95
-from elevnav.world.config import WorldConfig
-from elevnav.world.reach import ways_blocked
-from elevnav.world.scenarios import Scenario
+from elevnav.stats import RATE, mean_ci95, metric_ci95
+from elevnav.world.reach import way_clearances
 
 ROOT = Path(__file__).resolve().parents[1]
 MARGINS = (0.1, 0.25, 0.5, 1.0)
 """Clearance margins, in the world's units (a robot radius is 1)."""
-
-
-def clearances(cfg: WorldConfig, scenes: list[Scenario]) -> np.ndarray:
-    """(S,) per scene, the widest margin of (0, *MARGINS) with which its way stays free
-    (-1 where it is blocked even without one)."""
-    humans = np.stack([s.humans for s in scenes])
-    robots = np.stack([s.robot for s in scenes])
-    mask = np.ones(humans.shape[:2], bool)
-    out = np.full(len(scenes), -1.0)
-    for margin in (0.0, *MARGINS):
-        fat = replace(cfg, human_radius=cfg.human_radius + margin)
-        free = ~ways_blocked(fat, humans, mask, robots)
-        out[free] = margin  # a way free with a margin is free with every smaller one
-    return out
 
 
 def bands(clearance: np.ndarray) -> list[tuple[str, np.ndarray]]:
@@ -70,6 +54,22 @@ def figures(episodes: list[Episode], which: np.ndarray) -> dict:
         "success": float(np.mean(won)) if picked else None,
         "success_ci95": mean_ci95(won, RATE)[1] if len(picked) > 1 else None,
     }
+
+
+def over_models(rows: list[dict], models: list[str]) -> list[dict]:
+    """Per rule and band: beeps and success, mean [95 %] over `models` (a recipe's seeds)."""
+    out = []
+    for rule, band in dict.fromkeys((r["rule"], r["band"]) for r in rows):
+        mine = [r for r in rows if (r["rule"], r["band"]) == (rule, band) and r["scenes"]]
+        if len(mine) < len(models):  # an empty band
+            continue
+        beeps, beeps_ci = metric_ci95("beeps", [r["beeps"] for r in mine])
+        success, success_ci = metric_ci95("success", [r["success"] for r in mine])
+        out.append(
+            {"rule": rule, "band": band, "scenes": mine[0]["scenes"], "beeps": beeps}
+            | {"beeps_ci95": beeps_ci, "success": success, "success_ci95": success_ci}
+        )
+    return out
 
 
 def main() -> None:
@@ -96,7 +96,9 @@ def main() -> None:
     except ValueError as error:
         raise SystemExit(f"--set: {error}") from None
     free = case_sets(["free"], args.humans, 0, args.free, args.set)["free"]
-    clearance = clearances(cfg, free[2])
+    humans = np.stack([s.humans for s in free[2]])  # one crowd size
+    robots = np.stack([s.robot for s in free[2]])
+    clearance = way_clearances(cfg, humans, np.ones(humans.shape[:2], bool), robots, MARGINS)
     jobs = [(m, r) for m in models for r in rules]
     with ProcessPoolExecutor(args.workers) as pool:
         futures = {
@@ -110,6 +112,7 @@ def main() -> None:
         for label, which in [*bands(clearance), ("all", clearance >= 0)]
     ]
     doc = {
+        "models": models,
         "humans": args.humans,
         "free": args.free,
         "test_seed": 0,
@@ -118,6 +121,7 @@ def main() -> None:
         "clearance": clearance.tolist(),
         "world": to_dict(cfg),
         "rows": rows,
+        "over_models": over_models(rows, models) if len(models) > 1 else [],
     }
     write_text_atomic(args.json, json.dumps(doc, indent=2) + "\n")
     print(markdown(doc))
@@ -138,6 +142,20 @@ def markdown(doc: dict) -> str:
             lines.append(
                 f"| {r['model']} | {r['rule']} | {r['band']} | {r['scenes']} "
                 f"| {r['beeps']:.2f} | {r['success']:.3f} |"
+            )
+    if doc["over_models"]:
+        lines += [
+            "",
+            "Over the models (mean [95 % over models]):",
+            "",
+            "| rule | clearance | scenes | beeps | success |",
+            "|---|---|---:|---|---|",
+        ]
+        for r in doc["over_models"]:
+            (blo, bhi), (slo, shi) = r["beeps_ci95"], r["success_ci95"]
+            lines.append(
+                f"| {r['rule']} | {r['band']} | {r['scenes']} | {r['beeps']:.2f} [{blo:.2f}, "
+                f"{bhi:.2f}] | {r['success']:.3f} [{slo:.3f}, {shi:.3f}] |"
             )
     return "\n".join(lines) + "\n"
 

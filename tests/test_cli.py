@@ -143,6 +143,7 @@ def test_bench_train_prints_and_writes_json(tmp_path):
         ("value_bias.py", ["--cases", "3"]),
         ("free_door_beeps.py", ["--cases", "2", "--humans", "8", "--set", "placement=door"]),
         ("ensemble.py", ["--episodes", "2", "--placements", "door"]),
+        ("tight_ways.py", ["--free", "3", "--workers", "1"]),
     ],
 )
 def test_benchmark_scripts_run(tmp_path, script, args):

@@ -99,6 +99,19 @@ def test_the_flood_fill_answers_as_its_definition(name, placement):
     assert ways_blocked(cfg, humans, mask, np.array(robots)).tolist() == answers  # one batch
 
 
+def test_the_clearance_is_the_widest_margin_the_gap_between_two_humans_leaves():
+    from elevnav.world.reach import way_clearances
+
+    cfg = preset("paper")  # robot and humans of radius 1, the robot's x within -3..3
+    half_gaps = np.array([1.9, 2.2, 2.45, 2.8, 3.05])  # humans at (+-g, -1), the way between
+    humans = np.stack([np.stack([-half_gaps, np.full(5, -1.0)], 1)] * 2, 1)
+    humans[:, 1, 0] *= -1
+    robots = np.tile(cfg.robot_start, (5, 1))
+    got = way_clearances(cfg, humans, np.ones((5, 2), bool), robots, (0.1, 0.25, 0.5, 1.0))
+    # free with margin m while g - (1 + m) >= 1: m <= g - 2; blocked without one at g < 2
+    assert got.tolist() == [-1.0, 0.1, 0.25, 0.5, 1.0]
+
+
 def test_the_blocked_fraction_grows_with_the_crowd_and_is_deterministic():
     few, many = (blocked_fraction(METRIC, n, 60, seed=3) for n in (1, 4))
     assert few < many

@@ -9,6 +9,7 @@ robot's disc there keeps clear of every human and every wall the robot collides 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 
 import numba as nb
@@ -18,7 +19,7 @@ from elevnav.world.config import WorldConfig
 from elevnav.world.geometry import robot_walls
 from elevnav.world.scenarios import Scenario, random_scenario
 
-__all__ = ["door_blocked", "way_blocked", "ways_blocked", "blocked_fraction"]
+__all__ = ["door_blocked", "way_blocked", "ways_blocked", "way_clearances", "blocked_fraction"]
 
 
 def _segment_distances(px: np.ndarray, py: np.ndarray, walls: np.ndarray) -> np.ndarray:
@@ -122,6 +123,26 @@ def ways_blocked(
         np.ascontiguousarray(robot_pos, dtype=np.float64),
         out,
     )
+    return out
+
+
+def way_clearances(
+    cfg: WorldConfig,
+    human_pos: np.ndarray,
+    mask: np.ndarray,
+    robot_pos: np.ndarray,
+    margins: tuple[float, ...],
+) -> np.ndarray:
+    """(B,) per scene (as `ways_blocked` takes them), the widest of 0 and the ascending
+    `margins` with which the way in stays free with every human that much fatter (the robot
+    keeping that much more from each person, walls as before); -1 where it is blocked."""
+    out = np.full(len(robot_pos), -1.0)
+    for margin in (0.0, *margins):
+        fat = replace(cfg, human_radius=cfg.human_radius + margin)
+        free = ~ways_blocked(fat, human_pos, mask, robot_pos)
+        if not free.any():
+            break  # no way is free with a wider margin either
+        out[free] = margin
     return out
 
 
