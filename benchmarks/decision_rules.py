@@ -79,6 +79,19 @@ def world(placement: str, overrides: list[str]) -> WorldConfig:
     return override(test_world(placement), overrides)
 
 
+def models_and_world(models: str, overrides: list[str]) -> tuple[list[str], WorldConfig]:
+    """The comma-separated `--models` (value model files in the repository) and the uniform
+    test world with the `--set` `overrides`; a SystemExit names a bad one."""
+    files = models.split(",")
+    for m in files:
+        if not m.endswith(".zip") or not (ROOT / m).is_file():
+            raise SystemExit(f"--models: {m} is no value model (.zip) in the repository")
+    try:
+        return files, world("uniform", overrides)
+    except ValueError as error:
+        raise SystemExit(f"--set: {error}") from None
+
+
 def run(model: str, rule: str, cases: CaseSet, overrides: list[str]) -> list[Episode]:
     """The episodes of `model` (plain or with `rule`) on `cases` (test seed 0) in the test
     world with `overrides`."""
@@ -183,20 +196,13 @@ def main() -> None:
             "depthD-beamK (a search D steps deep over the K best actions per level), "
             "gate+depthD[-beamK]"
         )
-    models = args.models.split(",")
-    for m in models:
-        if not m.endswith(".zip") or not (ROOT / m).is_file():
-            raise SystemExit(f"--models: {m} is no value model (.zip) in the repository")
+    models, uniform = models_and_world(args.models, args.set)
     names = args.sets.split(",")
     if unknown := set(names) - set(SETS):
         raise SystemExit(f"--sets: unknown set {', '.join(sorted(unknown))}; known: {list(SETS)}")
-    try:
-        world("uniform", args.set)
-    except ValueError as error:
-        raise SystemExit(f"--set: {error}") from None
     sets = case_sets(names, args.humans, args.cases, args.free, args.set)
     setup = {"humans": args.humans, "cases": args.cases, "free": args.free}
-    setup["world"] = to_dict(world("uniform", args.set))
+    setup["world"] = to_dict(uniform)
     sha = {m: model_sha256(ROOT / m) for m in models}
     earlier = cached_rows(args.json, setup)
     wanted = [(m, r, n) for m in models for r in ["plain", *rules] for n in sets]

@@ -23,7 +23,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from decision_rules import RULE, case_sets, run, world
+from decision_rules import RULE, case_sets, models_and_world, run
 
 from elevnav.config import to_dict
 from elevnav.evaluation import model_sha256
@@ -87,14 +87,7 @@ def main() -> None:
     rules = args.rules.split(",")
     if unknown := {r for r in rules if r != "plain" and not RULE.fullmatch(r)}:
         raise SystemExit(f"--rules: unknown rule {', '.join(sorted(unknown))}")
-    models = args.models.split(",")
-    for m in models:
-        if not m.endswith(".zip") or not (ROOT / m).is_file():
-            raise SystemExit(f"--models: {m} is no value model (.zip) in the repository")
-    try:
-        cfg = world("uniform", args.set)
-    except ValueError as error:
-        raise SystemExit(f"--set: {error}") from None
+    models, cfg = models_and_world(args.models, args.set)
     free = case_sets(["free"], args.humans, 0, args.free, args.set)["free"]
     humans = np.stack([s.humans for s in free[2]])  # one crowd size
     robots = np.stack([s.robot for s in free[2]])
