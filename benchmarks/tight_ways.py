@@ -29,7 +29,7 @@ from elevnav.config import to_dict
 from elevnav.evaluation import model_sha256
 from elevnav.io import write_text_atomic
 from elevnav.rollout import Episode
-from elevnav.stats import RATE, mean_ci95, metric_ci95
+from elevnav.stats import metric_ci95
 from elevnav.world.reach import way_clearances
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,7 +52,7 @@ def figures(episodes: list[Episode], which: np.ndarray) -> dict:
         "scenes": len(picked),
         "beeps": float(np.mean([e.beeps for e in picked])) if picked else None,
         "success": float(np.mean(won)) if picked else None,
-        "success_ci95": mean_ci95(won, RATE)[1] if len(picked) > 1 else None,
+        "success_ci95": metric_ci95("success", won)[1] if len(picked) > 1 else None,
     }
 
 
@@ -98,9 +98,9 @@ def main() -> None:
             job: pool.submit(run, str(ROOT / job[0]), job[1], free, args.set) for job in jobs
         }
         got = {job: f.result() for job, f in futures.items()}
+    sha = {m: model_sha256(ROOT / m) for m in models}
     rows = [
-        {"model": m, "model_sha256": model_sha256(ROOT / m), "rule": r, "band": label}
-        | figures(got[m, r], which)
+        {"model": m, "model_sha256": sha[m], "rule": r, "band": label} | figures(got[m, r], which)
         for m, r in jobs
         for label, which in [*bands(clearance), ("all", clearance >= 0)]
     ]
