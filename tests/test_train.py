@@ -146,6 +146,32 @@ def test_a_finished_run_extended_equals_a_longer_run(tmp_path):
     assert other.returncode != 0 and "only --set rl_episodes=N" in other.stderr
 
 
+def test_a_price_started_later_trains_as_the_paper_until_then(tmp_path):
+    # A beep that pays makes every policy beep; priced where the way is free, it beeps less.
+    paper = [*TINY, "world.reward_beep=0.5"]
+    later = [*paper, "world.reward_beep_free=-1.0", "free_beep_price_from=8"]
+    runs = [
+        json.loads(
+            (
+                train(load_train_config("sarl-beep", c), tmp_path, progress=False) / "summary.json"
+            ).read_text()
+        )
+        for c in (paper, later)
+    ]
+    for summary in runs:
+        for row in summary["validation"]:
+            del row["minutes"]
+    assert runs[0]["validation"][0] == runs[1]["validation"][0]  # episode 8: the paper's
+    assert runs[1]["validation"][1]["beeps"] < runs[0]["validation"][1]["beeps"]
+    assert runs[1]["best"]["episode"] == 16  # chosen among the priced validations only
+    for bad, why in (
+        (["free_beep_price_from=8"], "needs world.reward_beep_free"),
+        ([*later, "rl_episodes=8"], "must be below rl_episodes = 8"),
+    ):
+        with pytest.raises(ConfigError, match=why):
+            load_train_config("sarl-beep", [*TINY, *bad])
+
+
 def test_malicious_model_file_is_refused(tmp_path):
     class Evil:
         def __reduce__(self):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
@@ -88,6 +88,10 @@ class TrainConfig:
     beep_gate: bool = False
     """With the beep: allow it, while training and validating, only where the way in is
     blocked now (`ValuePolicy(beep_gate=True)`, E17 in docs/experiments.md); not the paper's."""
+    free_beep_price_from: int = 0
+    """RL episode from which `world.reward_beep_free` prices the training episodes, the
+    validations and the best checkpoint's choice: before it a beep costs `reward_beep`
+    everywhere (the paper's reward; E20 in docs/experiments.md). 0: from the start."""
     store_timeouts: bool = False
     """Whether episodes that time out go into the memory (CrowdNav drops them). In RL their
     last step is dropped (the time limit truncates, it does not end the task, and the next
@@ -137,6 +141,7 @@ class TrainConfig:
             "sgd_steps_per_episode",
             "epsilon_switch",
             "epsilon_decay",
+            "free_beep_price_from",
         ):
             if getattr(self, name) < 0:
                 raise bad(name, "must be >= 0")
@@ -161,6 +166,10 @@ class TrainConfig:
             raise bad("humans_min", f"must be in [0, humans_max = {self.humans_max}]")
         if self.beep_gate and not self.beep:
             raise bad("beep_gate", "needs beep = true (a gate on the beep)")
+        if self.free_beep_price_from > 0 and self.world.reward_beep_free is None:
+            raise bad("free_beep_price_from", "needs world.reward_beep_free (a price to start)")
+        if 0 < self.rl_episodes <= self.free_beep_price_from:
+            raise bad("free_beep_price_from", f"must be below rl_episodes = {self.rl_episodes}")
         if not 0 <= self.val_humans <= self.humans_max:
             raise bad("val_humans", f"must be in [0, humans_max = {self.humans_max}]")
 
@@ -168,6 +177,13 @@ class TrainConfig:
     def n_actions(self) -> int:
         """17 moves, or 34 with the beep."""
         return 2 * N_MOVES if self.beep else N_MOVES
+
+    def world_at(self, episode: int) -> WorldConfig:
+        """The world RL episode `episode` (from 0) trains in: without `reward_beep_free`
+        before `free_beep_price_from`."""
+        if episode < self.free_beep_price_from:
+            return replace(self.world, reward_beep_free=None)
+        return self.world
 
     def epsilon(self, episode: int) -> float:
         """Exploration rate of RL episode `episode`."""

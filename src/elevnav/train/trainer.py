@@ -47,6 +47,7 @@ from elevnav.nets.fused import FusedSGD, native_bf16
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.train.config import TrainConfig
+from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World
 
 __all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer"]
@@ -244,19 +245,23 @@ def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
     return path
 
 
-def _validate(policy: ValuePolicy, cfg: TrainConfig) -> dict[str, Any]:
+def _validate(
+    policy: ValuePolicy, cfg: TrainConfig, world: WorldConfig | None = None
+) -> dict[str, Any]:
+    """Success, collisions, reward, ... on the validation cases in `world` (the config's)."""
+    world = world or cfg.world
     r = summarize(
         cfg.val_humans,
         run_validation_cases(
             policy,
-            cfg.world,
+            world,
             cfg.val_humans,
             cfg.val_episodes,
             cfg.val_seed,
             VAL_ENVS,
             cfg.humans_max,
         ),
-        cfg.world,
+        world,
     )
     return {
         "success": r.success,
@@ -365,6 +370,7 @@ def _train(
         )
     discount = cfg.world.discount
     world = World(cfg.world)
+    unpriced = World(cfg.world_at(0)) if cfg.free_beep_price_from else world
     robot_in = len(world.robot_features)
     # A holonomic robot's networks keep the default input (and their files stay as before).
     net_kwargs: dict[str, Any] = {} if robot_in == ROBOT_IN else {"robot_in": robot_in}
@@ -490,14 +496,17 @@ def _train(
     while state["phase"] == "rl" and state["episode"] < cfg.rl_episodes:
         first = state["episode"]
         last = min(first + cfg.num_envs, cfg.rl_episodes)
-        # Never let one batch cross a target refresh, validation or checkpoint point.
+        # Never let one batch cross a target refresh, validation or checkpoint point, or
+        # the start of the free beep's price.
         for every in (cfg.target_update, cfg.validate_every, cfg.checkpoint_every):
             last = min(last, (first // every + 1) * every)
+        if first < cfg.free_beep_price_from:
+            last = min(last, cfg.free_beep_price_from)
         t0 = time.time()
         net.eval()
         policy.epsilon = cfg.epsilon(first)
         eps = run_episodes(
-            world,
+            world if first >= cfg.free_beep_price_from else unpriced,
             policy,
             range(first, last),
             cfg.seed,
@@ -551,7 +560,7 @@ def _train(
             target.load_state_dict(net.state_dict())
         if ep % cfg.validate_every == 0 or ep == cfg.rl_episodes:
             net.eval()
-            val = _validate(greedy, cfg)
+            val = _validate(greedy, cfg, cfg.world_at(ep - 1))
             minutes = (time.time() - t_start) / 60
             for key, value in val.items():
                 if value is not None:
@@ -561,7 +570,8 @@ def _train(
                 if state["time_to"].get(level) is None and val["success"] >= float(level):
                     state["time_to"][level] = minutes
             score = (val["success"], val["reward"])
-            if state["best"] is None or score > tuple(state["best"]["score"]):
+            priced = ep > cfg.free_beep_price_from  # the best is chosen under the final reward
+            if priced and (state["best"] is None or score > tuple(state["best"]["score"])):
                 state["best"] = {"episode": ep, "score": list(score), **val}
                 save("best.zip", {"episode": ep, "validation": val})
         bar.show("rl", ep, cfg.rl_episodes, f"loss {loss:.4f} eps {policy.epsilon:.2f}")
