@@ -28,7 +28,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-from elevnav.config import to_dict
 from elevnav.evaluation import (
     SEED_METRICS,
     CrowdResult,
@@ -39,7 +38,7 @@ from elevnav.evaluation import (
 )
 from elevnav.io import write_text_atomic
 from elevnav.stats import ci_text
-from elevnav.world.config import WorldConfig, preset
+from elevnav.world.config import WorldConfig, preset, saved_world
 
 ROOT = Path(__file__).resolve().parents[1]
 PLACEMENTS = ("uniform", "door")
@@ -94,13 +93,17 @@ def test_world(placement: str, world: dict[str, Any] | None = None) -> WorldConf
 def cached(path: Path, model: str, episodes: int, cfg: WorldConfig) -> list[CrowdResult] | None:
     """The results `results` wrote to `path`, if they are for this model (its file's SHA-256,
     wherever the file now lies; a baseline by its name), number of cases and whole test
-    world `cfg`; else None."""
+    world `cfg` (read as a model file's is: a field it predates has the value that meant
+    then); else None."""
     if not path.is_file():
         return None
     doc = json.loads(path.read_text())
     sha = model_sha256(model)
     same = doc.get("model_sha256") == sha if sha else doc["policy"] == model
-    fits = doc["results"][0]["episodes"] == episodes and doc.get("world") == to_dict(cfg)
+    world = doc.get("world")
+    fits = doc["results"][0]["episodes"] == episodes and (
+        world is not None and saved_world(world, str(path)) == cfg
+    )
     return recorded(path) if same and fits else None
 
 

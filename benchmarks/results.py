@@ -46,6 +46,8 @@ POLICIES.update(
         for label, path in list(POLICIES.items())[2:]
     }
 )
+# navformer-beep trained with a beep priced by need (E19; not the paper's reward).
+POLICIES["NavFormer (w/ beep priced by need)"] = "models/navformer-beep-need.zip"
 # The paper's Tables I and II (6, 7, 8 humans): success, timeout, time, collision, reward.
 PAPER = {
     "ORCA": [

@@ -10,6 +10,10 @@ second each seed's validation success and which seed is shipped. Results are kep
 in docs/seeds/, keyed by the model's SHA-256 (a rerun evaluates only what is missing); the
 summary goes to docs/seeds/summary.json and summary.md.
 
+`navformer-beep-need` (navformer-beep trained with a beep priced by need for 20000 RL
+episodes, E19; models/README.md) is tested in its own world, with its price: every model is,
+the test world taking whatever its own differs in from the default (`world_changes`).
+
 The beep variants' seeds were trained in the default world (people who step aside):
 sarl-beep's in E8, navformer-beep's in E10 (exploring with epsilon 0.1 throughout; E8's are
 in docs/experiments/e8/, the paper-world ones in docs/experiments/e8/paper/, both read by
@@ -32,9 +36,11 @@ import json
 import zipfile
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 from placement import SIZES, results, seed_cells
 
+from elevnav.config import to_dict
 from elevnav.evaluation import (
     SEED_METRICS,
     load_policy_or_baseline,
@@ -44,9 +50,13 @@ from elevnav.evaluation import (
     summarize,
 )
 from elevnav.io import write_text_atomic
+from elevnav.world.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
+SHIPPED = (*VARIANTS, "navformer-beep-need")
+"""Every shipped model's name: the paper's variants and navformer-beep trained with a beep
+priced by need (models/README.md)."""
 VAL_CASES, VAL_HUMANS = 500, 8
 
 
@@ -79,6 +89,14 @@ def seed_models(variant: str) -> dict[int, Path]:
     return dict(sorted(by_seed.items()))
 
 
+def world_changes(model: Path) -> dict[str, Any]:
+    """Where a model's own world differs from the default one (the placement aside): the
+    test world's overrides, so that it decides as it was trained (with its beep price)."""
+    default = to_dict(preset("paper"))
+    own = to_dict(load_policy_or_baseline(str(model))[1])
+    return {k: v for k, v in own.items() if v != default[k] and k != "placement"}
+
+
 def validation_success(out: Path, model: Path) -> float:
     """Success on the shared validation cases, cached in OUT/validation.json by SHA-256."""
     path = out / "validation.json"
@@ -103,10 +121,12 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
-    for variant in VARIANTS:
+    for variant in SHIPPED:
         models = seed_models(variant)
         per_seed = [
-            results(out, variant, k, str(m), "uniform", args.episodes, args.workers)
+            results(
+                out, variant, k, str(m), "uniform", args.episodes, args.workers, world_changes(m)
+            )
             for k, m in models.items()
         ]
         val = {k: validation_success(out, m) for k, m in models.items()}

@@ -108,6 +108,7 @@ def test_the_wheel_carries_the_shipped_models(tmp_path):
         assert f"elevnav/shipped/full/{variant}.zip" in names
     for variant in ("navformer", "navformer-beep"):
         assert f"elevnav/shipped/metric/{variant}.zip" in names
+    assert "elevnav/shipped/navformer-beep-need.zip" in names
 
 
 @pytest.mark.slow

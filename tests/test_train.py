@@ -212,6 +212,9 @@ def test_a_model_file_keeps_the_world_it_was_trained_in():
     new = load_policy(models / "navformer-beep.zip")[1]
     assert new.yield_time_horizon_obst == preset("paper").yield_time_horizon_obst == 0.5
     assert preset("metric").yield_time_horizon_obst is None  # its models (E2) still creep
+    # the need-priced beep model decides with the price it was trained with, not the default
+    assert new.reward_beep_free is preset("paper").reward_beep_free is None
+    assert load_policy(models / "navformer-beep-need.zip")[1].reward_beep_free == -1.0
 
 
 @pytest.mark.slow
