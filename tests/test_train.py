@@ -20,7 +20,7 @@ from elevnav.models import ModelFileError, load_model, load_policy
 from elevnav.rollout import Episode
 from elevnav.train import load_train_config, train
 from elevnav.train.config import CONFIGS, VARIANTS
-from elevnav.train.trainer import _rl_targets, _stack, _validate
+from elevnav.train.trainer import _rl_targets, _stack, _validate, minutes_to_success
 from elevnav.world.config import preset
 from elevnav.world.scenarios import Scenario
 
@@ -170,6 +170,16 @@ def test_a_price_started_later_trains_as_the_paper_until_then(tmp_path):
     ):
         with pytest.raises(ConfigError, match=why):
             load_train_config("sarl-beep", [*TINY, *bad])
+
+
+def test_minutes_to_success_count_the_final_rewards_validations():
+    history = [
+        {"episode": e, "minutes": m, "success": x}
+        for e, m, x in ((8, 1.0, 0.96), (16, 2.0, 0.8), (24, 3.0, 0.91), (32, 4.0, 0.97))
+    ]
+    assert minutes_to_success(history) == {"0.9": 1.0, "0.95": 1.0, "0.97": 4.0}
+    assert minutes_to_success(history, after=8) == {"0.9": 3.0, "0.95": 4.0, "0.97": 4.0}
+    assert minutes_to_success(history, after=32) == dict.fromkeys(("0.9", "0.95", "0.97"))
 
 
 def test_malicious_model_file_is_refused(tmp_path):

@@ -89,9 +89,10 @@ class TrainConfig:
     """With the beep: allow it, while training and validating, only where the way in is
     blocked now (`ValuePolicy(beep_gate=True)`, E17 in docs/experiments.md); not the paper's."""
     free_beep_price_from: int = 0
-    """RL episode from which `world.reward_beep_free` prices the training episodes, the
-    validations and the best checkpoint's choice: before it a beep costs `reward_beep`
-    everywhere (the paper's reward; E20 in docs/experiments.md). 0: from the start."""
+    """RL episode from which `world.reward_beep_free` prices the training episodes and the
+    validations: before it a beep costs `reward_beep` everywhere (the paper's reward; E20 in
+    docs/experiments.md). The best checkpoint and the minutes to quality come from the
+    priced validations only. 0: from the start."""
     store_timeouts: bool = False
     """Whether episodes that time out go into the memory (CrowdNav drops them). In RL their
     last step is dropped (the time limit truncates, it does not end the task, and the next

@@ -50,7 +50,7 @@ from elevnav.train.config import TrainConfig
 from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World
 
-__all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer"]
+__all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer", "minutes_to_success"]
 
 ENV_NAME = "ElevatorEntry-v0"
 QUALITY_LEVELS = ("0.9", "0.95", "0.97")
@@ -245,6 +245,23 @@ def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
     return path
 
 
+def minutes_to_success(history: list[dict[str, Any]], after: int = 0) -> dict[str, float | None]:
+    """Per level of QUALITY_LEVELS, the minutes of the first validation after RL episode
+    `after` (the price's start: the final reward's validations) whose success reached it;
+    None if none did."""
+    return {
+        level: next(
+            (
+                v["minutes"]
+                for v in history
+                if v["episode"] > after and v["success"] >= float(level)
+            ),
+            None,
+        )
+        for level in QUALITY_LEVELS
+    }
+
+
 def _validate(
     policy: ValuePolicy, cfg: TrainConfig, world: WorldConfig | None = None
 ) -> dict[str, Any]:
@@ -387,7 +404,6 @@ def _train(
         "best": None,
         "history": [],
         "elapsed": 0.0,
-        "time_to": dict.fromkeys(QUALITY_LEVELS),
         "timings": {},
     }
     ckpt: dict[str, Any] = {}
@@ -566,9 +582,6 @@ def _train(
                 if value is not None:
                     writer.add_scalar(f"eval/{key}", value, ep)
             state["history"].append({"episode": ep, "minutes": minutes, **val})
-            for level in QUALITY_LEVELS:
-                if state["time_to"].get(level) is None and val["success"] >= float(level):
-                    state["time_to"][level] = minutes
             score = (val["success"], val["reward"])
             priced = ep > cfg.free_beep_price_from  # the best is chosen under the final reward
             if priced and (state["best"] is None or score > tuple(state["best"]["score"])):
@@ -595,7 +608,7 @@ def _train(
         "timings_s": state["timings"],
         "best": state["best"],
         "validation": state["history"],
-        "minutes_to_success": state["time_to"],
+        "minutes_to_success": minutes_to_success(state["history"], cfg.free_beep_price_from),
     }
     write_text_atomic(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     writer.close()
