@@ -150,14 +150,10 @@ def test_a_price_started_later_trains_as_the_paper_until_then(tmp_path):
     # A beep that pays makes every policy beep; priced where the way is free, it beeps less.
     paper = [*TINY, "world.reward_beep=0.5"]
     later = [*paper, "world.reward_beep_free=-1.0", "free_beep_price_from=8"]
-    runs = [
-        json.loads(
-            (
-                train(load_train_config("sarl-beep", c), tmp_path, progress=False) / "summary.json"
-            ).read_text()
-        )
-        for c in (paper, later)
-    ]
+    runs = []
+    for overrides in (paper, later):
+        run = train(load_train_config("sarl-beep", overrides), tmp_path, progress=False)
+        runs.append(json.loads((run / "summary.json").read_text()))
     for summary in runs:
         for row in summary["validation"]:
             del row["minutes"]
