@@ -44,13 +44,9 @@ from free_door_beeps import split_cases
 from placement import test_world
 
 from elevnav.config import override, to_dict
-from elevnav.evaluation import (
-    case_indices,
-    case_scenarios,
-    load_policy_or_baseline,
-    model_sha256,
-)
+from elevnav.evaluation import case_indices, case_scenarios, model_sha256
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.policies.value import ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.stats import RATE, UNBOUNDED, mean_ci95

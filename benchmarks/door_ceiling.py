@@ -30,13 +30,9 @@ import torch
 from placement import test_world
 
 from elevnav.config import to_dict
-from elevnav.evaluation import (
-    case_scenarios,
-    load_policy_or_baseline,
-    model_sha256,
-    run_test_cases,
-)
+from elevnav.evaluation import case_scenarios, model_sha256, run_test_cases
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.rollout import run_episodes
 from elevnav.world.dynamics import World
 from elevnav.world.reach import door_blocked

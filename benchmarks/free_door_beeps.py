@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from elevnav.config import override, to_dict
-from elevnav.evaluation import evaluate, load_policy_or_baseline, model_sha256
+from elevnav.evaluation import evaluate, model_sha256
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.world.config import preset
 from elevnav.world.reach import door_blocked
 from elevnav.world.scenarios import random_scenario

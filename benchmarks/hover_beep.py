@@ -29,8 +29,8 @@ import numpy as np
 from free_door_beeps import split_cases
 
 from elevnav.config import override, to_dict
-from elevnav.evaluation import load_policy_or_baseline
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.policies.base import Decision, Policy
 from elevnav.rollout import run_episodes
 from elevnav.world.config import preset

@@ -23,8 +23,9 @@ import argparse
 import json
 from pathlib import Path
 
-from elevnav.evaluation import SEED_METRICS, evaluate, load_policy_or_baseline, over_seeds
+from elevnav.evaluation import SEED_METRICS, evaluate, over_seeds
 from elevnav.io import write_bytes_atomic, write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.stats import ci_text
 from elevnav.world.config import preset
 

@@ -42,8 +42,9 @@ from step_aside_training import (
     validation_table,
 )
 
-from elevnav.evaluation import SEED_METRICS, load_policy_or_baseline, over_seeds
+from elevnav.evaluation import SEED_METRICS, over_seeds
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.stats import ci_text
 from elevnav.world.config import WorldConfig
 

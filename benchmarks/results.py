@@ -22,9 +22,8 @@ import numpy as np
 from placement import cached
 
 from elevnav.config import replace
-from elevnav.evaluation import load_policy_or_baseline
 from elevnav.io import write_text_atomic
-from elevnav.policies import BASELINES
+from elevnav.policies import BASELINES, load_policy_or_baseline
 from elevnav.world.config import WorldConfig
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -43,13 +43,13 @@ from placement import SIZES, results, seed_cells
 from elevnav.config import to_dict
 from elevnav.evaluation import (
     SEED_METRICS,
-    load_policy_or_baseline,
     model_sha256,
     over_seeds,
     run_validation_cases,
     summarize,
 )
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.world.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,8 +14,9 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from elevnav.evaluation import evaluate, load_policy_or_baseline
+from elevnav.evaluation import evaluate
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = [f"models/{v}.zip" for v in ("sarl", "sarl-beep", "navformer", "navformer-beep")]

@@ -41,8 +41,9 @@ from pathlib import Path
 from placement import PLACEMENTS, SIZES, cached, results, seed_cells, test_world
 from seeds import model_seed, seed_models
 
-from elevnav.evaluation import SEED_METRICS, CrowdResult, load_policy_or_baseline, over_seeds
+from elevnav.evaluation import SEED_METRICS, CrowdResult, over_seeds
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
 
 ROOT = Path(__file__).resolve().parents[1]

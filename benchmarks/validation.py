@@ -15,13 +15,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from elevnav.config import to_dict
-from elevnav.evaluation import (
-    load_policy_or_baseline,
-    model_sha256,
-    run_validation_cases,
-    summarize,
-)
+from elevnav.evaluation import model_sha256, run_validation_cases, summarize
 from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = [

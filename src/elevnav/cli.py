@@ -111,13 +111,8 @@ def _baseline_world(args: argparse.Namespace, policies: list[str]):
 
 def _evaluate(args: argparse.Namespace) -> int:
     from elevnav.config import override
-    from elevnav.evaluation import (
-        decision_rule,
-        evaluate,
-        load_policy_or_baseline,
-        tables_markdown,
-        write_outputs,
-    )
+    from elevnav.evaluation import decision_rule, evaluate, tables_markdown, write_outputs
+    from elevnav.policies import load_policy_or_baseline
     from elevnav.world.scenarios import load_scenarios
 
     policy, cfg, name = load_policy_or_baseline(

@@ -12,7 +12,8 @@ import time
 from importlib import resources
 from pathlib import Path
 
-from elevnav.evaluation import load_policy_or_baseline, run_test_cases, summarize, tables_markdown
+from elevnav.evaluation import run_test_cases, summarize, tables_markdown
+from elevnav.policies import load_policy_or_baseline
 from elevnav.viz.trajectory import animate, draw_cases
 
 __all__ = ["DEMO_EPISODES", "models_dir", "run_demo"]

@@ -20,11 +20,11 @@ import numpy as np
 
 from elevnav.config import to_dict
 from elevnav.io import write_text_atomic
-from elevnav.policies import BASELINES, ValuePolicy, make_policy
+from elevnav.policies import BASELINES, ValuePolicy, load_policy_or_baseline
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, episode_scenario, run_episodes
 from elevnav.stats import metric_ci95
-from elevnav.world.config import WorldConfig, preset
+from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import COLLISION_CAUSES, World
 from elevnav.world.scenarios import Scenario
 
@@ -35,7 +35,6 @@ __all__ = [
     "case_indices",
     "case_scenarios",
     "run_validation_cases",
-    "load_policy_or_baseline",
     "tables_markdown",
     "model_sha256",
     "results_json",
@@ -114,25 +113,6 @@ def over_seeds(per_seed: list[list[CrowdResult]]) -> list[dict[str, Any]]:
             row[f"{m}_by_seed"] = values
         rows.append(row)
     return rows
-
-
-def load_policy_or_baseline(
-    name: str, world_cfg: WorldConfig | None = None, shield: bool = True
-) -> tuple[Policy, WorldConfig, str]:
-    """A baseline by name (on `world_cfg` or the paper preset) or a model file, .zip or an
-    exported .onnx (on its own world, with or without the safety shield); returns (policy,
-    world config, display name)."""
-    if name in BASELINES:
-        return make_policy(name), world_cfg or preset("paper"), name
-    if name.endswith(".onnx"):
-        from elevnav.deploy.onnx_model import load_onnx_policy
-
-        policy, cfg = load_onnx_policy(name, shield=shield)
-    else:
-        from elevnav.models import load_policy
-
-        policy, cfg = load_policy(name, shield=shield)
-    return policy, world_cfg or cfg, Path(name).stem
 
 
 class _Job(NamedTuple):

@@ -9,8 +9,9 @@ from typing import Any
 
 import torch
 
+from elevnav.errors import NonFiniteError
 from elevnav.nets.cadrl import CADRL
-from elevnav.nets.common import HUMAN_IN, ROBOT_IN, NonFiniteError, first_nonfinite
+from elevnav.nets.common import HUMAN_IN, ROBOT_IN, first_nonfinite
 from elevnav.nets.navformer import NavFormer
 from elevnav.nets.sarl import SARL
 

@@ -45,10 +45,6 @@ def masked_softmax(scores: torch.Tensor, mask: torch.Tensor, dim: int) -> torch.
     return torch.softmax(scores.masked_fill(mask == 0, -1e9), dim=dim) * mask
 
 
-class NonFiniteError(RuntimeError):
-    """A loss, gradient, weight or value is NaN or infinite; the message names where."""
-
-
 def first_nonfinite(net: nn.Module, grads: bool = False) -> str | None:
     """`name = value` of the first parameter (or, with `grads`, gradient) of `net` holding a
     NaN or an infinity, or None when all are finite."""

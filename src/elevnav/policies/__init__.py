@@ -2,12 +2,14 @@
 
 A policy's `act(world, state, rngs)` returns a `Decision` for every scene of a `WorldState`;
 `make_policy(name)` builds a baseline by name (`orca`, `orca-beep`), and a model file loads
-with `elevnav.models.load_policy`.
+with `elevnav.models.load_policy`;
+`load_policy_or_baseline` loads any of them by name or path.
 """
 
 from __future__ import annotations
 
 from elevnav.policies.base import Decision, Policy
+from elevnav.policies.loading import BASELINES, load_policy_or_baseline, make_policy
 from elevnav.policies.orca_robot import OrcaBeepPolicy, OrcaPolicy
 from elevnav.policies.value import ValuePolicy
 
@@ -19,13 +21,5 @@ __all__ = [
     "ValuePolicy",
     "BASELINES",
     "make_policy",
+    "load_policy_or_baseline",
 ]
-
-BASELINES: dict[str, type] = {"orca": OrcaPolicy, "orca-beep": OrcaBeepPolicy}
-
-
-def make_policy(name: str) -> Policy:
-    """The baseline policy registered as `name`."""
-    if name not in BASELINES:
-        raise ValueError(f"unknown policy {name!r}; baselines are {sorted(BASELINES)}")
-    return BASELINES[name]()

@@ -4,19 +4,31 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import torch
 
-from elevnav.nets.common import NonFiniteError
-from elevnav.nets.fused import FusedValue
+from elevnav.errors import NonFiniteError
 from elevnav.policies.base import Decision
+from elevnav.policies.crowd_model import CROWD_MODELS, observed_state
 from elevnav.world.dynamics import COLLISION, RUNNING, Lookahead, World, WorldState
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.reach import ways_blocked
 
+if TYPE_CHECKING:  # PyTorch only where a network is given: an ONNX policy runs without it
+    import torch
+
 ValueFn = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """V (B,) of float32 robot (B, R), humans (B, N, 7) and mask (B, N) int8."""
+
+
+class Choice(NamedTuple):
+    """Per scene: the action taken, its score (reward + discount * V(next), or the searched
+    score), and whether the shield or the beep gate overrode the network's best action."""
+
+    action: np.ndarray
+    score: np.ndarray
+    overridden: np.ndarray
 
 
 class ValuePolicy:
@@ -57,6 +69,8 @@ class ValuePolicy:
         depth: int = 1,
         beam: int | None = None,
         beep_gate: bool = False,
+        crowd_model: str = "exact",
+        model_world: World | None = None,
     ):
         if (net is None) == (value is None):
             raise ValueError("a ValuePolicy takes a network or a value function, one of them")
@@ -67,10 +81,23 @@ class ValuePolicy:
         self.epsilon = epsilon
         self.shield = shield
         self.beep_gate = beep_gate
+        self.predict(crowd_model, model_world)
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
-        if value is None and net is not None and fused and FusedValue.supports(net):
-            value = FusedValue(net)
+        if value is None and net is not None and fused:
+            from elevnav.nets.fused import FusedValue
+
+            if FusedValue.supports(net):
+                value = FusedValue(net)
         self._value_fn = value
+
+    def predict(self, crowd_model: str, model_world: World | None = None) -> None:
+        """Look ahead with `crowd_model` (`exact` or `observed`, see the class) in
+        `model_world` (None: the world the policy acts in)."""
+        if crowd_model not in CROWD_MODELS:
+            raise ValueError(
+                f"unknown crowd model {crowd_model!r}; choose one of {list(CROWD_MODELS)}"
+            )
+        self.crowd_model, self.model_world = crowd_model, model_world
 
     def search(self, depth: int, beam: int | None = None) -> None:
         """Decide by a search `depth` steps deep over the `beam` best actions per level (every
@@ -88,22 +115,20 @@ class ValuePolicy:
         modules share the network's weights and give bit-identical values)."""
         if self._value_fn is not None:
             return self._value_fn(robot, humans, mask)
+        import torch
+
         assert self.net is not None
         key = tuple(humans.shape)
-        fn = self._traced.get(key)
-        if fn is None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", torch.jit.TracerWarning)
-                fn = torch.jit.trace(
-                    self.net,
-                    (torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask)),
-                    check_trace=False,
-                )
-            self._traced[key] = fn
-        value = fn(torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask))
+        inputs = (torch.from_numpy(robot), torch.from_numpy(humans), torch.from_numpy(mask))
+        with torch.no_grad():
+            fn = self._traced.get(key)
+            if fn is None:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", torch.jit.TracerWarning)
+                    fn = self._traced[key] = torch.jit.trace(self.net, inputs, check_trace=False)
+            value = fn(*inputs)
         return value[0].numpy()[:, 0]
 
-    @torch.no_grad()
     def action_values(self, look: Lookahead) -> np.ndarray:
         """reward + discount * V(next) (B, A) of a lookahead."""
         b, a = look.reward.shape
@@ -178,20 +203,31 @@ class ValuePolicy:
             event = first.event.reshape(b, a)
         return q, event
 
-    def act(
+    def choose(
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
-    ) -> Decision:
+    ) -> Choice:
         """The best allowed action of every scene (epsilon-greedy when epsilon > 0 and rngs
-        given: a uniformly random allowed action with probability epsilon)."""
-        gate = self.gate(world, state)
-        q, event = self.search_values(world, state, self.depth, gate)
+        given: a uniformly random allowed action with probability epsilon), looked ahead
+        with the policy's crowd model in its model world."""
+        model = self.model_world or world
+        seen = observed_state(state, self.crowd_model, model.cfg.time_step, model.cfg.compliance)
+        gate = self.gate(model, seen)
+        q, event = self.search_values(model, seen, self.depth, gate)
         allowed = self._allowed(event, gate)
         actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
+        overridden = actions != np.argmax(q, axis=1)
         if self.epsilon > 0 and rngs is not None:
             for i, rng in enumerate(rngs):
                 if rng.random() < self.epsilon:
                     choices = np.flatnonzero(allowed[i])
                     actions[i] = choices[rng.integers(len(choices))]
+        return Choice(actions, q[np.arange(len(actions)), actions], overridden)
+
+    def act(
+        self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
+    ) -> Decision:
+        """`choose`'s actions as a Decision (the velocities in `world`)."""
+        actions = self.choose(world, state, rngs).action
         return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
 
 
@@ -217,4 +253,6 @@ def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
         depth=first.depth,
         beam=first.beam,
         beep_gate=first.beep_gate,
+        crowd_model=first.crowd_model,
+        model_world=first.model_world,
     )

@@ -1,0 +1,253 @@
+"""The policy a robot runs: its pose, velocity and the people it sees in, a command out.
+
+`Navigator.load(model, door=(x, y, yaw))` takes a model file (`.zip`, or an exported `.onnx`,
+which decides without importing PyTorch). `decide(pose, velocity, people, stamp)` builds the
+one scene the policy's lookahead needs from those inputs alone (crowd model `observed`,
+`elevnav.policies.crowd_model`: goals unknown, each person predicted at their observed
+velocity for a step) and returns a `Command`. See `elevnav.robot.frames` for the frames.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from elevnav.config import replace
+from elevnav.policies.crowd_model import CROWD_MODELS
+from elevnav.policies.loading import load_policy_or_baseline
+from elevnav.policies.value import ValuePolicy
+from elevnav.robot.frames import DoorPose, _finite_vector
+from elevnav.world.config import WorldConfig
+from elevnav.world.dynamics import World, WorldState
+from elevnav.world.geometry import N_MOVES
+
+__all__ = ["Command", "Navigator", "PEOPLE_COLUMNS", "STATUSES"]
+
+PEOPLE_COLUMNS = ("x", "y", "vx", "vy", "radius")
+"""The columns of `Navigator.decide`'s `people`, in the map frame."""
+STATUSES = ("entering", "inside", "gave_up")
+"""What a Command's `status` can say: deciding; the robot is wholly inside (it stops); the
+model's time limit has passed since `reset` (it stops: wait for the next car)."""
+
+
+class Command(NamedTuple):
+    """One decision. `linear` (m/s, base_link x) and `angular` (rad/s) drive a differential
+    drive; `vx`, `vy` are the velocity in base_link (a holonomic robot's command; a unicycle's
+    is (linear, 0)), `map_vx`, `map_vy` the same step's velocity in the map frame. `beep`:
+    say the clear-path phrase now. `action` is the model's action index (move + 17 x beep;
+    -1 when it does not decide), `value` its score (reward + discount V(next)), `shielded`
+    whether the shield or beep gate overrode the network's own best action, `ignored` how
+    many of the people given stood outside the cabin (the model knows only the cabin's)."""
+
+    linear: float
+    angular: float
+    vx: float
+    vy: float
+    map_vx: float
+    map_vy: float
+    beep: bool
+    action: int
+    value: float
+    shielded: bool
+    status: str
+    ignored: int
+
+
+class Navigator:
+    """A value model deciding for one robot from what it observes, free of any middleware.
+
+    It knows only what `decide` is given (its pose and velocity in `map`, the people as
+    circles with velocities) and its own clock since `reset`; the lookahead, the shield and
+    any search run on the crowd model `crowd_model` built from those inputs."""
+
+    def __init__(
+        self,
+        policy: ValuePolicy,
+        world: WorldConfig,
+        door: DoorPose | tuple[float, float, float] = (0.0, 0.0, math.pi / 2),
+        name: str = "",
+    ):
+        if not isinstance(policy, ValuePolicy):
+            raise ValueError(
+                f"a Navigator runs a value model, not {getattr(policy, 'name', policy)}"
+            )
+        if policy.crowd_model == "exact":
+            raise ValueError("a Navigator cannot look ahead with the exact crowd: no robot has it")
+        self.policy, self.cfg, self.name = policy, world, name
+        self.world = World(world)
+        policy.predict(policy.crowd_model, None)  # it acts in its own world
+        self.door = DoorPose.of(door)
+        self.reset()
+
+    @classmethod
+    def load(
+        cls,
+        model: str | Path,
+        door: DoorPose | tuple[float, float, float] = (0.0, 0.0, math.pi / 2),
+        cabin: tuple[float, float] | None = None,
+        door_width: float | None = None,
+        shield: bool = True,
+        crowd_model: str = "observed",
+        lookahead: int | None = None,
+        beam: int | None = None,
+    ) -> Navigator:
+        """A Navigator on model file `model` (.zip or .onnx) for the door at `door` (x, y,
+        yaw into the cabin, in map). The cabin's (width, depth) and the door's width are the
+        model's world's unless given; `lookahead` and `beam` search deeper
+        (`ValuePolicy.search`); `crowd_model` is `observed` or `standing`."""
+        path = str(model)
+        if not path.endswith((".zip", ".onnx")):
+            raise ValueError(f"a Navigator loads a model file (.zip or .onnx), got {path!r}")
+        if crowd_model == "exact" or crowd_model not in CROWD_MODELS:
+            choices = [m for m in CROWD_MODELS if m != "exact"]
+            raise ValueError(f"crowd_model must be one of {choices}, got {crowd_model!r}")
+        policy, world, name = load_policy_or_baseline(path, shield=shield)
+        assert isinstance(policy, ValuePolicy)
+        changes: dict[str, float] = {}
+        if cabin is not None:
+            width, depth = _finite_vector("cabin", cabin, 2)
+            changes |= {"cabin_width": float(width), "cabin_depth": float(depth)}
+        if door_width is not None:
+            changes["door_width"] = float(door_width)
+        if changes:
+            world = replace(world, **changes)
+        if lookahead is not None or beam is not None:
+            policy.search(lookahead or policy.depth, beam)
+        policy.predict(crowd_model)
+        return cls(policy, world, door, name)
+
+    def reset(self, door: DoorPose | tuple[float, float, float] | None = None) -> None:
+        """Start a new entry (optionally at another door): the clock restarts at the next
+        `decide`, and the memory of beeps is cleared."""
+        if door is not None:
+            self.door = DoorPose.of(door)
+        self._start: float | None = None
+        self._last: float | None = None
+        self.beeps: list[float] = []
+        """When (stamps) this entry beeped."""
+
+    def step_of(self, stamp: float) -> int:
+        """The model's step count at `stamp` (time since the first decide after reset)."""
+        assert self._start is not None
+        return int(math.floor((stamp - self._start) / self.cfg.time_step + 1e-6))
+
+    def decide(
+        self,
+        pose: tuple[float, float, float],
+        velocity: tuple[float, float],
+        people: np.ndarray,
+        stamp: float,
+    ) -> Command:
+        """The command for the robot at `pose` (x, y, yaw in map) moving at `velocity` (vx, vy
+        in map) among `people` ((N, 5): x, y, vx, vy, radius in map; N may be 0) at time
+        `stamp` (s, non-decreasing)."""
+        pose_ = _finite_vector("pose", pose, 3)
+        vel = _finite_vector("velocity", velocity, 2)
+        crowd = _people(people)
+        if not isinstance(stamp, int | float) or not math.isfinite(stamp):
+            raise ValueError(f"stamp must be a finite number of seconds, got {stamp!r}")
+        if self._last is not None and stamp < self._last:
+            raise ValueError(
+                f"stamp {stamp} is older than the last one ({self._last}): out of order"
+            )
+        if self._start is None:
+            self._start = float(stamp)
+        self._last = float(stamp)
+        state, ignored = self.scene(pose_, vel, crowd, self.step_of(stamp))
+        if state.robot_pos[0, 1] >= self.cfg.goal_y:
+            return self._stop("inside", ignored)
+        if state.step[0] >= self.cfg.max_steps:
+            return self._stop("gave_up", ignored)
+        choice = self.policy.choose(self.world, state)
+        action = int(choice.action[0])
+        v_cabin, _ = self.world.motion(state.robot_heading, choice.action)
+        map_v = self.door.vectors_to_map(v_cabin[0])
+        yaw = float(pose_[2])
+        c, s = math.cos(yaw), math.sin(yaw)
+        base = (c * map_v[0] + s * map_v[1], -s * map_v[0] + c * map_v[1])
+        if self.cfg.kinematics == "unicycle":
+            linear, angular = (float(m) for m in self.world.moves[action % N_MOVES])
+            base = (linear, 0.0)
+        else:
+            linear, angular = base[0], 0.0
+        beep = action >= N_MOVES
+        if beep:
+            self.beeps.append(float(stamp))
+        return Command(
+            linear=linear,
+            angular=angular,
+            vx=float(base[0]),
+            vy=float(base[1]),
+            map_vx=float(map_v[0]),
+            map_vy=float(map_v[1]),
+            beep=beep,
+            action=action,
+            value=float(choice.score[0]),
+            shielded=bool(choice.overridden[0]),
+            status="entering",
+            ignored=ignored,
+        )
+
+    def scene(
+        self, pose: np.ndarray, velocity: np.ndarray, people: np.ndarray, step: int
+    ) -> tuple[WorldState, int]:
+        """The one-scene WorldState of these inputs in the cabin frame (the people inside the
+        cabin; goals and beep state neutral: the crowd model fills them), and how many people
+        stood outside it."""
+        cabin_xy = self.door.points_to_cabin(people[:, :2])
+        hx = self.cfg.cabin_width / 2
+        inside = (
+            (np.abs(cabin_xy[:, 0]) <= hx)
+            & (cabin_xy[:, 1] >= 0.0)
+            & (cabin_xy[:, 1] <= self.cfg.cabin_depth)
+        )
+        n = int(inside.sum())
+        slots = max(n, 1)
+        human_pos = np.zeros((1, slots, 2))
+        human_vel = np.zeros((1, slots, 2))
+        human_radius = np.full((1, slots), self.cfg.human_radius)
+        human_pos[0, :n] = cabin_xy[inside]
+        human_vel[0, :n] = self.door.vectors_to_cabin(people[inside, 2:4])
+        human_radius[0, :n] = people[inside, 4]
+        mask = np.zeros((1, slots), dtype=np.bool_)
+        mask[0, :n] = True
+        state = WorldState(
+            robot_pos=self.door.points_to_cabin(pose[:2])[None],
+            robot_vel=self.door.vectors_to_cabin(velocity)[None],
+            robot_heading=np.array([self.door.yaw_to_cabin(float(pose[2]))]),
+            step=np.array([step], dtype=np.int64),
+            human_pos=human_pos,
+            human_vel=human_vel,
+            human_goal=human_pos.copy(),
+            human_radius=human_radius,
+            mask=mask,
+            pending=np.zeros((1, slots, 2)),
+            react_at=np.full((1, slots), np.inf),
+            complies=mask.copy(),
+        )
+        return state, len(people) - n
+
+    def _stop(self, status: str, ignored: int) -> Command:
+        return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, False, status, ignored)
+
+
+def _people(people: object) -> np.ndarray:
+    """`people` as a finite (N, 5) float array with positive radii, or an error naming it."""
+    try:
+        out = np.asarray(people, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"people must be an (N, 5) array of {PEOPLE_COLUMNS}") from None
+    if out.size == 0:
+        return np.zeros((0, len(PEOPLE_COLUMNS)))
+    if out.ndim != 2 or out.shape[1] != len(PEOPLE_COLUMNS):
+        raise ValueError(f"people must be (N, 5) {PEOPLE_COLUMNS}, got shape {out.shape}")
+    if not np.all(np.isfinite(out)):
+        row = int(np.flatnonzero(~np.isfinite(out).all(axis=1))[0])
+        raise ValueError(f"people row {row} is not finite: {out[row].tolist()}")
+    if np.any(out[:, 4] <= 0):
+        row = int(np.flatnonzero(out[:, 4] <= 0)[0])
+        raise ValueError(f"people row {row} has radius {out[row, 4]}: radii must be > 0")
+    return out
