@@ -52,17 +52,17 @@ def test_a_two_step_lookahead_scores_each_action_by_the_best_one_after_it():
     state = _state(world, [[0.0, 1.5], [-2.5, 3.0]], robot=(0.0, -1.2))
     one = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount)
     two = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2)
-    q, event = two.search_values(world, state, 2)
+    q, gap = two.search_values(world, state, 2)
     for a in range(34):  # one action at a time, through the public step and lookahead
         after, first = world.step(state, np.array([a]))
-        assert event[0, a] == first.event[0]
+        assert gap[0, a] == first.gap[0]
         if first.event[0] != RUNNING:  # the episode ended: the reward alone
             assert q[0, a] == first.reward[0]
             continue
         look = world.lookahead(after, 34)
         best = np.max(np.where(one.allowed(look), one.action_values(look), -np.inf))
         assert q[0, a] == pytest.approx(first.reward[0] + world.cfg.discount * best)
-    assert two.act(world, state).action[0] == np.argmax(np.where(two._allowed(event), q, -np.inf))
+    assert two.act(world, state).action[0] == np.argmax(np.where(two._allowed(gap), q, -np.inf))
     with pytest.raises(ValueError, match="depth must be >= 1"):
         ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=0)
 
@@ -73,13 +73,13 @@ def test_a_deeper_search_recurses_and_a_beam_searches_only_the_best_first_action
     two = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=2)
     three = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, depth=3, beam=4)
     q3, _ = three.search_values(world, state, 3)
-    q1, event = three.search_values(world, state, 1)
-    beam = np.argsort(-np.where(three._allowed(event), q1, -np.inf)[0], kind="stable")[:4]
+    q1, gap = three.search_values(world, state, 1)
+    beam = np.argsort(-np.where(three._allowed(gap), q1, -np.inf)[0], kind="stable")[:4]
     assert set(np.flatnonzero(np.isfinite(q3[0]))) == set(beam)
     for a in beam:  # depth 3 of a = its reward + discount * the best depth-2 score after it
         after, first = world.step(state, np.array([a]))
-        q2, event2 = three.search_values(world, after, 2)
-        best = np.max(np.where(three._allowed(event2), q2, -np.inf))
+        q2, gap2 = three.search_values(world, after, 2)
+        best = np.max(np.where(three._allowed(gap2), q2, -np.inf))
         expected = first.reward[0] + world.cfg.discount * best * (first.event[0] == RUNNING)
         assert q3[0, a] == pytest.approx(expected)
     gate = np.zeros((1, 34), dtype=bool)
@@ -98,7 +98,6 @@ def test_a_deeper_search_recurses_and_a_beam_searches_only_the_best_first_action
 
 
 def test_the_beep_gate_opens_only_where_the_way_in_is_blocked_and_yields_to_the_shield():
-    from elevnav.world.dynamics import COLLISION
     from elevnav.world.geometry import N_MOVES
 
     world = World(preset("paper"))
@@ -112,14 +111,14 @@ def test_the_beep_gate_opens_only_where_the_way_in_is_blocked_and_yields_to_the_
         decision = policy.act(world, free)
         assert not decision.beep[0]
         free, _ = world.step(free, decision.action)
-    event = np.full((1, 34), COLLISION, dtype=np.int8)
-    event[0, N_MOVES + 2] = RUNNING  # only a beep is safe: the shield opens the gate for it
+    gap = np.full((1, 34), -0.5)  # every action collides...
+    gap[0, N_MOVES + 2] = 0.5  # ...but a beep: the shield opens the gate for it
     gate = policy.gate(world, _state(world, row[:3], robot=(0.0, -3.0)))
-    assert np.flatnonzero(policy._allowed(event, gate)).tolist() == [N_MOVES + 2]
-    event[0, 3] = RUNNING  # a safe move too: the gate holds
-    assert np.flatnonzero(policy._allowed(event, gate)).tolist() == [3]
-    event[:] = COLLISION  # nothing safe: every move the gate lets through
-    assert np.flatnonzero(policy._allowed(event, gate)).tolist() == list(range(N_MOVES))
+    assert np.flatnonzero(policy._allowed(gap, gate)).tolist() == [N_MOVES + 2]
+    gap[0, 3] = 0.5  # a safe move too: the gate holds
+    assert np.flatnonzero(policy._allowed(gap, gate)).tolist() == [3]
+    gap[:] = -0.5  # nothing safe: every move the gate lets through
+    assert np.flatnonzero(policy._allowed(gap, gate)).tolist() == list(range(N_MOVES))
 
 
 def test_a_model_trained_with_the_gate_acts_with_it(tmp_path):

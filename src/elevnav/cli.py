@@ -140,9 +140,10 @@ def _evaluate(args: argparse.Namespace) -> int:
         address=args.address,
         shield=not args.no_shield,
         search=search,
+        lookahead_model=args.lookahead_model,
     )
     print(tables_markdown({name: results}))
-    decision = decision_rule(policy, not args.no_shield, search)
+    decision = decision_rule(policy, not args.no_shield, search, args.lookahead_model)
     outputs = write_outputs(
         name, args.seed, results, cfg, args.json, args.csv, args.policy, decision
     )
@@ -340,6 +341,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="with --lookahead > 1, search only the K best actions by the one-step score at "
         "each level (E17 in docs/experiments.md; default: every action)",
+    )
+    ev.add_argument(
+        "--lookahead-model",
+        choices=["exact", "observed", "standing"],
+        default="exact",
+        help="what a value model's lookahead knows of the crowd: exact (the simulator's hidden "
+        "goals and beep responses, as trained) or observed (only what a robot sees: positions, "
+        "velocities, radii; people predicted at their velocity for a step; standing: where "
+        "they stand), in the model's own world while --set changes only the simulator",
     )
     ev.add_argument(
         "--workers",

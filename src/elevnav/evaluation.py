@@ -186,9 +186,13 @@ def evaluate(
     address: str | None = None,
     shield: bool = True,
     search: tuple[int, int | None] | None = None,
+    lookahead_model: str = "exact",
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
-    `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`).
+    `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`);
+    `lookahead_model` `observed` (or `standing`) makes it look ahead with only what a robot
+    observes (`elevnav.policies.crowd_model`), in the world its model file records (a policy
+    without one: `cfg`), while the simulator runs `cfg`.
 
     With `workers` (Ray on this machine with that many cores) or `address` (a Ray cluster)
     the cases are split into batches run by Ray tasks; `policy` must then be a baseline's
@@ -208,15 +212,18 @@ def evaluate(
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
-    if search is not None and (
+    rule = (search is not None and "a deeper search (--lookahead/--beam)") or (
+        lookahead_model != "exact" and "--lookahead-model"
+    )
+    if rule and (
         policy in BASELINES if isinstance(policy, str) else not isinstance(policy, ValuePolicy)
     ):
         name = policy if isinstance(policy, str) else policy.name
-        raise ValueError(f"a deeper search (--lookahead/--beam) is for value models, not {name}")
+        raise ValueError(f"{rule} is for value models, not {name}")
     if workers is None and address is None:
         if isinstance(policy, str):
-            policy, _, _ = load_policy_or_baseline(policy, cfg, shield)
-        _search(policy, search)
+            policy, _, _ = load_policy_or_baseline(policy, None, shield)
+        _rule(policy, search, lookahead_model, cfg)
         jobs = _jobs(humans, episodes, scenarios, max(total, 1))
         runs = [
             _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, lambda _ep: tick())
@@ -237,7 +244,7 @@ def evaluate(
             workers,
             address,
             shield,
-            search,
+            (search, lookahead_model),
             tick,
         )
     by_row: dict[int, list[Episode]] = {}
@@ -258,7 +265,7 @@ def _run_on_ray(
     workers: int | None,
     address: str | None,
     shield: bool,
-    search: tuple[int, int | None] | None,
+    rule: tuple[tuple[int, int | None] | None, str],
     tick,
 ) -> tuple[list[list[Episode]], list[_Job]]:
     """The jobs of an evaluation as Ray tasks (a few per core), their episodes in order."""
@@ -273,7 +280,7 @@ def _run_on_ray(
         total = len(scenarios) if scenarios is not None else episodes * len(humans)
         jobs = _jobs(humans, episodes, scenarios, max(num_envs, -(-total // (4 * cpus))))
         task = ray.remote(num_cpus=1)(_remote_job)
-        shared = ray.put((name, model, shield, search, cfg, seed, num_envs, n_max, scenarios))
+        shared = ray.put((name, model, shield, rule, cfg, seed, num_envs, n_max, scenarios))
         pending = {task.remote(shared, job): k for k, job in enumerate(jobs)}
         runs: list[list[Episode]] = [[] for _ in jobs]
         while pending:
@@ -291,23 +298,33 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
     from elevnav.process import keep_freed_memory
 
     keep_freed_memory()
-    name, model, shield, search, cfg, seed, num_envs, n_max, scenarios = shared
+    name, model, shield, rule, cfg, seed, num_envs, n_max, scenarios = shared
     if model is None:
         policy, _, _ = load_policy_or_baseline(name, cfg)
     else:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / Path(name).name
             path.write_bytes(model)
-            policy, _, _ = load_policy_or_baseline(str(path), cfg, shield)
-    _search(policy, search)
+            policy, _, _ = load_policy_or_baseline(str(path), None, shield)
+    _rule(policy, rule[0], rule[1], cfg)
     return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
 
 
-def _search(policy: Policy, search: tuple[int, int | None] | None) -> None:
-    """Make a value policy search (depth, beam) deep, where `search` is given."""
+def _rule(
+    policy: Policy,
+    search: tuple[int, int | None] | None,
+    lookahead_model: str,
+    cfg: WorldConfig,
+) -> None:
+    """Make a value policy search (depth, beam) deep, where `search` is given, and look
+    ahead with `lookahead_model` in its model file's world (or `cfg`, the test world, for a
+    policy without one)."""
     if search is not None:
         assert isinstance(policy, ValuePolicy)
         policy.search(*search)
+    if lookahead_model != "exact":
+        assert isinstance(policy, ValuePolicy)
+        policy.predict(lookahead_model, World(policy.trained_world or cfg))
 
 
 def case_indices(humans: int, episodes: int, first: int = 0) -> range:
@@ -420,14 +437,20 @@ def results_json(
 
 
 def decision_rule(
-    policy: Policy, shield: bool, search: tuple[int, int | None] | None = None
+    policy: Policy,
+    shield: bool,
+    search: tuple[int, int | None] | None = None,
+    lookahead_model: str | None = None,
 ) -> dict:
     """How `policy` decides in an evaluation run with `shield` and `search`: for a value
-    model also its search depth (`lookahead`, 1: the paper's), `beam` and beep gate."""
+    model also its search depth (`lookahead`, 1: the paper's), `beam`, beep gate and what its
+    lookahead knows of the crowd (`lookahead_model`: `exact`, the simulator's hidden state;
+    `observed`, what a robot sees)."""
     out: dict = {"shield": shield}
     if isinstance(policy, ValuePolicy):
         depth, beam = search or (policy.depth, policy.beam)
         out |= {"lookahead": depth, "beam": beam, "beep_gate": policy.beep_gate}
+        out |= {"lookahead_model": lookahead_model or policy.crowd_model}
     return out
 
 

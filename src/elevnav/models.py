@@ -140,6 +140,7 @@ def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, Wor
         raise ModelFileError(f"{path}: {err}") from None
     gate = trained_gate(meta)
     policy = ValuePolicy(net, int(meta["n_actions"]), world.discount, shield=shield, beep_gate=gate)
+    policy.trained_world = world
     return policy, world
 
 

@@ -190,4 +190,5 @@ def load_onnx_policy(
     policy = ValuePolicy(
         None, info["n_actions"], world.discount, shield=shield, value=value, beep_gate=gate
     )
+    policy.trained_world = world
     return policy, world

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
@@ -11,7 +12,8 @@ import numpy as np
 from elevnav.errors import NonFiniteError
 from elevnav.policies.base import Decision
 from elevnav.policies.crowd_model import CROWD_MODELS, observed_state
-from elevnav.world.dynamics import COLLISION, RUNNING, Lookahead, World, WorldState
+from elevnav.world.config import WorldConfig
+from elevnav.world.dynamics import RUNNING, Lookahead, World, WorldState
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.reach import ways_blocked
 
@@ -40,8 +42,10 @@ class ValuePolicy:
 
     With `shield` (the default) the policy never takes an action whose lookahead predicts a
     collision (with a human or a wall) while one without exists, exploring or not; where
-    every action collides it picks among all, as without the shield. `shield=False` is the
-    paper's unshielded policy. `depth` > 1 searches deeper (not in the paper): each action
+    every action collides it picks among all, as without the shield. With `shield_margin`
+    > 0 it first keeps to the actions whose predicted gap to every person and wall stays at
+    least that (in the world's units: metres in the metric world), where any does.
+    `shield=False` is the paper's unshielded policy. `depth` > 1 searches deeper (not in the paper): each action
     is stepped through the world and scored by its reward plus the discount times the best
     score of depth - 1 after it; with `beam` = k only the k best allowed actions by the
     one-step score are searched at each level (the others are not taken), else every one:
@@ -71,6 +75,7 @@ class ValuePolicy:
         beep_gate: bool = False,
         crowd_model: str = "exact",
         model_world: World | None = None,
+        shield_margin: float = 0.0,
     ):
         if (net is None) == (value is None):
             raise ValueError("a ValuePolicy takes a network or a value function, one of them")
@@ -80,8 +85,13 @@ class ValuePolicy:
         self.discount = discount
         self.epsilon = epsilon
         self.shield = shield
+        if not (math.isfinite(shield_margin) and shield_margin >= 0.0):
+            raise ValueError(f"shield_margin must be finite and >= 0, got {shield_margin}")
+        self.shield_margin = float(shield_margin)
         self.beep_gate = beep_gate
         self.predict(crowd_model, model_world)
+        self.trained_world: WorldConfig | None = None
+        """The world its model file records (set by the loaders; None for a bare network)."""
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
         if value is None and net is not None and fused:
             from elevnav.nets.fused import FusedValue
@@ -126,8 +136,7 @@ class ValuePolicy:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", torch.jit.TracerWarning)
                     fn = self._traced[key] = torch.jit.trace(self.net, inputs, check_trace=False)
-            value = fn(*inputs)
-        return value[0].numpy()[:, 0]
+            return fn(*inputs)[0].numpy()[:, 0]
 
     def action_values(self, look: Lookahead) -> np.ndarray:
         """reward + discount * V(next) (B, A) of a lookahead."""
@@ -150,18 +159,21 @@ class ValuePolicy:
     def allowed(self, look: Lookahead) -> np.ndarray:
         """(B, A) the actions the policy may take: under the shield those predicted not to
         collide (every action in a scene where all collide); every action without it."""
-        return self._allowed(look.event)
+        return self._allowed(look.gap)
 
-    def _allowed(self, event: np.ndarray, gate: np.ndarray | None = None) -> np.ndarray:
+    def _allowed(self, gap: np.ndarray, gate: np.ndarray | None = None) -> np.ndarray:
         """The actions `gate` (B, A) lets through (every one where None), of them under the
-        shield those predicted not to collide; where none is, the safe ones the gate shut
+        shield those whose predicted gap (`Lookahead.gap`) keeps the shield's margin, else
+        those predicted not to collide (gap >= 0); where none is, the safe ones the gate shut
         out (the shield comes first), and where no action is safe, every one it lets through."""
-        everything = np.ones(event.shape, dtype=np.bool_)
+        everything = np.ones(gap.shape, dtype=np.bool_)
         open_ = everything if gate is None else gate
         if not self.shield:
             return open_
-        safe = event != COLLISION
-        choice = np.where(safe.any(axis=1, keepdims=True), safe, everything)
+        choice = everything
+        for margin in sorted({0.0, self.shield_margin}):  # the strictest level any action keeps
+            safe = gap >= margin
+            choice = np.where(safe.any(axis=1, keepdims=True), safe, choice)
         return np.where((choice & open_).any(axis=1, keepdims=True), choice & open_, choice)
 
     def gate(self, world: World, state: WorldState) -> np.ndarray | None:
@@ -178,30 +190,30 @@ class ValuePolicy:
         """(B, A) each action's score searched `depth` steps deep (reward + discount * V(next)
         at depth 1; reward + discount * the best allowed score of depth - 1 after the action
         deeper; -inf for an action outside the beam, chosen among those `gate` lets through),
-        and (B, A) the event of its first step."""
+        and (B, A) the gap of its first step (`Lookahead.gap`: < 0 is a collision)."""
         b, a = len(state.step), self.n_actions
         if depth == 1:
             look = world.lookahead(state, a)
-            return self.action_values(look), look.event
+            return self.action_values(look), look.gap
         if self.beam is None or self.beam == a:
             rows, actions = np.repeat(np.arange(b), a), np.tile(np.arange(a), b)
-            event = None
+            gap = None
         else:
-            q1, event = self.search_values(world, state, 1)
-            allowed = self._allowed(event, gate)
+            q1, gap = self.search_values(world, state, 1)
+            allowed = self._allowed(gap, gate)
             ranked = np.argsort(-np.where(allowed, q1, -np.inf), axis=1, kind="stable")
             rows = np.repeat(np.arange(b), self.beam)
             actions = ranked[:, : self.beam].ravel()
         after, first = world.step(state.take(rows), actions)
-        q_next, event_next = self.search_values(world, after, depth - 1)
-        best = np.max(np.where(self._allowed(event_next), q_next, -np.inf), axis=1)
+        q_next, gap_next = self.search_values(world, after, depth - 1)
+        best = np.max(np.where(self._allowed(gap_next), q_next, -np.inf), axis=1)
         q = np.full((b, a), -np.inf)
         q[rows, actions] = first.reward + self.discount * np.where(
             first.event == RUNNING, best, 0.0
         )
-        if event is None:
-            event = first.event.reshape(b, a)
-        return q, event
+        if gap is None:
+            gap = first.gap.reshape(b, a)
+        return q, gap
 
     def choose(
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
@@ -212,8 +224,8 @@ class ValuePolicy:
         model = self.model_world or world
         seen = observed_state(state, self.crowd_model, model.cfg.time_step, model.cfg.compliance)
         gate = self.gate(model, seen)
-        q, event = self.search_values(model, seen, self.depth, gate)
-        allowed = self._allowed(event, gate)
+        q, gap = self.search_values(model, seen, self.depth, gate)
+        allowed = self._allowed(gap, gate)
         actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
         overridden = actions != np.argmax(q, axis=1)
         if self.epsilon > 0 and rngs is not None:
@@ -244,7 +256,7 @@ def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
     def mean_value(robot: np.ndarray, humans: np.ndarray, mask: np.ndarray) -> np.ndarray:
         return np.mean([p._value(robot, humans, mask) for p in policies], axis=0)
 
-    return ValuePolicy(
+    out = ValuePolicy(
         None,
         first.n_actions,
         first.discount,
@@ -253,6 +265,9 @@ def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
         depth=first.depth,
         beam=first.beam,
         beep_gate=first.beep_gate,
+        shield_margin=first.shield_margin,
         crowd_model=first.crowd_model,
         model_world=first.model_world,
     )
+    out.trained_world = first.trained_world
+    return out

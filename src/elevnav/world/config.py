@@ -24,6 +24,8 @@ __all__ = [
 
 KINEMATICS = ("holonomic", "unicycle")
 """The robot drives `WorldConfig.kinematics` names."""
+UNICYCLE_STEPS = ("turn-then-drive", "arc")
+"""How a unicycle's move may carry it through a step (`WorldConfig.unicycle_step`)."""
 PLACEMENTS = ("uniform", "door", "mixed")
 """The random crowds `WorldConfig.placement` names."""
 
@@ -81,6 +83,12 @@ class WorldConfig:
     """The robot's drive: `holonomic` (the paper's: any of 16 headings at v_pref, at once) or
     `unicycle` (differential drive, as a TurtleBot: it turns at most `robot_turn_rate`, then
     drives along its heading; see elevnav.world.geometry.unicycle_moves)."""
+    unicycle_step: str = "turn-then-drive"
+    """How a unicycle robot's move (speed v, turn rate w) moves it through a step:
+    `turn-then-drive` (CrowdNav's: turn by w dt, then drive straight along the new heading)
+    or `arc` (a differential drive at (v, w): the arc from the old heading to the new, whose
+    chord is sinc(w dt / 2) v dt long, half-way turned). The collision check follows the
+    chord; at a TurtleBot's full turn the arc bulges 3.7 mm from it (metric world)."""
     robot_turn_rate: float = 1.82
     """A unicycle robot's largest turn rate (rad/s; TurtleBot 3 Waffle: 1.82)."""
     robot_start_heading: float = math.pi / 2
@@ -192,6 +200,12 @@ class WorldConfig:
             "kinematics",
             self.kinematics in KINEMATICS,
             f"must be one of {list(KINEMATICS)}",
+        )
+        _check(
+            self,
+            "unicycle_step",
+            self.unicycle_step in UNICYCLE_STEPS,
+            f"must be one of {list(UNICYCLE_STEPS)}",
         )
         _check(
             self, "robot_start_heading", math.isfinite(self.robot_start_heading), "must be finite"

@@ -92,8 +92,9 @@ def episode_end(event: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (event == SUCCESS) | (event == COLLISION), event == TIMEOUT
 
 
-HOLONOMIC, UNICYCLE = 0, 1
-"""Codes of WorldConfig.kinematics in `Params`."""
+HOLONOMIC, UNICYCLE, UNICYCLE_ARC = 0, 1, 2
+"""Codes of the robot's drive in `Params`: WorldConfig.kinematics, and for a unicycle its
+`unicycle_step` (turn then drive, or an arc)."""
 TIME_EPS = 1e-9
 STILL = 0.01
 """Below this fraction of v_pref the robot counts as standing for the beep's heading."""
@@ -129,7 +130,7 @@ class Params(NamedTuple):
     visible: bool
     door_half_width: float
     kinematics: int
-    """HOLONOMIC or UNICYCLE."""
+    """HOLONOMIC, UNICYCLE or UNICYCLE_ARC."""
     observe_time: bool
 
     @staticmethod
@@ -164,7 +165,13 @@ class Params(NamedTuple):
             response=int(response_code(cfg.response)),
             visible=bool(cfg.robot_visible),
             door_half_width=float(cfg.door_width / 2),
-            kinematics=UNICYCLE if cfg.kinematics == "unicycle" else HOLONOMIC,
+            kinematics=(
+                HOLONOMIC
+                if cfg.kinematics == "holonomic"
+                else UNICYCLE_ARC
+                if cfg.unicycle_step == "arc"
+                else UNICYCLE
+            ),
             observe_time=bool(cfg.observe_time),
         )
 
@@ -198,13 +205,15 @@ class WorldState(NamedTuple):
 
 
 class StepOutcome(NamedTuple):
-    """Per scene: reward, event code (see EVENTS), reward terms (B, 7), d_t, whether it beeped."""
+    """Per scene: reward, event code (see EVENTS), reward terms (B, 7), d_t, whether it
+    beeped, and the gap: the least of d_t and the robot's distance to a wall minus its radius."""
 
     reward: np.ndarray
     event: np.ndarray
     terms: np.ndarray
     d_t: np.ndarray
     beeped: np.ndarray
+    gap: np.ndarray
 
 
 class Observation(NamedTuple):
@@ -217,7 +226,8 @@ class Observation(NamedTuple):
 
 
 class Lookahead(NamedTuple):
-    """For B scenes and A actions: next observations (B, A, ...), reward, event and d_t (B, A)."""
+    """For B scenes and A actions: next observations (B, A, ...), reward, event, d_t and the
+    gap to people and walls (B, A; see StepOutcome)."""
 
     robot: np.ndarray
     humans: np.ndarray
@@ -225,6 +235,7 @@ class Lookahead(NamedTuple):
     reward: np.ndarray
     event: np.ndarray
     d_t: np.ndarray
+    gap: np.ndarray
 
 
 # ---------------------------------------------------------------------------------------------
@@ -399,16 +410,22 @@ def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
 
 @nb.njit(**_KERNEL)
 def _motion(kinematics, m0, m1, heading, dt):
-    """The robot's velocity and new heading for move (m0, m1) of the move table: a holonomic
-    robot drives at velocity (m0, m1) and faces where it moves; a unicycle first turns by
-    m1 x dt, then drives at speed m0 along its new heading (kept in [-pi, pi))."""
+    """The robot's velocity over the step and new heading for move (m0, m1) of the move
+    table: a holonomic robot drives at velocity (m0, m1) and faces where it moves; a unicycle
+    ends the step turned by m1 x dt (kept in [-pi, pi)). UNICYCLE first turns, then drives at
+    speed m0 along its new heading; UNICYCLE_ARC drives the arc of a differential drive at
+    (m0, m1), whose chord points half-way through the turn and is sinc(m1 dt / 2) of m0 dt."""
+    if kinematics == HOLONOMIC:
+        if m0 == 0.0 and m1 == 0.0:
+            return m0, m1, heading
+        return m0, m1, np.arctan2(m1, m0)
+    h = heading + m1 * dt
+    h = (h + np.pi) % (2.0 * np.pi) - np.pi
     if kinematics == UNICYCLE:
-        h = heading + m1 * dt
-        h = (h + np.pi) % (2.0 * np.pi) - np.pi
         return m0 * np.cos(h), m0 * np.sin(h), h
-    if m0 == 0.0 and m1 == 0.0:
-        return m0, m1, heading
-    return m0, m1, np.arctan2(m1, m0)
+    half = 0.5 * m1 * dt
+    speed = m0 if half == 0.0 else m0 * np.sin(half) / half
+    return speed * np.cos(heading + half), speed * np.sin(heading + half), h
 
 
 @nb.njit(**_KERNEL)
@@ -434,7 +451,7 @@ def _integrate(i, pos, orca_vel, push, dt, bounds, new_pos, new_vel):
 @nb.njit(**_KERNEL)
 def _robot_outcome(p, state, b, vx, vy, beep, humans_after, walls, new_pos, new_vel, terms):
     """Scene b's robot move at (vx, vy) while its humans move to `humans_after`: the robot's
-    new position and velocity, the step's reward terms; returns (reward, event, d_t)."""
+    new position and velocity, the step's reward terms; returns (reward, event, d_t, gap)."""
     dt = p.dt
     r = p.robot_radius
     rp = state.robot_pos[b]
@@ -463,21 +480,21 @@ def _robot_outcome(p, state, b, vx, vy, beep, humans_after, walls, new_pos, new_
         gap = np.sqrt(cx * cx + cy * cy) - radius[i] - r
         d_t = min(d_t, gap)
     hit_wall = False
+    gap = d_t
     for w in range(walls.shape[0]):
-        if (
-            segment_distance(
-                rp[0],
-                rp[1],
-                nx,
-                ny,
-                walls[w, 0, 0],
-                walls[w, 0, 1],
-                walls[w, 1, 0],
-                walls[w, 1, 1],
-            )
-            < r
-        ):
+        distance = segment_distance(
+            rp[0],
+            rp[1],
+            nx,
+            ny,
+            walls[w, 0, 0],
+            walls[w, 0, 1],
+            walls[w, 1, 0],
+            walls[w, 1, 1],
+        )
+        if distance < r:
             hit_wall = True
+        gap = min(gap, distance - r)
     for k in range(terms.shape[0]):
         terms[k] = 0.0
     t_next = (state.step[b] + 1) * dt
@@ -504,7 +521,7 @@ def _robot_outcome(p, state, b, vx, vy, beep, humans_after, walls, new_pos, new_
     reward = 0.0
     for k in range(terms.shape[0]):
         reward += terms[k]
-    return reward, event, d_t
+    return reward, event, d_t, gap
 
 
 @nb.njit(**_KERNEL)
@@ -517,7 +534,7 @@ def _step_scenes(state, vel, beeps, headings, p, walls, obstacles, new, out, s):
         vx = vel[b, 0]
         vy = vel[b, 1]
         _crowd_step(state, b, vx, vy, beep, p, obstacles, crowd, b, s)
-        out.reward[b], out.event[b], out.d_t[b] = _robot_outcome(
+        out.reward[b], out.event[b], out.d_t[b], out.gap[b] = _robot_outcome(
             p,
             state,
             b,
@@ -553,7 +570,7 @@ def _observe_one(
     robot[4] = r
     robot[5] = pos[0]
     robot[6] = p.door_half_width
-    if p.kinematics == UNICYCLE:
+    if p.kinematics != HOLONOMIC:
         robot[7] = np.cos(heading)
         robot[8] = np.sin(heading)
     if p.observe_time:
@@ -614,7 +631,7 @@ def _lookahead_scenes(state, n_actions, moves, p, walls, obstacles, look, crowd,
             variant = a if p.visible else (0 if not beep else a - N_MOVES + 1)
             if p.visible or a == 0 or beep:
                 _crowd_step(state, b, vx, vy, beep, p, obstacles, crowd, variant, s)
-            look.reward[b, a], look.event[b, a], look.d_t[b, a] = _robot_outcome(
+            look.reward[b, a], look.event[b, a], look.d_t[b, a], look.gap[b, a] = _robot_outcome(
                 p, state, b, vx, vy, beep, crowd.pos[variant], walls, robot[0], robot[1], terms
             )
             _observe_one(
@@ -772,6 +789,7 @@ class World:
             terms=np.empty((b, len(TERMS))),
             d_t=np.empty(b),
             beeped=np.empty(b, dtype=np.bool_),
+            gap=np.empty(b),
         )
         _step_scenes(
             state,
@@ -844,6 +862,7 @@ class World:
             reward=np.empty((b, n_actions)),
             event=np.empty((b, n_actions), np.int8),
             d_t=np.empty((b, n_actions)),
+            gap=np.empty((b, n_actions)),
         )
         crowd = Crowd(  # a variant per action at most
             pos=np.empty((n_actions, n, 2)),
