@@ -141,9 +141,12 @@ def _evaluate(args: argparse.Namespace) -> int:
         shield=not args.no_shield,
         search=search,
         lookahead_model=args.lookahead_model,
+        shield_margin=args.shield_margin,
     )
     print(tables_markdown({name: results}))
-    decision = decision_rule(policy, not args.no_shield, search, args.lookahead_model)
+    decision = decision_rule(
+        policy, not args.no_shield, search, args.lookahead_model, args.shield_margin
+    )
     outputs = write_outputs(
         name, args.seed, results, cfg, args.json, args.csv, args.policy, decision
     )
@@ -341,6 +344,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="with --lookahead > 1, search only the K best actions by the one-step score at "
         "each level (E17 in docs/experiments.md; default: every action)",
+    )
+    ev.add_argument(
+        "--shield-margin",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="the shield keeps a value model's predicted gap to every person and wall at "
+        "least M where any action does (the world's units: metres in the metric world)",
     )
     ev.add_argument(
         "--lookahead-model",

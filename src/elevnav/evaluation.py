@@ -69,6 +69,11 @@ class CrowdResult:
     """The robot drove into a human standing where the step began."""
     collision_human: float = 0.0
     """A human walked into the robot (the robot's move alone would have been clear)."""
+    close_001: float = 0.0
+    """Episodes whose closest approach to a person fell below 0.01 of the world's length
+    unit (1 cm in the metric world), collisions included."""
+    close_005: float = 0.0
+    """The same below 0.05 (5 cm in the metric world)."""
 
 
 def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdResult:
@@ -93,6 +98,8 @@ def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdRe
         ),
         path_length=float(np.mean([e.path_length for e in episodes])),
         **{f"collision_{c}": sum(e.cause == c for e in episodes) / n for c in COLLISION_CAUSES},
+        close_001=sum(e.min_gap < 0.01 for e in episodes) / n,
+        close_005=sum(e.min_gap < 0.05 for e in episodes) / n,
     )
 
 
@@ -187,6 +194,7 @@ def evaluate(
     shield: bool = True,
     search: tuple[int, int | None] | None = None,
     lookahead_model: str = "exact",
+    shield_margin: float = 0.0,
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
     `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`);
@@ -212,8 +220,10 @@ def evaluate(
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
-    rule = (search is not None and "a deeper search (--lookahead/--beam)") or (
-        lookahead_model != "exact" and "--lookahead-model"
+    rule = (
+        (search is not None and "a deeper search (--lookahead/--beam)")
+        or (lookahead_model != "exact" and "--lookahead-model")
+        or (shield_margin != 0.0 and "--shield-margin")
     )
     if rule and (
         policy in BASELINES if isinstance(policy, str) else not isinstance(policy, ValuePolicy)
@@ -223,7 +233,7 @@ def evaluate(
     if workers is None and address is None:
         if isinstance(policy, str):
             policy, _, _ = load_policy_or_baseline(policy, None, shield)
-        _rule(policy, search, lookahead_model, cfg)
+        _rule(policy, (search, lookahead_model, shield_margin), cfg)
         jobs = _jobs(humans, episodes, scenarios, max(total, 1))
         runs = [
             _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, lambda _ep: tick())
@@ -244,7 +254,7 @@ def evaluate(
             workers,
             address,
             shield,
-            (search, lookahead_model),
+            (search, lookahead_model, shield_margin),
             tick,
         )
     by_row: dict[int, list[Episode]] = {}
@@ -265,7 +275,7 @@ def _run_on_ray(
     workers: int | None,
     address: str | None,
     shield: bool,
-    rule: tuple[tuple[int, int | None] | None, str],
+    rule: tuple[tuple[int, int | None] | None, str, float],
     tick,
 ) -> tuple[list[list[Episode]], list[_Job]]:
     """The jobs of an evaluation as Ray tasks (a few per core), their episodes in order."""
@@ -306,25 +316,25 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
             path = Path(tmp) / Path(name).name
             path.write_bytes(model)
             policy, _, _ = load_policy_or_baseline(str(path), None, shield)
-    _rule(policy, rule[0], rule[1], cfg)
+    _rule(policy, rule, cfg)
     return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
 
 
 def _rule(
-    policy: Policy,
-    search: tuple[int, int | None] | None,
-    lookahead_model: str,
-    cfg: WorldConfig,
+    policy: Policy, rule: tuple[tuple[int, int | None] | None, str, float], cfg: WorldConfig
 ) -> None:
-    """Make a value policy search (depth, beam) deep, where `search` is given, and look
-    ahead with `lookahead_model` in its model file's world (or `cfg`, the test world, for a
-    policy without one)."""
+    """Make a value policy decide by `rule` = (search, lookahead_model, shield_margin):
+    search (depth, beam) deep where given, look ahead with `lookahead_model` in its model
+    file's world (or `cfg`, the test world, for a policy without one), keep the margin."""
+    search, lookahead_model, shield_margin = rule
+    if not isinstance(policy, ValuePolicy):
+        return
     if search is not None:
-        assert isinstance(policy, ValuePolicy)
         policy.search(*search)
     if lookahead_model != "exact":
-        assert isinstance(policy, ValuePolicy)
         policy.predict(lookahead_model, World(policy.trained_world or cfg))
+    if shield_margin != 0.0:
+        policy.shield_margin = shield_margin
 
 
 def case_indices(humans: int, episodes: int, first: int = 0) -> range:
@@ -441,6 +451,7 @@ def decision_rule(
     shield: bool,
     search: tuple[int, int | None] | None = None,
     lookahead_model: str | None = None,
+    shield_margin: float | None = None,
 ) -> dict:
     """How `policy` decides in an evaluation run with `shield` and `search`: for a value
     model also its search depth (`lookahead`, 1: the paper's), `beam`, beep gate and what its
@@ -451,6 +462,8 @@ def decision_rule(
         depth, beam = search or (policy.depth, policy.beam)
         out |= {"lookahead": depth, "beam": beam, "beep_gate": policy.beep_gate}
         out |= {"lookahead_model": lookahead_model or policy.crowd_model}
+        margin = policy.shield_margin if shield_margin is None else shield_margin
+        out |= {"shield_margin": margin}
     return out
 
 

@@ -12,17 +12,18 @@ import pickle
 import zipfile
 import zlib
 from pathlib import Path
-from typing import Any
-
-import torch
+from typing import TYPE_CHECKING, Any
 
 from elevnav import __version__
 from elevnav.config import to_dict
+from elevnav.errors import NonFiniteError
 from elevnav.io import write_bytes_atomic
-from elevnav.nets import NonFiniteError, first_nonfinite, make_network
 from elevnav.policies.value import ValuePolicy
 from elevnav.world.config import WorldConfig, saved_world
 from elevnav.world.geometry import N_MOVES
+
+if TYPE_CHECKING:  # PyTorch only to save and load networks: ModelFileError needs none
+    import torch
 
 __all__ = ["ModelFileError", "save_model", "load_model", "load_policy", "FORMAT"]
 
@@ -44,6 +45,10 @@ def save_model(
     extra: dict[str, Any] | None = None,
 ) -> None:
     """Write a model file atomically; a network with a non-finite weight is refused."""
+    import torch
+
+    from elevnav.nets import first_nonfinite
+
     bad = first_nonfinite(net)
     if bad is not None:
         raise NonFiniteError(f"refusing to write {path}: weight {bad}")
@@ -69,6 +74,10 @@ def save_model(
 
 def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
     """The network (in eval mode) and metadata of a model file."""
+    import torch
+
+    from elevnav.nets import first_nonfinite, make_network
+
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"model file {path} does not exist")

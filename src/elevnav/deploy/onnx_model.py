@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from elevnav.io import write_bytes_atomic
 from elevnav.models import ModelFileError, load_model, trained_gate
@@ -84,6 +83,8 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
     """Write the value network of model file `model` to `out` (atomically) as ONNX; returns
     the metadata written. The export is checked: onnxruntime must give PyTorch's values on
     random states to within TOLERANCE, or nothing is written."""
+    import torch
+
     onnx = _require("onnx")
     _require("onnxruntime")
     net, meta = load_model(model)

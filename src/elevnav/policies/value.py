@@ -45,19 +45,25 @@ class ValuePolicy:
     every action collides it picks among all, as without the shield. With `shield_margin`
     > 0 it first keeps to the actions whose predicted gap to every person and wall stays at
     least that (in the world's units: metres in the metric world), where any does.
-    `shield=False` is the paper's unshielded policy. `depth` > 1 searches deeper (not in the paper): each action
-    is stepped through the world and scored by its reward plus the discount times the best
-    score of depth - 1 after it; with `beam` = k only the k best allowed actions by the
-    one-step score are searched at each level (the others are not taken), else every one:
-    depth 2 costs 34 times the network calls (E16 in docs/experiments.md), depth 2 with a
-    beam of k about k + 1 times, depth 3 with a beam of 4 about 21 times (E17: +0.068
-    success by the door, 8 humans, 3 seeds); the shield judges the first step. With
+    `shield=False` is the paper's unshielded policy. `depth` > 1 searches deeper (not in the
+    paper): each action is stepped through the world and scored by its reward plus the
+    discount times the best score of depth - 1 after it; with `beam` = k only the k best
+    allowed actions by the one-step score are searched at each level (the others are not
+    taken), else every one: depth 2 costs 34 times the network calls (E16 in
+    docs/experiments.md), depth 2 with a beam of k about k + 1 times, depth 3 with a beam of
+    4 about 21 times (E17: +0.068 success by the door, 8 humans, 3 seeds); the shield judges
+    the first step. With
     `beep_gate` the beep is allowed only in scenes whose way in is
     blocked now (`elevnav.world.reach.way_blocked` on the current places; judged on the first
     step of a search). A non-finite value from the network raises NonFiniteError:
     the policy refuses to act on it. `value` replaces the network by another function of
     the same inputs (the ONNX runtime's, `elevnav.deploy.onnx_model`); `fused=False` runs
-    the network traced by PyTorch even where it has a fused forward."""
+    the network traced by PyTorch even where it has a fused forward.
+
+    `crowd_model` (`elevnav.policies.crowd_model`) is what the lookahead assumes of the crowd:
+    `exact`, the simulator's hidden state (the default, as trained), or `observed`, only what
+    a robot sees; with `model_world` the lookahead steps that world instead of the one it acts
+    in (a robot's model of a world it cannot see: the simulator's `--set`s stay unknown to it)."""
 
     name = "value"
 

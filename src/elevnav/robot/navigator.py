@@ -93,11 +93,13 @@ class Navigator:
         crowd_model: str = "observed",
         lookahead: int | None = None,
         beam: int | None = None,
+        shield_margin: float = 0.0,
     ) -> Navigator:
         """A Navigator on model file `model` (.zip or .onnx) for the door at `door` (x, y,
         yaw into the cabin, in map). The cabin's (width, depth) and the door's width are the
         model's world's unless given; `lookahead` and `beam` search deeper
-        (`ValuePolicy.search`); `crowd_model` is `observed` or `standing`."""
+        (`ValuePolicy.search`); `crowd_model` is `observed` or `standing`; the shield keeps
+        `shield_margin` (m) from people and walls where it can."""
         path = str(model)
         if not path.endswith((".zip", ".onnx")):
             raise ValueError(f"a Navigator loads a model file (.zip or .onnx), got {path!r}")
@@ -117,6 +119,9 @@ class Navigator:
         if lookahead is not None or beam is not None:
             policy.search(lookahead or policy.depth, beam)
         policy.predict(crowd_model)
+        if not (math.isfinite(shield_margin) and shield_margin >= 0.0):
+            raise ValueError(f"shield_margin must be finite and >= 0, got {shield_margin}")
+        policy.shield_margin = float(shield_margin)
         return cls(policy, world, door, name)
 
     def reset(self, door: DoorPose | tuple[float, float, float] | None = None) -> None:

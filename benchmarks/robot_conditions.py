@@ -1,0 +1,142 @@
+"""The shipped models deciding as a robot would (issue "The robot decides from what it can
+observe"): the lookahead told the simulator's hidden state (`exact`, as trained) against one
+that knows only what a robot observes (`observed`, elevnav.policies.crowd_model), with and
+without the shield's clearance margin, in the nominal crowd and in held-out conditions the
+models were not trained in (simulator `--set`s the robot's model of the world does not know):
+
+- `visible`: people see the robot and make way for it (`robot_visible = true`);
+- `compliance-0.5`: each person heeds a beep with probability 0.5;
+- `delay-1s`: people respond to a beep 1 s late;
+- `arc` (unicycle models): the robot drives the arcs of a real differential drive while the
+  model predicts CrowdNav's turn-then-drive step.
+
+Each row: CASES test cases (test seed SEED) per crowd size, shielded, one step ahead, with
+success, collision, timeout, beeps and the share of episodes whose closest approach fell
+below 0.01 and 0.05 (cm in the metric world). Margins were chosen on test seed 1 (500 cases
+per size, metric world: 0.01 m kept success, 0.02 and 0.05 lost it); the reported figures use
+seed 0.
+
+Run: python benchmarks/robot_conditions.py [--cases 1000] [--seed 0]
+     [--json docs/robot-conditions.json]
+The JSON is rewritten as each row finishes; rows already in it (same model file, condition,
+rule, cases and seed) are kept, so an interrupted run resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from elevnav.config import override
+from elevnav.evaluation import evaluate, model_sha256
+from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = {  # model file -> crowd sizes, margin of the `observed+margin` rule (world units)
+    "models/metric/navformer-beep.zip": ([1, 2, 3, 4], 0.01),
+    "models/metric/navformer.zip": ([1, 2, 3, 4], 0.01),
+    "models/navformer-beep.zip": ([8], 0.05),
+}
+CONDITIONS = {
+    "nominal": [],
+    "visible": ["robot_visible=true"],
+    "compliance-0.5": ["compliance=0.5"],
+    "delay-1s": ["reaction_delay=1.0"],
+    "arc": ["unicycle_step=arc"],
+}
+RULES = ("exact", "observed", "observed+margin")
+
+
+def run_row(
+    model: str, condition: str, rule: str, humans: list[int], margin: float, cases: int, seed: int
+) -> dict:
+    """One (model, condition, rule) row: its results per crowd size."""
+    policy, cfg, _ = load_policy_or_baseline(str(ROOT / model))
+    test = override(cfg, CONDITIONS[condition])
+    start = time.perf_counter()
+    results = evaluate(
+        policy,
+        test,
+        humans,
+        cases,
+        seed,
+        progress=False,
+        lookahead_model="exact" if rule == "exact" else "observed",
+        shield_margin=margin if rule.endswith("margin") else 0.0,
+    )
+    return {
+        "model": model,
+        "model_sha256": model_sha256(ROOT / model),
+        "condition": condition,
+        "set": CONDITIONS[condition],
+        "rule": rule,
+        "shield_margin": margin if rule.endswith("margin") else 0.0,
+        "cases": cases,
+        "seed": seed,
+        "seconds": time.perf_counter() - start,
+        "results": [asdict(r) for r in results],
+    }
+
+
+def markdown(rows: list[dict]) -> str:
+    """One line per row and crowd size."""
+    out = [
+        "| model | condition | rule | humans | success | collision | timeout | beeps "
+        "| < 0.01 | < 0.05 |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for row in rows:
+        for r in row["results"]:
+            out.append(
+                f"| {row['model']} | {row['condition']} | {row['rule']} | {r['humans']} "
+                f"| {r['success']:.3f} | {r['collision']:.3f} | {r['timeout']:.3f} "
+                f"| {r['beeps']:.2f} | {r['close_001']:.3f} | {r['close_005']:.3f} |"
+            )
+    return "\n".join(out)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cases", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", default=str(ROOT / "docs" / "robot-conditions.json"))
+    parser.add_argument("--models", help="comma-separated model files (default: all three)")
+    args = parser.parse_args()
+    path = Path(args.json)
+    doc = json.loads(path.read_text()) if path.exists() else {"rows": []}
+    done = {
+        (r["model_sha256"], r["condition"], r["rule"], r["cases"], r["seed"]) for r in doc["rows"]
+    }
+    models = args.models.split(",") if args.models else list(MODELS)
+    jobs = [
+        (m, c, r)
+        for m in models
+        for c in CONDITIONS
+        for r in RULES
+        if not (c == "arc" and "metric" not in m)
+    ]
+    for k, (model, condition, rule) in enumerate(jobs, 1):
+        key = (model_sha256(ROOT / model), condition, rule, args.cases, args.seed)
+        if key in done:
+            continue
+        humans, margin = MODELS[model]
+        if condition != "nominal":
+            humans = humans[-1:]  # held-out crowds at the largest crowd only
+        row = run_row(model, condition, rule, humans, margin, args.cases, args.seed)
+        doc["rows"].append(row)
+        write_text_atomic(path, json.dumps(doc, indent=1) + "\n")
+        last = row["results"][-1]
+        print(
+            f"[{k}/{len(jobs)}] {model} {condition} {rule}: success {last['success']:.3f} "
+            f"collision {last['collision']:.3f} at {last['humans']} ({row['seconds']:.0f} s)",
+            flush=True,
+        )
+    print(markdown(doc["rows"]))
+
+
+if __name__ == "__main__":
+    main()

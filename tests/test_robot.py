@@ -1,0 +1,196 @@
+"""The robot layer: frames, the Navigator deciding from observations, its closed loop against
+the in-process policy, its refusals, and deciding from ONNX without PyTorch."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from elevnav.evaluation import run_test_cases
+from elevnav.policies import load_policy_or_baseline
+from elevnav.policies.crowd_model import observed_state
+from elevnav.robot import Command, DoorPose, Navigator
+from elevnav.robot.sim import NavigatorPolicy, robot_inputs
+from elevnav.world.config import preset
+from elevnav.world.dynamics import World
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+METRIC = MODELS / "metric" / "navformer-beep.zip"
+PAPER = MODELS / "navformer-beep.zip"
+DOOR = (1.3, -2.1, 0.7)  # a door somewhere in the building's map, facing 40 degrees
+
+
+def test_the_door_pose_maps_cabin_axes_into_the_map():
+    door = DoorPose(2.0, 3.0, 0.0)  # the cabin lies along map +x
+    np.testing.assert_allclose(door.points_to_map(np.array([0.0, 1.0])), [3.0, 3.0])
+    np.testing.assert_allclose(door.points_to_map(np.array([1.0, 0.0])), [2.0, 2.0])  # right
+    assert door.yaw_to_cabin(0.0) == pytest.approx(math.pi / 2)  # facing in
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(5, 2))
+    for pose in (DoorPose(*DOOR), DoorPose(0.0, 0.0, math.pi / 2)):
+        np.testing.assert_allclose(pose.points_to_cabin(pose.points_to_map(p)), p, atol=1e-12)
+        np.testing.assert_allclose(pose.vectors_to_map(pose.vectors_to_cabin(p)), p, atol=1e-12)
+    identity = DoorPose(0.0, 0.0, math.pi / 2)
+    np.testing.assert_array_equal(identity.points_to_cabin(p), p)  # bit for bit
+    with pytest.raises(ValueError, match="door must be finite"):
+        DoorPose.of((0.0, float("nan"), 1.0))
+
+
+def test_the_observed_crowd_keeps_what_a_robot_sees_and_nothing_hidden(make_state):
+    world, state = make_state([[0.0, 2.0], [2.5, 5.0]])
+    state.human_vel[0, 0] = (0.5, -0.25)
+    state.human_goal[0, 0] = (-3.0, 2.0)
+    state.react_at[0, 1] = 4.0
+    seen = observed_state(state, "observed", 0.25)
+    np.testing.assert_array_equal(seen.human_goal[0, 0], [0.125, 1.9375])
+    np.testing.assert_array_equal(seen.human_goal[0, 1], [2.5, 5.0])
+    assert np.isinf(seen.react_at).all() and not seen.pending.any() and seen.complies.all()
+    for kept in ("robot_pos", "robot_vel", "human_pos", "human_vel", "mask", "step"):
+        np.testing.assert_array_equal(getattr(seen, kept), getattr(state, kept))
+    np.testing.assert_array_equal(
+        observed_state(state, "standing", 0.25).human_goal, state.human_pos
+    )
+    assert observed_state(state, "exact", 0.25) is state
+
+
+@pytest.mark.parametrize(("model", "humans", "cases"), [(METRIC, 4, 200), (PAPER, 8, 100)])
+def test_the_closed_loop_through_the_navigator_equals_the_in_process_policy(model, humans, cases):
+    policy, cfg, _ = load_policy_or_baseline(str(model))
+    policy.predict("observed", World(cfg))
+    batched = run_test_cases(policy, cfg, humans, cases, seed=0, num_envs=32)
+    one_by_one = run_test_cases(
+        NavigatorPolicy(Navigator.load(model, door=DOOR)), cfg, humans, cases, seed=0, num_envs=1
+    )
+    assert [(e.event, e.steps, e.beeps) for e in one_by_one] == [
+        (e.event, e.steps, e.beeps) for e in batched
+    ]
+    assert {e.event for e in batched} >= {"success"}
+
+
+def test_a_command_is_the_move_in_the_base_and_the_map_frame():
+    nav = Navigator.load(METRIC, door=DOOR)
+    world = World(nav.cfg)
+    policy, cfg, _ = load_policy_or_baseline(str(METRIC))
+    from elevnav.rollout import episode_rng, episode_scenario
+
+    scenario = episode_scenario(0, "test", 4_000_000, cfg, 4)
+    state = world.initial_state([scenario], 4, [episode_rng(0, "test", 4_000_000)])
+    inputs = robot_inputs(state, 0, nav.door, cfg.time_step)
+    cmd = nav.decide(**inputs)
+    assert isinstance(cmd, Command) and cmd.status == "entering" and cmd.ignored == 0
+    speed, turn = world.moves[cmd.action % 17]
+    assert (cmd.linear, cmd.angular, cmd.vx, cmd.vy) == (speed, turn, speed, 0.0)
+    v_cabin, _ = world.motion(state.robot_heading, np.array([cmd.action]))
+    np.testing.assert_allclose([cmd.map_vx, cmd.map_vy], nav.door.vectors_to_map(v_cabin[0]))
+    assert cmd.beep == (cmd.action >= 17) and math.isfinite(cmd.value)
+
+
+def test_the_navigator_takes_any_number_of_people_and_stops_inside_or_late():
+    nav = Navigator.load(METRIC)
+    for k, n in enumerate((0, 1, 3, 6, 0)):
+        people = np.column_stack(
+            [np.linspace(-0.5, 0.5, n), np.full(n, 1.0), np.zeros((n, 2)), np.full(n, 0.25)]
+        )
+        cmd = nav.decide((0.0, -0.6, math.pi / 2), (0.0, 0.0), people, stamp=0.25 * k)
+        assert cmd.status == "entering" and cmd.action >= 0
+    outside = np.array([[0.0, -1.0, 0.0, 0.0, 0.25], [0.0, 1.0, 0.0, 0.0, 0.25]])
+    assert nav.decide((0.5, -0.6, math.pi / 2), (0.0, 0.0), outside, 1.5).ignored == 1
+    late = nav.decide((0.0, -0.6, math.pi / 2), (0.0, 0.0), [], stamp=nav.cfg.time_limit)
+    assert (late.status, late.linear, late.angular, late.action) == ("gave_up", 0.0, 0.0, -1)
+    nav.reset()
+    inside = nav.decide((0.0, 0.5, math.pi / 2), (0.0, 0.0), [], stamp=100.0)
+    assert (inside.status, inside.linear, inside.beep) == ("inside", 0.0, False)
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (dict(pose=(0.0, float("nan"), 0.0)), "pose must be finite"),
+        (dict(pose=(0.0, 0.0)), "pose must be 3 numbers"),
+        (dict(velocity=(0.0, float("inf"))), "velocity must be finite"),
+        (dict(people=np.zeros((2, 4))), r"people must be \(N, 5\)"),
+        (dict(people=[[0.0, 1.0, 0.0, float("nan"), 0.25]]), "people row 0 is not finite"),
+        (dict(people=[[0.0, 1.0, 0.0, 0.0, -0.25]]), "radius -0.25"),
+        (dict(stamp=float("nan")), "stamp must be a finite"),
+        (dict(stamp=-1.0), "out of order"),
+    ],
+)
+def test_bad_inputs_are_refused_naming_them(call, message):
+    nav = Navigator.load(METRIC)
+    nav.decide((0.0, -0.6, math.pi / 2), (0.0, 0.0), [], stamp=0.0)
+    args = dict(pose=(0.0, -0.6, math.pi / 2), velocity=(0.0, 0.0), people=[], stamp=0.25) | call
+    with pytest.raises(ValueError, match=message):
+        nav.decide(**args)
+
+
+def test_the_navigator_refuses_what_it_cannot_run():
+    with pytest.raises(ValueError, match="model file"):
+        Navigator.load("orca")
+    with pytest.raises(ValueError, match="crowd_model must be"):
+        Navigator.load(METRIC, crowd_model="exact")
+    with pytest.raises(ValueError, match="shield_margin"):
+        Navigator.load(METRIC, shield_margin=-0.1)
+    assert Navigator.load(METRIC, cabin=(2.0, 2.5), door_width=1.0).cfg.cabin_width == 2.0
+
+
+def test_an_onnx_navigator_decides_without_pytorch(tmp_path):
+    pytest.importorskip("onnxruntime")
+    from elevnav.deploy.onnx_model import export_onnx
+
+    export_onnx(METRIC, tmp_path / "m.onnx")
+    script = f"""
+import sys
+sys.modules["torch"] = None  # any import of PyTorch now fails
+import numpy as np
+from elevnav.robot import Navigator
+nav = Navigator.load({str(tmp_path / "m.onnx")!r}, door={DOOR!r})
+people = np.array([[1.3, -1.2, 0.0, 0.0, 0.25]])
+cmd = nav.decide(({DOOR[0]} - 0.3, {DOOR[1]} - 0.4, 0.7 + 1.5708), (0.0, 0.0), people, 0.0)
+assert cmd.action >= 0, cmd
+print(cmd.action)
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    zip_nav = Navigator.load(METRIC, door=DOOR)
+    people = np.array([[1.3, -1.2, 0.0, 0.0, 0.25]])
+    cmd = zip_nav.decide((DOOR[0] - 0.3, DOOR[1] - 0.4, 0.7 + 1.5708), (0.0, 0.0), people, 0.0)
+    assert int(out.stdout.split()[-1]) == cmd.action
+
+
+def test_an_arc_step_ends_where_a_differential_drive_does():
+    cfg = preset("metric", unicycle_step="arc")
+    world = World(cfg)
+    v, w = world.moves[0]  # full speed, full right turn
+    velocity, heading = world.motion(np.array([0.3]), np.array([0]))
+    dt = cfg.time_step
+    end = np.array(
+        [
+            v / w * (math.sin(0.3 + w * dt) - math.sin(0.3)),
+            -v / w * (math.cos(0.3 + w * dt) - math.cos(0.3)),
+        ]
+    )
+    np.testing.assert_allclose(velocity[0] * dt, end, rtol=1e-12)
+    assert heading[0] == pytest.approx(0.3 + w * dt)
+    straight, _ = world.motion(np.array([0.3]), np.array([3]))
+    np.testing.assert_allclose(straight[0], v * np.array([math.cos(0.3), math.sin(0.3)]))
+
+
+def test_the_shield_margin_keeps_the_predicted_gap_where_any_action_does(make_state):
+    from test_policies import _PreferLeftOfDoor
+
+    from elevnav.policies import ValuePolicy
+
+    world, state = make_state([[-1.1, 0.9]], robot=(0.0, -1.2))
+    look = world.lookahead(state, 34)
+    margin = 0.3
+    assert (look.gap[0] >= margin).any() and ((look.gap[0] >= 0) & (look.gap[0] < margin)).any()
+    plain = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount)
+    kept = ValuePolicy(_PreferLeftOfDoor(), 34, world.cfg.discount, shield_margin=margin)
+    assert (plain.allowed(look)[0] == (look.gap[0] >= 0)).all()
+    assert (kept.allowed(look)[0] == (look.gap[0] >= margin)).all()
+    assert look.gap[0, kept.act(world, state).action[0]] >= margin
