@@ -194,3 +194,28 @@ def test_the_shield_margin_keeps_the_predicted_gap_where_any_action_does(make_st
     assert (plain.allowed(look)[0] == (look.gap[0] >= 0)).all()
     assert (kept.allowed(look)[0] == (look.gap[0] >= margin)).all()
     assert look.gap[0, kept.act(world, state).action[0]] >= margin
+
+
+def test_evaluate_records_what_the_lookahead_knew(tmp_path):
+    import json
+
+    from elevnav.cli import main
+
+    out = tmp_path / "r.json"
+    args = ["evaluate", str(METRIC), "--humans", "2", "--episodes", "3", "--quiet"]
+    assert (
+        main(
+            [*args, "--lookahead-model", "observed", "--shield-margin", "0.01", "--json", str(out)]
+        )
+        == 0
+    )
+    decision = json.loads(out.read_text())["decision"]
+    assert (decision["lookahead_model"], decision["shield_margin"]) == ("observed", 0.01)
+    assert main(["evaluate", "orca", "--episodes", "2", "--lookahead-model", "observed"]) == 2
+
+
+def test_the_frames_figure_is_drawn(tmp_path):
+    from elevnav.viz.robot_frames import draw_robot_frames
+
+    out = draw_robot_frames(tmp_path / "frames.png")
+    assert out.stat().st_size > 10_000

@@ -63,7 +63,10 @@ class ValuePolicy:
     `crowd_model` (`elevnav.policies.crowd_model`) is what the lookahead assumes of the crowd:
     `exact`, the simulator's hidden state (the default, as trained), or `observed`, only what
     a robot sees; with `model_world` the lookahead steps that world instead of the one it acts
-    in (a robot's model of a world it cannot see: the simulator's `--set`s stay unknown to it)."""
+    in (a robot's model of a world it cannot see: the simulator's `--set`s stay unknown to it).
+    A lookahead that does not know the crowd's hidden state cannot know who will heed a beep:
+    its shield judges each beep action by the worse of the gap predicted if people heed it and
+    if they do not (`doubt_beeps`); its values still expect them to."""
 
     name = "value"
 
@@ -231,6 +234,8 @@ class ValuePolicy:
         seen = observed_state(state, self.crowd_model, model.cfg.time_step, model.cfg.compliance)
         gate = self.gate(model, seen)
         q, gap = self.search_values(model, seen, self.depth, gate)
+        if self.crowd_model != "exact" and self.n_actions > N_MOVES:
+            gap = doubt_beeps(gap)
         allowed = self._allowed(gap, gate)
         actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
         overridden = actions != np.argmax(q, axis=1)
@@ -247,6 +252,15 @@ class ValuePolicy:
         """`choose`'s actions as a Decision (the velocities in `world`)."""
         actions = self.choose(world, state, rngs).action
         return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
+
+
+def doubt_beeps(gap: np.ndarray) -> np.ndarray:
+    """(B, 34) gaps with each beep action judged by the worse of its own predicted gap and its
+    move's without the beep: what the shield of a robot that cannot know who will heed a beep
+    keeps to (with the robot unseen, people who ignore the beep move as if it had not sounded)."""
+    out = gap.copy()
+    out[:, N_MOVES:] = np.minimum(gap[:, N_MOVES:], gap[:, :N_MOVES])
+    return out
 
 
 def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
