@@ -8,7 +8,7 @@ models were not trained in (simulator `--set`s the robot's model of the world do
 - `compliance-0.5`: each person heeds a beep with probability 0.5;
 - `delay-1s`: people respond to a beep 1 s late;
 - `arc` (unicycle models): the robot drives the arcs of a real differential drive while the
-  model predicts CrowdNav's turn-then-drive step.
+  model predicts CrowdNav's turn-then-drive step (or, `+arc` rules, predicts the arcs too).
 
 Each row: CASES test cases (test seed SEED) per crowd size, shielded, one step ahead, with
 success, collision, timeout, beeps and the share of episodes whose closest approach fell
@@ -48,7 +48,9 @@ CONDITIONS = {
     "delay-1s": ["reaction_delay=1.0"],
     "arc": ["unicycle_step=arc"],
 }
-RULES = ("exact", "observed", "observed+margin")
+RULES = ("exact", "observed", "observed+margin", "observed+arc", "observed+arc+margin")
+"""`+arc`: the observed lookahead predicts the robot's own arcs (`--model-set
+unicycle_step=arc`; for the `arc` condition only); `+margin`: the shield's margin."""
 
 
 def run_row(
@@ -67,6 +69,7 @@ def run_row(
         progress=False,
         lookahead_model="exact" if rule == "exact" else "observed",
         shield_margin=margin if rule.endswith("margin") else 0.0,
+        model_set=("unicycle_step=arc",) if "+arc" in rule else (),
     )
     return {
         "model": model,
@@ -117,7 +120,7 @@ def main() -> None:
         for m in models
         for c in CONDITIONS
         for r in RULES
-        if not (c == "arc" and "metric" not in m)
+        if not (c == "arc" and "metric" not in m) and ("+arc" not in r or c == "arc")
     ]
     for k, (model, condition, rule) in enumerate(jobs, 1):
         key = (model_sha256(ROOT / model), condition, rule, args.cases, args.seed)

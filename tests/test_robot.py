@@ -219,3 +219,14 @@ def test_the_frames_figure_is_drawn(tmp_path):
 
     out = draw_robot_frames(tmp_path / "frames.png")
     assert out.stat().st_size > 10_000
+
+
+def test_a_robot_that_cannot_know_who_heeds_a_beep_doubts_it():
+    from elevnav.policies.value import doubt_beeps
+
+    gap = np.arange(34, dtype=float)[None].repeat(2, 0)
+    gap[1, 3] = -1.0  # move 3 collides unless people heed the beep
+    doubted = doubt_beeps(gap)
+    np.testing.assert_array_equal(doubted[:, :17], gap[:, :17])
+    np.testing.assert_array_equal(doubted[0, 17:], np.arange(17))
+    assert doubted[1, 17 + 3] == -1.0

@@ -142,10 +142,16 @@ def _evaluate(args: argparse.Namespace) -> int:
         search=search,
         lookahead_model=args.lookahead_model,
         shield_margin=args.shield_margin,
+        model_set=tuple(args.model_set),
     )
     print(tables_markdown({name: results}))
     decision = decision_rule(
-        policy, not args.no_shield, search, args.lookahead_model, args.shield_margin
+        policy,
+        not args.no_shield,
+        search,
+        args.lookahead_model,
+        args.shield_margin,
+        args.model_set,
     )
     outputs = write_outputs(
         name, args.seed, results, cfg, args.json, args.csv, args.policy, decision
@@ -361,6 +367,14 @@ def build_parser() -> argparse.ArgumentParser:
         "goals and beep responses, as trained) or observed (only what a robot sees: positions, "
         "velocities, radii; people predicted at their velocity for a step; standing: where "
         "they stand), in the model's own world while --set changes only the simulator",
+    )
+    ev.add_argument(
+        "--model-set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="with --lookahead-model observed, change the world the lookahead predicts (not "
+        "the simulator's), e.g. unicycle_step=arc for a robot that predicts its own arcs",
     )
     ev.add_argument(
         "--workers",

@@ -195,6 +195,7 @@ def evaluate(
     search: tuple[int, int | None] | None = None,
     lookahead_model: str = "exact",
     shield_margin: float = 0.0,
+    model_set: tuple[str, ...] = (),
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
     `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`);
@@ -225,6 +226,12 @@ def evaluate(
         or (lookahead_model != "exact" and "--lookahead-model")
         or (shield_margin != 0.0 and "--shield-margin")
     )
+    if model_set and lookahead_model == "exact":
+        raise ValueError(
+            "--model-set changes the world an observed lookahead predicts: give "
+            "--lookahead-model observed (the exact one steps the simulator's)"
+        )
+    decide = Rule(search, lookahead_model, shield_margin, tuple(model_set))
     if rule and (
         policy in BASELINES if isinstance(policy, str) else not isinstance(policy, ValuePolicy)
     ):
@@ -233,7 +240,7 @@ def evaluate(
     if workers is None and address is None:
         if isinstance(policy, str):
             policy, _, _ = load_policy_or_baseline(policy, None, shield)
-        _rule(policy, (search, lookahead_model, shield_margin), cfg)
+        _rule(policy, decide, cfg)
         jobs = _jobs(humans, episodes, scenarios, max(total, 1))
         runs = [
             _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, lambda _ep: tick())
@@ -254,7 +261,7 @@ def evaluate(
             workers,
             address,
             shield,
-            (search, lookahead_model, shield_margin),
+            decide,
             tick,
         )
     by_row: dict[int, list[Episode]] = {}
@@ -275,7 +282,7 @@ def _run_on_ray(
     workers: int | None,
     address: str | None,
     shield: bool,
-    rule: tuple[tuple[int, int | None] | None, str, float],
+    rule: Rule,
     tick,
 ) -> tuple[list[list[Episode]], list[_Job]]:
     """The jobs of an evaluation as Ray tasks (a few per core), their episodes in order."""
@@ -320,21 +327,31 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
     return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
 
 
-def _rule(
-    policy: Policy, rule: tuple[tuple[int, int | None] | None, str, float], cfg: WorldConfig
-) -> None:
-    """Make a value policy decide by `rule` = (search, lookahead_model, shield_margin):
-    search (depth, beam) deep where given, look ahead with `lookahead_model` in its model
-    file's world (or `cfg`, the test world, for a policy without one), keep the margin."""
-    search, lookahead_model, shield_margin = rule
+class Rule(NamedTuple):
+    """How a value model decides in an evaluation, beyond its file's own rule: a deeper search
+    (depth, beam), what its lookahead knows of the crowd, the shield's margin, and changes
+    (`key=value`) to the world an observed lookahead predicts."""
+
+    search: tuple[int, int | None] | None = None
+    lookahead_model: str = "exact"
+    shield_margin: float = 0.0
+    model_set: tuple[str, ...] = ()
+
+
+def _rule(policy: Policy, rule: Rule, cfg: WorldConfig) -> None:
+    """Make a value policy decide by `rule`; an observed lookahead predicts its model file's
+    world (or `cfg`, the test world, for a policy without one) with `rule.model_set`."""
     if not isinstance(policy, ValuePolicy):
         return
-    if search is not None:
-        policy.search(*search)
-    if lookahead_model != "exact":
-        policy.predict(lookahead_model, World(policy.trained_world or cfg))
-    if shield_margin != 0.0:
-        policy.shield_margin = shield_margin
+    if rule.search is not None:
+        policy.search(*rule.search)
+    if rule.lookahead_model != "exact":
+        from elevnav.config import override
+
+        own = override(policy.trained_world or cfg, list(rule.model_set))
+        policy.predict(rule.lookahead_model, World(own))
+    if rule.shield_margin != 0.0:
+        policy.shield_margin = rule.shield_margin
 
 
 def case_indices(humans: int, episodes: int, first: int = 0) -> range:
@@ -452,6 +469,7 @@ def decision_rule(
     search: tuple[int, int | None] | None = None,
     lookahead_model: str | None = None,
     shield_margin: float | None = None,
+    model_set: list[str] | None = None,
 ) -> dict:
     """How `policy` decides in an evaluation run with `shield` and `search`: for a value
     model also its search depth (`lookahead`, 1: the paper's), `beam`, beep gate and what its
@@ -464,6 +482,8 @@ def decision_rule(
         out |= {"lookahead_model": lookahead_model or policy.crowd_model}
         margin = policy.shield_margin if shield_margin is None else shield_margin
         out |= {"shield_margin": margin}
+        if model_set:
+            out |= {"model_set": list(model_set)}
     return out
 
 

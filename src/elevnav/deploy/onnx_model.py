@@ -3,9 +3,10 @@
 `export_onnx(model, out)` writes the network of a model file with inputs `robot` (B, R),
 `humans` (B, N, 7) and `mask` (B, N) int8, dynamic in B and N, and outputs `value` (B, 1)
 and `attention` (B, N). The file's metadata (`elevnav`, JSON) holds what a robot needs to
-use it: the world config (kinematics included), the action set, the discount, the feature
-names and the source model's weights digest. `load_onnx_policy(path)` builds the same
-one-step-lookahead `ValuePolicy` on it: the network is the only part that changes.
+use it: the world config (kinematics and the unicycle's step model included), the action set,
+the discount, the feature names and the source model's weights digest. `load_onnx_policy(path)`
+builds the same one-step-lookahead `ValuePolicy` on it: the network is the only part that
+changes.
 
 onnx and onnxruntime are an optional extra: `pip install -e ".[onnx]"`.
 """
@@ -116,6 +117,7 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
         "discount": world.discount,
         "world": meta["world"],
         "kinematics": world.kinematics,
+        "unicycle_step": world.unicycle_step,
         "moves": move_table(world).tolist(),
         "move_columns": list(MOVE_COLUMNS[world.kinematics]),
         "actions": "action a = move + 17 * beep; a move's row of `moves` as `move_columns`",

@@ -94,12 +94,14 @@ class Navigator:
         lookahead: int | None = None,
         beam: int | None = None,
         shield_margin: float = 0.0,
+        unicycle_step: str | None = None,
     ) -> Navigator:
         """A Navigator on model file `model` (.zip or .onnx) for the door at `door` (x, y,
         yaw into the cabin, in map). The cabin's (width, depth) and the door's width are the
         model's world's unless given; `lookahead` and `beam` search deeper
         (`ValuePolicy.search`); `crowd_model` is `observed` or `standing`; the shield keeps
-        `shield_margin` (m) from people and walls where it can."""
+        `shield_margin` (m) from people and walls where it can; `unicycle_step="arc"` predicts
+        the robot's own moves as a differential drive's arcs (the model's world's otherwise)."""
         path = str(model)
         if not path.endswith((".zip", ".onnx")):
             raise ValueError(f"a Navigator loads a model file (.zip or .onnx), got {path!r}")
@@ -108,12 +110,14 @@ class Navigator:
             raise ValueError(f"crowd_model must be one of {choices}, got {crowd_model!r}")
         policy, world, name = load_policy_or_baseline(path, shield=shield)
         assert isinstance(policy, ValuePolicy)
-        changes: dict[str, float] = {}
+        changes: dict[str, float | str] = {}
         if cabin is not None:
             width, depth = _finite_vector("cabin", cabin, 2)
             changes |= {"cabin_width": float(width), "cabin_depth": float(depth)}
         if door_width is not None:
             changes["door_width"] = float(door_width)
+        if unicycle_step is not None:
+            changes["unicycle_step"] = unicycle_step
         if changes:
             world = replace(world, **changes)
         if lookahead is not None or beam is not None:
