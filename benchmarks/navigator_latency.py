@@ -59,19 +59,6 @@ print(json.dumps({{"torch_imported": sys.modules.get("torch") is not None, "time
 """
 
 
-def cpu_name() -> str:
-    """The CPU's model name from /proc/cpuinfo (or the platform's)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    import platform
-
-    return platform.processor() or platform.machine()
-
-
 def run(model: str, humans: int, cases: int, block_torch: bool) -> dict:
     """Time one Navigator in its own single-threaded process."""
     env = os.environ | {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
@@ -100,6 +87,7 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=100)
     parser.add_argument("--json", default=str(ROOT / "docs" / "bench-navigator.json"))
     args = parser.parse_args()
+    from elevnav.bench import cpu_model
     from elevnav.deploy.onnx_model import export_onnx
     from elevnav.io import write_text_atomic
 
@@ -120,7 +108,7 @@ def main() -> None:
                     f"| {'yes' if row['torch_imported'] else 'no'} |",
                     flush=True,
                 )
-    doc = {"cpu": cpu_name(), "threads": 1, "cases": args.cases, "results": rows}
+    doc = {"cpu": cpu_model(), "threads": 1, "cases": args.cases, "results": rows}
     write_text_atomic(Path(args.json), json.dumps(doc, indent=2) + "\n")
     print(f"wrote {args.json}")
 

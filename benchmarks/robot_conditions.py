@@ -59,6 +59,7 @@ def run_row(
     """One (model, condition, rule) row: its results per crowd size."""
     policy, cfg, _ = load_policy_or_baseline(str(ROOT / model))
     test = override(cfg, CONDITIONS[condition])
+    margin = margin if rule.endswith("margin") else 0.0
     start = time.perf_counter()
     results = evaluate(
         policy,
@@ -68,7 +69,7 @@ def run_row(
         seed,
         progress=False,
         lookahead_model="exact" if rule == "exact" else "observed",
-        shield_margin=margin if rule.endswith("margin") else 0.0,
+        shield_margin=margin,
         model_set=("unicycle_step=arc",) if "+arc" in rule else (),
     )
     return {
@@ -77,7 +78,7 @@ def run_row(
         "condition": condition,
         "set": CONDITIONS[condition],
         "rule": rule,
-        "shield_margin": margin if rule.endswith("margin") else 0.0,
+        "shield_margin": margin,
         "cases": cases,
         "seed": seed,
         "seconds": time.perf_counter() - start,

@@ -46,19 +46,11 @@ def _run(args: list[str]) -> float:
 
 
 def _machine() -> str:
+    from elevnav.bench import cpu_model
     from elevnav.nets.fused import native_bf16
 
-    info = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
-    model = next(
-        (
-            line.split(":", 1)[1].strip()
-            for line in info.splitlines()
-            if line.startswith("model name")
-        ),
-        "unknown CPU",
-    )
     return (
-        f"{os.cpu_count()} x {model}, native bfloat16: {'yes' if native_bf16() else 'no'}; "
+        f"{os.cpu_count()} x {cpu_model()}, native bfloat16: {'yes' if native_bf16() else 'no'}; "
         f"Python {sys.version.split()[0]}"
     )
 

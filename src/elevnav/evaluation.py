@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from elevnav.config import to_dict
+from elevnav.config import override, to_dict
 from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, ValuePolicy, load_policy_or_baseline
 from elevnav.policies.base import Policy
@@ -221,7 +221,7 @@ def evaluate(
                 sys.stderr.write("\n")
             sys.stderr.flush()
 
-    rule = (
+    option = (
         (search is not None and "a deeper search (--lookahead/--beam)")
         or (lookahead_model != "exact" and "--lookahead-model")
         or (shield_margin != 0.0 and "--shield-margin")
@@ -232,11 +232,11 @@ def evaluate(
             "--lookahead-model observed (the exact one steps the simulator's)"
         )
     decide = Rule(search, lookahead_model, shield_margin, tuple(model_set))
-    if rule and (
+    if option and (
         policy in BASELINES if isinstance(policy, str) else not isinstance(policy, ValuePolicy)
     ):
         name = policy if isinstance(policy, str) else policy.name
-        raise ValueError(f"{rule} is for value models, not {name}")
+        raise ValueError(f"{option} is for value models, not {name}")
     if workers is None and address is None:
         if isinstance(policy, str):
             policy, _, _ = load_policy_or_baseline(policy, None, shield)
@@ -346,8 +346,6 @@ def _rule(policy: Policy, rule: Rule, cfg: WorldConfig) -> None:
     if rule.search is not None:
         policy.search(*rule.search)
     if rule.lookahead_model != "exact":
-        from elevnav.config import override
-
         own = override(policy.trained_world or cfg, list(rule.model_set))
         policy.predict(rule.lookahead_model, World(own))
     if rule.shield_margin != 0.0:

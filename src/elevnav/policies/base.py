@@ -7,6 +7,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from elevnav.world.dynamics import World, WorldState
+from elevnav.world.geometry import N_MOVES
 
 
 class Decision(NamedTuple):
@@ -16,6 +17,11 @@ class Decision(NamedTuple):
     velocity: np.ndarray
     beep: np.ndarray
     action: np.ndarray
+
+    @staticmethod
+    def of_actions(world: World, state: WorldState, actions: np.ndarray) -> Decision:
+        """The Decision of discrete actions (move + 17 x beep) in `world` from `state`."""
+        return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
 
 
 class Policy(Protocol):

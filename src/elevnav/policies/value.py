@@ -94,9 +94,7 @@ class ValuePolicy:
         self.discount = discount
         self.epsilon = epsilon
         self.shield = shield
-        if not (math.isfinite(shield_margin) and shield_margin >= 0.0):
-            raise ValueError(f"shield_margin must be finite and >= 0, got {shield_margin}")
-        self.shield_margin = float(shield_margin)
+        self.shield_margin = shield_margin
         self.beep_gate = beep_gate
         self.predict(crowd_model, model_world)
         self.trained_world: WorldConfig | None = None
@@ -117,6 +115,17 @@ class ValuePolicy:
                 f"unknown crowd model {crowd_model!r}; choose one of {list(CROWD_MODELS)}"
             )
         self.crowd_model, self.model_world = crowd_model, model_world
+
+    @property
+    def shield_margin(self) -> float:
+        """The gap the shield keeps where any action does (0: no overlap only)."""
+        return self._shield_margin
+
+    @shield_margin.setter
+    def shield_margin(self, margin: float) -> None:
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"shield_margin must be finite and >= 0, got {margin}")
+        self._shield_margin = float(margin)
 
     def search(self, depth: int, beam: int | None = None) -> None:
         """Decide by a search `depth` steps deep over the `beam` best actions per level (every
@@ -250,8 +259,7 @@ class ValuePolicy:
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
     ) -> Decision:
         """`choose`'s actions as a Decision (the velocities in `world`)."""
-        actions = self.choose(world, state, rngs).action
-        return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
+        return Decision.of_actions(world, state, self.choose(world, state, rngs).action)
 
 
 def doubt_beeps(gap: np.ndarray) -> np.ndarray:

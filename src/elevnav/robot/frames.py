@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["DoorPose"]
+__all__ = ["DoorPose", "rotate"]
 
 
 class DoorPose(NamedTuple):
@@ -41,7 +41,7 @@ class DoorPose(NamedTuple):
 
     def vectors_to_cabin(self, v: np.ndarray) -> np.ndarray:
         """(..., 2) map vectors (velocities) in the cabin frame's axes."""
-        return _rotate(np.asarray(v, dtype=np.float64), -self.rotation)
+        return rotate(np.asarray(v, dtype=np.float64), -self.rotation)
 
     def points_to_map(self, xy: np.ndarray) -> np.ndarray:
         """(..., 2) cabin points in the map frame."""
@@ -49,7 +49,7 @@ class DoorPose(NamedTuple):
 
     def vectors_to_map(self, v: np.ndarray) -> np.ndarray:
         """(..., 2) cabin vectors in the map frame's axes."""
-        return _rotate(np.asarray(v, dtype=np.float64), self.rotation)
+        return rotate(np.asarray(v, dtype=np.float64), self.rotation)
 
     def yaw_to_cabin(self, yaw: float) -> float:
         """A map yaw as a cabin heading (not wrapped: the identity door keeps it bit for bit)."""
@@ -60,7 +60,8 @@ class DoorPose(NamedTuple):
         return heading + self.rotation
 
 
-def _rotate(v: np.ndarray, angle: float) -> np.ndarray:
+def rotate(v: np.ndarray, angle: float) -> np.ndarray:
+    """(..., 2) vectors turned counter-clockwise by `angle` (a copy, exact for angle 0)."""
     c, s = math.cos(angle), math.sin(angle)
     if (c, s) == (1.0, 0.0):
         return v.copy()

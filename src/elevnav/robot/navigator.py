@@ -19,7 +19,7 @@ from elevnav.config import replace
 from elevnav.policies.crowd_model import CROWD_MODELS
 from elevnav.policies.loading import load_policy_or_baseline
 from elevnav.policies.value import ValuePolicy
-from elevnav.robot.frames import DoorPose, _finite_vector
+from elevnav.robot.frames import DoorPose, _finite_vector, rotate
 from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World, WorldState
 from elevnav.world.geometry import N_MOVES
@@ -123,9 +123,7 @@ class Navigator:
         if lookahead is not None or beam is not None:
             policy.search(lookahead or policy.depth, beam)
         policy.predict(crowd_model)
-        if not (math.isfinite(shield_margin) and shield_margin >= 0.0):
-            raise ValueError(f"shield_margin must be finite and >= 0, got {shield_margin}")
-        policy.shield_margin = float(shield_margin)
+        policy.shield_margin = shield_margin
         return cls(policy, world, door, name)
 
     def reset(self, door: DoorPose | tuple[float, float, float] | None = None) -> None:
@@ -174,13 +172,11 @@ class Navigator:
         action = int(choice.action[0])
         v_cabin, _ = self.world.motion(state.robot_heading, choice.action)
         map_v = self.door.vectors_to_map(v_cabin[0])
-        yaw = float(pose_[2])
-        c, s = math.cos(yaw), math.sin(yaw)
-        base = (c * map_v[0] + s * map_v[1], -s * map_v[0] + c * map_v[1])
         if self.cfg.kinematics == "unicycle":
             linear, angular = (float(m) for m in self.world.moves[action % N_MOVES])
             base = (linear, 0.0)
         else:
+            base = tuple(rotate(map_v, -float(pose_[2])))
             linear, angular = base[0], 0.0
         beep = action >= N_MOVES
         if beep:

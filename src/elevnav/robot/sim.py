@@ -11,7 +11,6 @@ from elevnav.policies.base import Decision
 from elevnav.robot.frames import DoorPose
 from elevnav.robot.navigator import Navigator
 from elevnav.world.dynamics import World, WorldState
-from elevnav.world.geometry import N_MOVES
 
 __all__ = ["robot_inputs", "NavigatorPolicy"]
 
@@ -59,5 +58,4 @@ class NavigatorPolicy:
         cmd = nav.decide(**robot_inputs(state, 0, nav.door, world.cfg.time_step))
         if cmd.action < 0:
             raise RuntimeError(f"the Navigator stopped ({cmd.status}) in a running episode")
-        actions = np.array([cmd.action])
-        return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
+        return Decision.of_actions(world, state, np.array([cmd.action]))
