@@ -18,6 +18,7 @@ seed 0.
 
 Run: python benchmarks/robot_conditions.py [--cases 1000] [--seed 0]
      [--json docs/robot-conditions.json]
+     python benchmarks/robot_conditions.py --seeds   # the paper beep model's 3 training seeds
 The JSON is rewritten as each row finishes; rows already in it (same model file, condition,
 rule, cases and seed) are kept, so an interrupted run resumes.
 """
@@ -34,6 +35,7 @@ from elevnav.config import override
 from elevnav.evaluation import evaluate, model_sha256
 from elevnav.io import write_text_atomic
 from elevnav.policies import load_policy_or_baseline
+from elevnav.stats import metric_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = {  # model file -> crowd sizes, margin of the `observed+margin` rule (world units)
@@ -48,6 +50,14 @@ CONDITIONS = {
     "delay-1s": ["reaction_delay=1.0"],
     "arc": ["unicycle_step=arc"],
 }
+SEEDS = {  # a shipped model -> the files of its recipe's other training seeds
+    "models/navformer-beep.zip": (
+        "models/seeds/navformer-beep-seed0.zip",
+        "models/seeds/navformer-beep-seed2.zip",
+    ),
+}
+"""The seeds run with `--seeds` (nominal crowd, the first three rules); the metric models'
+other seeds are not kept in the repository, so their rows are one model's."""
 RULES = ("exact", "observed", "observed+margin", "observed+arc", "observed+arc+margin")
 """`+arc`: the observed lookahead predicts the robot's own arcs (`--model-set
 unicycle_step=arc`; for the `arc` condition only); `+margin`: the shield's margin."""
@@ -109,6 +119,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=str(ROOT / "docs" / "robot-conditions.json"))
     parser.add_argument("--models", help="comma-separated model files (default: all three)")
+    parser.add_argument(
+        "--seeds",
+        action="store_true",
+        help="instead, the shipped models' three training seeds in the nominal crowd (SEEDS), "
+        "with the mean and 95 %% interval over them",
+    )
     args = parser.parse_args()
     path = Path(args.json)
     doc = json.loads(path.read_text()) if path.exists() else {"rows": []}
@@ -116,18 +132,23 @@ def main() -> None:
         (r["model_sha256"], r["condition"], r["rule"], r["cases"], r["seed"]) for r in doc["rows"]
     }
     models = args.models.split(",") if args.models else list(MODELS)
-    jobs = [
-        (m, c, r)
-        for m in models
-        for c in CONDITIONS
-        for r in RULES
-        if not (c == "arc" and "metric" not in m) and ("+arc" not in r or c == "arc")
-    ]
+    if args.seeds:
+        jobs = [(m, "nominal", r) for s in SEEDS for m in (s, *SEEDS[s]) for r in RULES[:3]]
+    else:
+        jobs = [
+            (m, c, r)
+            for m in models
+            for c in CONDITIONS
+            for r in RULES
+            if not (c == "arc" and "metric" not in m) and ("+arc" not in r or c == "arc")
+        ]
     for k, (model, condition, rule) in enumerate(jobs, 1):
         key = (model_sha256(ROOT / model), condition, rule, args.cases, args.seed)
         if key in done:
             continue
-        humans, margin = MODELS[model]
+        humans, margin = MODELS[
+            next(s for s in SEEDS if model in SEEDS[s]) if model not in MODELS else model
+        ]
         if condition != "nominal":
             humans = humans[-1:]  # held-out crowds at the largest crowd only
         row = run_row(model, condition, rule, humans, margin, args.cases, args.seed)
@@ -139,7 +160,36 @@ def main() -> None:
             f"collision {last['collision']:.3f} at {last['humans']} ({row['seconds']:.0f} s)",
             flush=True,
         )
-    print(markdown(doc["rows"]))
+    print(markdown(doc["rows"]) if not args.seeds else over_seeds(doc["rows"], args))
+
+
+def over_seeds(rows: list[dict], args: argparse.Namespace) -> str:
+    """Each seeded model's nominal rows as the mean and 95 % interval over its seeds."""
+    out = [
+        "| model | rule | humans | seeds | success | collision | < 0.01 |",
+        "|---|---|---:|---:|---|---|---|",
+    ]
+    for shipped, others in SEEDS.items():
+        for rule in RULES[:3]:
+            picked = [
+                r
+                for r in rows
+                if r["model"] in (shipped, *others)
+                and r["condition"] == "nominal"
+                and r["rule"] == rule
+                and (r["cases"], r["seed"]) == (args.cases, args.seed)
+            ]
+            for k, size in enumerate(picked[0]["results"]):
+                cells = []
+                for metric in ("success", "collision", "close_001"):
+                    mean, (lo, hi) = metric_ci95(metric, [r["results"][k][metric] for r in picked])
+                    cells.append(f"{mean:.3f} [{lo:.3f}, {hi:.3f}]")
+                out.append(
+                    f"| {shipped} | {rule} | {size['humans']} | {len(picked)} | "
+                    + " | ".join(cells)
+                    + " |"
+                )
+    return "\n".join(out)
 
 
 if __name__ == "__main__":
