@@ -128,7 +128,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     distributed = args.workers is not None or args.address is not None
     search = None if (args.lookahead, args.beam) == (1, None) else (args.lookahead, args.beam)
     results = evaluate(
-        args.policy if distributed else policy,
+        args.policy if distributed or args.sense == "lidar" else policy,
         cfg,
         humans,
         args.episodes,
@@ -143,6 +143,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         lookahead_model=args.lookahead_model,
         shield_margin=args.shield_margin,
         model_set=tuple(args.model_set),
+        sense=args.sense,
     )
     print(tables_markdown({name: results}))
     decision = decision_rule(
@@ -152,11 +153,31 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.lookahead_model,
         args.shield_margin,
         args.model_set,
+        args.sense,
     )
     outputs = write_outputs(
         name, args.seed, results, cfg, args.json, args.csv, args.policy, decision
     )
     for path in outputs:
+        print(f"wrote {path}")
+    return 0
+
+
+def _detect(args: argparse.Namespace) -> int:
+    from elevnav.perception.classifier import load_leg_classifier
+    from elevnav.perception.tracker import TrackerConfig
+    from elevnav.viz.scans import watch_bag, write_detections
+
+    if args.reach <= 0 or args.frames < 1:
+        raise ValueError(f"--reach must be > 0 and --frames >= 1, got {args.reach}, {args.frames}")
+    chosen = load_leg_classifier().about.get("confirm_hits", {}).get("chosen", 3)
+    seen = watch_bag(args.bag, args.topic, tracker=TrackerConfig(confirm_hits=int(chosen)))
+    people = sum(len(s.people) for s in seen) / len(seen)
+    tracks = sum(len(s.tracks) for s in seen) / len(seen)
+    print(
+        f"{len(seen)} scans: {people:.2f} people found and {tracks:.2f} confirmed tracks per scan"
+    )
+    for path in write_detections(seen, args.out, args.reach, args.frames):
         print(f"wrote {path}")
     return 0
 
@@ -377,6 +398,14 @@ def build_parser() -> argparse.ArgumentParser:
         "the simulator's), e.g. unicycle_step=arc for a robot that predicts its own arcs",
     )
     ev.add_argument(
+        "--sense",
+        choices=["truth", "lidar"],
+        default="truth",
+        help="how a model knows the people: truth (the simulator's) or lidar (a simulated "
+        "lidar -> people detector -> tracker -> Navigator with the observed lookahead, one "
+        "robot at a time: elevnav.robot.senses)",
+    )
+    ev.add_argument(
         "--workers",
         type=int,
         metavar="N",
@@ -387,6 +416,13 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--csv", metavar="OUT", help="write the results as CSV")
     ev.add_argument("--quiet", action="store_true", help="no progress")
     ev.set_defaults(run=_evaluate)
+    dt = sub.add_parser("detect", help="find the people in a bag's laser scans (PNG and GIF)")
+    dt.add_argument("bag", help="a ROS 1 or ROS 2 bag with sensor_msgs/LaserScan messages")
+    dt.add_argument("--topic", help="the LaserScan topic (needed when the bag has several)")
+    dt.add_argument("--out", default="detect.png", help="the PNG (a GIF is written beside it)")
+    dt.add_argument("--reach", type=float, default=4.0, help="metres drawn around the laser")
+    dt.add_argument("--frames", type=int, default=120, help="the GIF's frames at most")
+    dt.set_defaults(run=_detect)
     rd = sub.add_parser("render", help="draw an episode (PNG) and animate it (GIF or MP4)")
     rd.add_argument("policy", nargs="+", help="one or two model files or baselines")
     rd.add_argument("--seed", type=int, default=0, help="the test case to draw")

@@ -196,8 +196,12 @@ def evaluate(
     lookahead_model: str = "exact",
     shield_margin: float = 0.0,
     model_set: tuple[str, ...] = (),
+    sense: str = "truth",
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
+    `sense="lidar"` drives a model file through a Navigator that sees the people by the
+    simulated lidar, detector and tracker (`elevnav.robot.senses`), one robot at a time,
+    with the observed lookahead (`truth`: given the simulator's people).
     `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`);
     `lookahead_model` `observed` (or `standing`) makes it look ahead with only what a robot
     observes (`elevnav.policies.crowd_model`), in the world its model file records (a policy
@@ -232,6 +236,34 @@ def evaluate(
             "--lookahead-model observed (the exact one steps the simulator's)"
         )
     decide = Rule(search, lookahead_model, shield_margin, tuple(model_set))
+    if sense not in SENSES:
+        raise ValueError(f"sense must be one of {list(SENSES)}, got {sense!r}")
+    if sense == "lidar":
+        if workers is not None or address is not None:
+            raise ValueError(
+                "--sense lidar runs one robot at a time here: drop --workers/--address"
+            )
+        if model_set:
+            raise ValueError(
+                "--model-set is not for --sense lidar (its Navigator predicts "
+                "the model file's world)"
+            )
+        if not isinstance(policy, str) or policy in BASELINES:
+            raise ValueError(
+                "--sense lidar drives a model file (.zip or .onnx) through a "
+                "Navigator, not a baseline or a policy object"
+            )
+        from elevnav.robot.sim import sensed_policy
+
+        policy = sensed_policy(
+            policy,
+            cfg,
+            shield,
+            search,
+            shield_margin,
+            "observed" if lookahead_model == "exact" else lookahead_model,
+        )
+        num_envs, decide = 1, Rule()
     if option and (
         policy in BASELINES if isinstance(policy, str) else not isinstance(policy, ValuePolicy)
     ):
@@ -325,6 +357,10 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
             policy, _, _ = load_policy_or_baseline(str(path), None, shield)
     _rule(policy, rule, cfg)
     return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
+
+
+SENSES = ("truth", "lidar")
+"""How an evaluated policy knows the people: the simulator's, or its lidar's (`--sense`)."""
 
 
 class Rule(NamedTuple):
@@ -468,6 +504,7 @@ def decision_rule(
     lookahead_model: str | None = None,
     shield_margin: float | None = None,
     model_set: list[str] | None = None,
+    sense: str = "truth",
 ) -> dict:
     """How `policy` decides in an evaluation run with `shield` and `search`: for a value
     model also its search depth (`lookahead`, 1: the paper's), `beam`, beep gate and what its
@@ -482,6 +519,13 @@ def decision_rule(
         out |= {"shield_margin": margin}
         if model_set:
             out |= {"model_set": list(model_set)}
+    if sense != "truth":
+        out |= {
+            "sense": sense,
+            "lookahead_model": "observed"
+            if lookahead_model in (None, "exact")
+            else lookahead_model,
+        }
     return out
 
 

@@ -10,9 +10,11 @@ import numpy as np
 from elevnav.policies.base import Decision
 from elevnav.robot.frames import DoorPose
 from elevnav.robot.navigator import Navigator
+from elevnav.robot.senses import LidarSenses
+from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World, WorldState
 
-__all__ = ["robot_inputs", "NavigatorPolicy"]
+__all__ = ["robot_inputs", "NavigatorPolicy", "sensed_policy"]
 
 
 def robot_inputs(state: WorldState, b: int, door: DoorPose, dt: float) -> dict[str, Any]:
@@ -39,12 +41,14 @@ def robot_inputs(state: WorldState, b: int, door: DoorPose, dt: float) -> dict[s
 class NavigatorPolicy:
     """A batched policy of one scene at a time (`num_envs = 1`) that decides through a
     Navigator: the simulator's scene becomes the robot's inputs in the map frame of the
-    Navigator's door, and a new entry (step 0) resets it."""
+    Navigator's door, and a new entry (step 0) resets it. With `senses` the people are
+    those its lidar, detector and tracker find (noise drawn from each episode's own seed)."""
 
     name = "navigator"
 
-    def __init__(self, navigator: Navigator):
+    def __init__(self, navigator: Navigator, senses: LidarSenses | None = None):
         self.navigator = navigator
+        self.senses = senses
 
     def act(
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
@@ -55,7 +59,34 @@ class NavigatorPolicy:
         nav = self.navigator
         if state.step[0] == 0:
             nav.reset()
-        cmd = nav.decide(**robot_inputs(state, 0, nav.door, world.cfg.time_step))
+        inputs = robot_inputs(state, 0, nav.door, world.cfg.time_step)
+        if self.senses is not None:
+            if state.step[0] == 0:
+                self.senses.reset(rngs[0].spawn(1)[0] if rngs else None)
+            inputs["people"] = self.senses.people(state, 0, inputs["stamp"])
+        cmd = nav.decide(**inputs)
         if cmd.action < 0:
             raise RuntimeError(f"the Navigator stopped ({cmd.status}) in a running episode")
         return Decision.of_actions(world, state, np.array([cmd.action]))
+
+
+def sensed_policy(
+    model: str,
+    cfg: WorldConfig,
+    shield: bool = True,
+    search: tuple[int, int | None] | None = None,
+    shield_margin: float = 0.0,
+    crowd_model: str = "observed",
+) -> NavigatorPolicy:
+    """A NavigatorPolicy on model file `model` that sees the people of `cfg`'s scenes through
+    the lidar, detector and tracker of `cfg`'s units (`elevnav.robot.senses`)."""
+    depth, beam = search or (None, None)
+    nav = Navigator.load(
+        model,
+        shield=shield,
+        crowd_model=crowd_model,
+        lookahead=depth,
+        beam=beam,
+        shield_margin=shield_margin,
+    )
+    return NavigatorPolicy(nav, LidarSenses(cfg, nav.door))

@@ -18,7 +18,7 @@ from elevnav.rollout import Episode
 from elevnav.viz.frames import _pyplot, draw_cabin, draw_robot, margin
 from elevnav.world.config import WorldConfig
 
-__all__ = ["draw_cases", "animate"]
+__all__ = ["draw_cases", "animate", "write_gif"]
 
 
 def _cabin(ax, cfg: WorldConfig, ymin: float) -> None:
@@ -127,13 +127,13 @@ def animate(
         for _ in frames():
             fig.canvas.draw()
             images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-        _write_gif(tmp, images, fps)
+        write_gif(tmp, images, fps)
     tmp.replace(path)
     plt.close(fig)
     return path
 
 
-def _write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
+def write_gif(path: Path, frames: list[np.ndarray], fps: int) -> None:
     """An RGB (H, W, 3) frame list as a looping GIF with one palette, made from the first and
     the last frame (between them they hold every colour an episode draws): a quarter of the
     time Pillow takes to choose a palette per frame."""

@@ -1,0 +1,236 @@
+"""People in real lidar scans: fit the leg classifier and measure the detector and tracker on
+leg_tracker's labelled bags (`../shared/data/lidar-legs`; see elevnav.perception.scoring).
+
+--fit (development split only: bags 1-4, the empty-room bag's first halves)
+  1. Training clusters: every cluster at most leg_width wide; a leg if it lies within 0.25 m
+     of a label (clusters of the labelled bags far from every label are not used: they may be
+     people outside the marked area), clutter if it is in an empty room.
+  2. Leave-one-bag-out cross-validation: fold i holds out labelled bag i and the i-th of
+     four time blocks of each laser's empty-room scans; a random forest (50 trees, leaves of
+     at least 5, classes balanced, seed 0: fixed, not tuned) fitted on the rest scores them.
+  3. Decision rule: the highest threshold (of 0.05, 0.10, ..., 0.95) whose pooled
+     cross-validated recall is at least 0.90 (the recall target: a missed person can be hit).
+  4. The tracker's confirm_hits: the least of 2-6 whose confirmed tracks per empty-room scan
+     (development half) are at most 0.1, with the new classifier.
+  5. The forest refitted on the whole development split is written to
+     src/elevnav/perception/legs.npz with the CV table and the choices.
+
+Without --fit: recall, phantoms (people detected and confirmed tracks per scan within 2.5 m)
+and detector + tracker time per scan (one thread) on the development split, beside the
+naive leg-sized-cluster detector; --final adds the final split (run once per shipped
+classifier). Writes docs/lidar-legs.json.
+
+Run: python benchmarks/lidar_legs.py [--fit] [--final]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np
+
+from elevnav.bench import cpu_model
+from elevnav.io import write_text_atomic
+from elevnav.perception import scoring
+from elevnav.perception.classifier import INPUTS, SHIPPED, LegClassifier, load_leg_classifier
+from elevnav.perception.detector import PeopleDetector
+from elevnav.perception.tracker import PeopleTracker, TrackerConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs/lidar-legs.json"
+THRESHOLDS = np.round(np.arange(0.05, 0.96, 0.05), 2)
+RECALL_TARGET = 0.90
+TRACKS_TARGET = 0.1
+FOLDS = 4
+
+
+def _forest():
+    from sklearn.ensemble import RandomForestClassifier
+
+    return RandomForestClassifier(
+        n_estimators=50, min_samples_leaf=5, class_weight="balanced", random_state=0, n_jobs=1
+    )
+
+
+def _clusters(det: PeopleDetector, s):
+    c = det.clusters(s.ranges, s.angle_min, s.angle_increment)
+    narrow = c.features[:, 1] <= det.config.leg_width
+    return c, narrow
+
+
+def _block(scans: list, i: int) -> list:
+    """The i-th of FOLDS contiguous time blocks of a laser's scans."""
+    edges = np.linspace(0, len(scans), FOLDS + 1).astype(int)
+    return scans[edges[i] : edges[i + 1]]
+
+
+def _samples(det: PeopleDetector, bags, rooms) -> tuple[list, list]:
+    """Per labelled bag and per empty-room block: (inputs, is_leg) of its narrow clusters."""
+    blank = LegClassifier.everything()
+    pos = []
+    for scans in bags.values():
+        X, y = [], []
+        for s, labels in scans:
+            c, narrow = _clusters(det, s)
+            if not len(labels) or not narrow.any():
+                continue
+            d = np.linalg.norm(c.centroids()[narrow][:, None] - labels[None], axis=2).min(1)
+            X.append(blank.design(c.features[narrow], 1.0, None))
+            y.append(d <= scoring.LEG_MATCH)
+        X, y = np.concatenate(X), np.concatenate(y)
+        pos.append((X[y], np.ones(int(y.sum()), bool)))
+    neg = []
+    for block in range(FOLDS):
+        X = []
+        for scans in rooms.values():
+            for s in _block(scans, block):
+                c, narrow = _clusters(det, s)
+                X.append(blank.design(c.features[narrow], 1.0, None))
+        X = np.concatenate(X)
+        neg.append((X, np.zeros(len(X), bool)))
+    return pos, neg
+
+
+def fit(args) -> None:
+    folder = scoring.data_dir()
+    assert folder is not None, "no lidar-legs data"
+    bag_ids, half = scoring.SPLITS["dev"]
+    bags, rooms = scoring.labelled(folder, bag_ids), scoring.empty_rooms(folder, half)
+    det = PeopleDetector(classifier=LegClassifier.everything())
+    resolution = next(iter(bags.values()))[0][0].angle_increment
+    pos, neg = _samples(det, bags, rooms)
+    cv = {float(t): [0, 0, 0, 0] for t in THRESHOLDS}  # found, labels, detections, scans
+    for fold, k in enumerate(bag_ids):
+        X = np.concatenate(
+            [p[0] for i, p in enumerate(pos) if i != fold]
+            + [n[0] for i, n in enumerate(neg) if i != fold]
+        )
+        y = np.concatenate(
+            [p[1] for i, p in enumerate(pos) if i != fold]
+            + [n[1] for i, n in enumerate(neg) if i != fold]
+        )
+        forest = _forest().fit(X, y)
+        for t in THRESHOLDS:
+            clf = LegClassifier.of_forest(forest, INPUTS, float(t), resolution, {})
+            fold_det = PeopleDetector(det.config, clf)
+            r = scoring.leg_recall(fold_det, {k: bags[k]})
+            n_labels = sum(len(lab) for _, lab in bags[k])
+            blocks = {topic: _block(scans, fold) for topic, scans in rooms.items()}
+            ph = scoring.phantoms(fold_det, blocks, TrackerConfig())
+            row = cv[float(t)]
+            row[0] += r["all"] * n_labels
+            row[1] += n_labels
+            row[2] += ph["detections"] * ph["scans"]
+            row[3] += ph["scans"]
+        print(f"fold {fold}: bag {k} held out", flush=True)
+    table = {t: {"recall": r[0] / r[1], "detections": r[2] / r[3]} for t, r in cv.items()}
+    for t, r in table.items():
+        print(
+            f"  threshold {t:.2f}: CV recall {r['recall']:.3f}, detections/scan "
+            f"{r['detections']:.3f}"
+        )
+    ok = [t for t, r in table.items() if r["recall"] >= RECALL_TARGET]
+    threshold = max(ok) if ok else min(table)
+    print(f"threshold {threshold} (the highest with CV recall >= {RECALL_TARGET})")
+    forest = _forest().fit(
+        np.concatenate([p[0] for p in pos] + [n[0] for n in neg]),
+        np.concatenate([p[1] for p in pos] + [n[1] for n in neg]),
+    )
+    import sklearn
+
+    about = {
+        "data": "leg_tracker bags 1-4 (legs) and the first half of negative_2.bag (clutter)",
+        "command": "python benchmarks/lidar_legs.py --fit",
+        "forest": "sklearn RandomForestClassifier(n_estimators=50, min_samples_leaf=5, "
+        "class_weight='balanced', random_state=0)",
+        "sklearn": sklearn.__version__,
+        "samples": {
+            "legs": int(sum(len(p[1]) for p in pos)),
+            "clutter": int(sum(len(n[1]) for n in neg)),
+        },
+        "cv": {str(t): r for t, r in table.items()},
+        "rule": f"the highest threshold with leave-one-bag-out recall >= {RECALL_TARGET}",
+    }
+    clf = LegClassifier.of_forest(forest, INPUTS, float(threshold), resolution, about)
+    final_det = PeopleDetector(det.config, clf)
+    hits = {}
+    for n in range(2, 7):
+        hits[n] = scoring.phantoms(final_det, rooms, TrackerConfig(confirm_hits=n))["tracks"]
+        print(f"  confirm_hits {n}: confirmed tracks/scan {hits[n]:.3f}")
+    good = [n for n, v in hits.items() if v <= TRACKS_TARGET]
+    about["confirm_hits"] = {"tracks per scan": hits, "chosen": min(good) if good else max(hits)}
+    clf.save(SHIPPED)
+    print(f"wrote {SHIPPED} (confirm_hits {about['confirm_hits']['chosen']})")
+
+
+def _timing(det: PeopleDetector, scans, tracker: TrackerConfig) -> dict[str, float]:
+    track = PeopleTracker(tracker)
+    times = []
+    for s in scans:
+        start = time.perf_counter()
+        track.update(det.detect(s.ranges, s.angle_min, s.angle_increment), s.stamp)
+        times.append(time.perf_counter() - start)
+    t = np.array(times[10:]) * 1e3
+    return {
+        "scans": len(t),
+        "p50_ms": float(np.median(t)),
+        "p99_ms": float(np.percentile(t, 99)),
+        "max_ms": float(t.max()),
+    }
+
+
+def measure(split: str, folder: Path) -> dict:
+    bag_ids, half = scoring.SPLITS[split]
+    bags, rooms = scoring.labelled(folder, bag_ids), scoring.empty_rooms(folder, half)
+    clf = load_leg_classifier()
+    tracker = TrackerConfig(confirm_hits=int(clf.about.get("confirm_hits", {}).get("chosen", 3)))
+    out = {}
+    for name, det in (
+        ("detector", PeopleDetector(classifier=clf)),
+        ("naive clusters", PeopleDetector(classifier=LegClassifier.everything())),
+    ):
+        out[name] = {
+            "recall": scoring.leg_recall(det, bags),
+            "empty rooms": scoring.phantoms(det, rooms, tracker),
+        }
+        print(
+            f"{split} {name}: recall {out[name]['recall']['all']:.3f}, per empty-room scan "
+            f"{out[name]['empty rooms']['detections']:.2f} detections, "
+            f"{out[name]['empty rooms']['tracks']:.3f} confirmed tracks",
+            flush=True,
+        )
+    scans = [s for s in next(iter(rooms.values()))]
+    out["time per 768-beam scan"] = _timing(PeopleDetector(classifier=clf), scans, tracker)
+    print(f"{split} detector + tracker: {out['time per 768-beam scan']}")
+    out["confirm_hits"] = tracker.confirm_hits
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--fit", action="store_true", help="fit the classifier on the dev split")
+    ap.add_argument("--final", action="store_true", help="also measure the final split")
+    args = ap.parse_args()
+    folder = scoring.data_dir()
+    if folder is None:
+        sys.exit("no lidar-legs data: set ELEVNAV_LIDAR_LEGS or put it at ../shared/data")
+    if args.fit:
+        fit(args)
+    result = json.loads(OUT.read_text()) if OUT.exists() else {}
+    result.update({"cpu": cpu_model(), "command": "python benchmarks/lidar_legs.py"})
+    result["dev"] = measure("dev", folder)
+    if args.final:
+        result["final"] = measure("final", folder)
+    write_text_atomic(OUT, json.dumps(result, indent=1) + "\n")
+    print(f"wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()

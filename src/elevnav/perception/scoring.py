@@ -1,0 +1,113 @@
+"""How well a detector and tracker see people in real scans (leg_tracker's labelled bags).
+
+The data (`../shared/data/lidar-legs`, or the folder `$ELEVNAV_LIDAR_LEGS` names) is split
+as its README says: settings and the classifier are chosen on the development split (bags
+1-4, the first half of each laser's empty-room scans); bags 6-7 and the second halves are
+the final test. Measures, as the README defines them: recall of labelled legs (a leg within
+`LEG_MATCH` of a detected leg, or inside a detected person's radius) and people detected or
+confirmed tracks per scan within `NEAR` of the laser in the empty rooms (all phantoms).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+from elevnav.perception.bags import LaserScan, labelled_scans, read_scans, scan_topics
+from elevnav.perception.detector import PeopleDetector, pair_legs
+from elevnav.perception.tracker import PeopleTracker, TrackerConfig
+
+__all__ = [
+    "data_dir",
+    "SPLITS",
+    "LEG_MATCH",
+    "NEAR",
+    "labelled",
+    "empty_rooms",
+    "leg_recall",
+    "phantoms",
+]
+
+LEG_MATCH = 0.25
+"""A labelled leg is found within this distance (m) of a detected leg."""
+NEAR = 2.5
+"""Phantoms are counted within this distance (m) of the laser."""
+NEGATIVE = "negative_2.bag"
+SPLITS = {"dev": ((1, 2, 3, 4), "first"), "final": ((6, 7), "second")}
+"""Each split's labelled bags and which half of each laser's empty-room scans."""
+
+
+def data_dir() -> Path | None:
+    """The lidar-legs folder (`$ELEVNAV_LIDAR_LEGS`, else ../shared/data/lidar-legs beside
+    the repository), or None where it is absent."""
+    env = os.environ.get("ELEVNAV_LIDAR_LEGS")
+    path = Path(env) if env else Path(__file__).resolve().parents[3] / "../shared/data/lidar-legs"
+    return path if (path / NEGATIVE).exists() else None
+
+
+def labelled(folder: Path, bags: Iterable[int]) -> dict[int, list[tuple[LaserScan, np.ndarray]]]:
+    """Each labelled bag's scans with their (L, 2) leg labels."""
+    return {k: labelled_scans(folder / f"positive_{k}_extracted.bag") for k in bags}
+
+
+def empty_rooms(folder: Path, half: str) -> dict[str, list[LaserScan]]:
+    """Each laser's empty-room scans, its `first` or `second` half."""
+    out = {}
+    for topic in scan_topics(folder / NEGATIVE):
+        scans = list(read_scans(folder / NEGATIVE, topic))
+        h = len(scans) // 2
+        out[topic] = scans[:h] if half == "first" else scans[h:]
+    return out
+
+
+def _found(legs: np.ndarray, people: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """(L,) whether each label is within LEG_MATCH of a leg or inside a person."""
+    hit = np.zeros(len(labels), bool)
+    if len(legs):
+        hit |= np.linalg.norm(labels[:, None] - legs[None, :, :2], axis=2).min(1) <= LEG_MATCH
+    if len(people):
+        d = np.linalg.norm(labels[:, None] - people[None, :, :2], axis=2)
+        hit |= (d <= people[None, :, 2]).any(1)
+    return hit
+
+
+def leg_recall(
+    detector: PeopleDetector, bags: dict[int, list[tuple[LaserScan, np.ndarray]]]
+) -> dict[str, float]:
+    """Share of labelled legs the detector finds, over all bags and per bag."""
+    out: dict[str, float] = {}
+    total = found = 0
+    for k, scans in bags.items():
+        n = f = 0
+        for s, labels in scans:
+            if not len(labels):
+                continue
+            clusters = detector.clusters(s.ranges, s.angle_min, s.angle_increment)
+            legs = detector.legs(clusters)
+            people = pair_legs(legs, detector.config.pair_dist, detector.config.person_radius)
+            f += int(_found(legs, people, labels).sum())
+            n += len(labels)
+        out[f"bag {k}"] = f / n
+        total, found = total + n, found + f
+    out["all"] = found / total
+    return out
+
+
+def phantoms(
+    detector: PeopleDetector, rooms: dict[str, list[LaserScan]], tracker: TrackerConfig
+) -> dict[str, float]:
+    """Per scan, within NEAR of the laser: people detected and confirmed tracks (each laser's
+    scans tracked in order, in the laser's frame)."""
+    scans = detected = confirmed = 0
+    for topic_scans in rooms.values():
+        track = PeopleTracker(tracker)
+        for s in topic_scans:
+            people = detector.detect(s.ranges, s.angle_min, s.angle_increment)
+            tracks = track.update(people, s.stamp)
+            detected += int((np.hypot(people[:, 0], people[:, 1]) <= NEAR).sum())
+            confirmed += int((np.hypot(tracks[:, 1], tracks[:, 2]) <= NEAR).sum())
+            scans += 1
+    return {"scans": scans, "detections": detected / scans, "tracks": confirmed / scans}

@@ -1,0 +1,186 @@
+"""People tracked over scans: `PeopleTracker.update(detections, stamp)` -> confirmed tracks.
+
+Each track is a constant-velocity Kalman filter on (x, y, vx, vy) with white-noise
+acceleration. At every update the tracks are predicted to the new stamp and matched to the
+detections by `scipy.optimize.linear_sum_assignment` on the Mahalanobis distance of the
+predicted position (pairs beyond the gate are never matched). A detection left over starts a
+tentative track, standing still; a track is confirmed after `confirm_hits` matches with no
+miss between them, and lives through `max_misses` updates without a match (a short
+occlusion keeps its id: it is predicted on at its velocity); a tentative track that misses
+once is dropped. Frames are the caller's: detections in `odom` or `map` give tracks there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from elevnav.config import ConfigError, replace
+
+__all__ = ["TrackerConfig", "TRACKER_PRESETS", "tracker_preset", "PeopleTracker", "TRACK_COLUMNS"]
+
+TRACK_COLUMNS = ("id", "x", "y", "vx", "vy", "radius")
+"""The columns of `PeopleTracker.update`'s rows; 1-5 are `Navigator.decide`'s people."""
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """A people tracker's settings, in the world's units (metres for the metric world)."""
+
+    position_noise: float = 0.05
+    """Standard deviation of a detection's position."""
+    acceleration_noise: float = 1.0
+    """Standard deviation of a person's acceleration (white noise), per second squared."""
+    initial_speed: float = 0.5
+    """Standard deviation of a new track's velocity (it starts at rest)."""
+    gate: float = 3.0
+    """A detection farther than this many standard deviations from a track's predicted
+    position is not that track's."""
+    max_jump: float = 0.5
+    """Nor is one farther than this, whatever the uncertainty."""
+    confirm_hits: int = 3
+    """Matches in a row that confirm a track."""
+    max_misses: int = 5
+    """Updates in a row without a match that end a confirmed track."""
+    radius_smoothing: float = 0.3
+    """Weight of a new detection's radius in the track's running radius."""
+
+    def __post_init__(self) -> None:
+        for name in ("position_noise", "acceleration_noise", "initial_speed", "gate", "max_jump"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"TrackerConfig.{name} = {v!r} must be finite and > 0")
+        for name in ("confirm_hits", "max_misses"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"TrackerConfig.{name} = {getattr(self, name)!r} must be >= 1")
+        if not 0 < self.radius_smoothing <= 1:
+            raise ConfigError(
+                f"TrackerConfig.radius_smoothing = {self.radius_smoothing!r} must be in (0, 1]"
+            )
+
+
+TRACKER_PRESETS: dict[str, TrackerConfig] = {
+    "metric": TrackerConfig(),
+    # The paper world's units: lengths x 4 (elevnav.world.lidar's scale).
+    "paper": TrackerConfig(
+        position_noise=0.2, acceleration_noise=4.0, initial_speed=2.0, max_jump=2.0
+    ),
+}
+
+
+def tracker_preset(name: str, **overrides: object) -> TrackerConfig:
+    """The named tracker settings (`metric` or `paper`) with keyword overrides applied."""
+    if name not in TRACKER_PRESETS:
+        raise ConfigError(
+            f"unknown tracker preset {name!r}; choose one of {sorted(TRACKER_PRESETS)}"
+        )
+    return replace(TRACKER_PRESETS[name], **overrides)
+
+
+class PeopleTracker:
+    """Tracks people from per-scan detections (see the module's doc)."""
+
+    def __init__(self, config: TrackerConfig | None = None):
+        self.config = config or TrackerConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track (ids start again at 0)."""
+        self.x = np.zeros((0, 4))
+        self.P = np.zeros((0, 4, 4))
+        self.radius = np.zeros(0)
+        self.ids = np.zeros(0, np.int64)
+        self.hits = np.zeros(0, np.int64)
+        self.misses = np.zeros(0, np.int64)
+        self.confirmed = np.zeros(0, bool)
+        self.stamp: float | None = None
+        self.next_id = 0
+
+    def predict(self, dt: float) -> None:
+        """Move every track `dt` seconds on at its velocity (its covariance grows)."""
+        F = np.eye(4)
+        F[0, 2] = F[1, 3] = dt
+        q = self.config.acceleration_noise**2
+        Q = np.zeros((4, 4))
+        for i in (0, 1):
+            Q[i, i] = q * dt**3 / 3
+            Q[i, i + 2] = Q[i + 2, i] = q * dt**2 / 2
+            Q[i + 2, i + 2] = q * dt
+        self.x = self.x @ F.T
+        self.P = F @ self.P @ F.T + Q
+
+    def update(self, detections: np.ndarray, stamp: float) -> np.ndarray:
+        """Take one scan's (K, 3) x, y, radius detections at `stamp` (s, not earlier than
+        the last); return the confirmed tracks (M, 6) as TRACK_COLUMNS, by id."""
+        det = np.asarray(detections, dtype=np.float64)
+        if det.ndim != 2 or det.shape[1] != 3:
+            raise ValueError(f"detections must be (K, 3) x, y, radius, got shape {det.shape}")
+        if not np.isfinite(det).all() or (det[:, 2] <= 0).any():
+            raise ValueError("detections must be finite with radius > 0")
+        if not math.isfinite(stamp):
+            raise ValueError(f"stamp must be finite, got {stamp}")
+        if self.stamp is not None and stamp < self.stamp:
+            raise ValueError(f"stamp {stamp} is earlier than the last update's ({self.stamp})")
+        self.predict(0.0 if self.stamp is None else stamp - self.stamp)
+        self.stamp = stamp
+        cfg = self.config
+        rows, cols = self._match(det[:, :2])
+        matched = np.zeros(len(self.x), bool)
+        matched[rows] = True
+        R = cfg.position_noise**2 * np.eye(2)
+        for t, k in zip(rows, cols):
+            P = self.P[t]
+            S = P[:2, :2] + R
+            K = P[:, :2] @ np.linalg.inv(S)
+            self.x[t] = self.x[t] + K @ (det[k, :2] - self.x[t, :2])
+            self.P[t] = (np.eye(4) - K[:, :2] @ np.eye(2, 4)) @ P
+            a = cfg.radius_smoothing
+            self.radius[t] = (1 - a) * self.radius[t] + a * det[k, 2]
+        self.hits = np.where(matched, self.hits + 1, self.hits)
+        self.misses = np.where(matched, 0, self.misses + 1)
+        self.confirmed |= self.hits >= cfg.confirm_hits
+        alive = np.where(self.confirmed, self.misses <= cfg.max_misses, self.misses == 0)
+        self._keep(alive)
+        born = np.setdiff1d(np.arange(len(det)), cols)
+        self._birth(det[born])
+        show = self.confirmed
+        out = np.concatenate(
+            [self.ids[show, None].astype(np.float64), self.x[show], self.radius[show, None]], 1
+        )
+        return out[np.argsort(out[:, 0], kind="stable")]
+
+    def _match(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not len(self.x) or not len(z):
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        cfg = self.config
+        S = self.P[:, :2, :2] + cfg.position_noise**2 * np.eye(2)
+        d = z[None, :, :] - self.x[:, None, :2]
+        m2 = np.einsum("tki,tij,tkj->tk", d, np.linalg.inv(S), d)
+        far = (m2 > cfg.gate**2) | (np.linalg.norm(d, axis=2) > cfg.max_jump)
+        cost = np.where(far, 1e9, m2)
+        rows, cols = linear_sum_assignment(cost)
+        ok = ~far[rows, cols]
+        return rows[ok], cols[ok]
+
+    def _keep(self, keep: np.ndarray) -> None:
+        for name in ("x", "P", "radius", "ids", "hits", "misses", "confirmed"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    def _birth(self, det: np.ndarray) -> None:
+        n = len(det)
+        cfg = self.config
+        x = np.concatenate([det[:, :2], np.zeros((n, 2))], 1)
+        P = np.zeros((n, 4, 4))
+        P[:, 0, 0] = P[:, 1, 1] = cfg.position_noise**2
+        P[:, 2, 2] = P[:, 3, 3] = cfg.initial_speed**2
+        self.x = np.concatenate([self.x, x])
+        self.P = np.concatenate([self.P, P])
+        self.radius = np.concatenate([self.radius, det[:, 2]])
+        self.ids = np.concatenate([self.ids, self.next_id + np.arange(n)])
+        self.next_id += n
+        self.hits = np.concatenate([self.hits, np.ones(n, np.int64)])
+        self.misses = np.concatenate([self.misses, np.zeros(n, np.int64)])
+        self.confirmed = np.concatenate([self.confirmed, np.full(n, cfg.confirm_hits <= 1)])

@@ -1,0 +1,108 @@
+"""The robot's lidar in the simulator: each step's scan -> `PeopleDetector` -> `PeopleTracker`,
+so a Navigator decides on the people it would see, not the simulator's.
+
+The laser sits on the robot (`LidarConfig.mount`); the detector removes the known cabin's
+returns (walls and door frame, from the door pose); detections go to the map frame by the
+robot's pose (odometry: exact here) and are tracked there; the confirmed tracks are the
+Navigator's `people`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from elevnav.perception.detector import PeopleDetector, detector_preset
+from elevnav.perception.tracker import PeopleTracker, tracker_preset
+from elevnav.robot.frames import DoorPose, rotate
+from elevnav.world.config import WorldConfig
+from elevnav.world.dynamics import WorldState
+from elevnav.world.geometry import robot_walls
+from elevnav.world.lidar import LidarConfig, Scan, lidar_preset, scan_scenes
+
+__all__ = ["LidarSenses", "sensor_scale", "to_laser", "from_laser"]
+
+
+def sensor_scale(cfg: WorldConfig) -> str:
+    """The presets (lidar, detector, tracker) for `cfg`'s units: `paper` for the paper world's
+    (people of radius about 1), else `metric`."""
+    return "paper" if cfg.human_radius > 0.5 else "metric"
+
+
+def to_laser(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """(..., 2) points given in the frame the laser's pose (x, y, yaw) is in, in the laser's."""
+    return rotate(np.asarray(xy, dtype=np.float64) - pose[:2], -float(pose[2]))
+
+
+def from_laser(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """(..., 2) laser-frame points in the frame the laser's pose (x, y, yaw) is in."""
+    return rotate(np.asarray(xy, dtype=np.float64), float(pose[2])) + pose[:2]
+
+
+class LidarSenses:
+    """One robot's lidar, detector and tracker in scenes of `cfg` (the presets of its units
+    unless given); `people` returns the tracked people in the map frame of `door`. Before
+    an episode's first decision the robot watches the open door for `watch` seconds (scans
+    at 10 Hz of the scene as it starts), so people standing still are tracked when it sets
+    off, as a robot waiting at the landing would have them."""
+
+    def __init__(
+        self,
+        cfg: WorldConfig,
+        door: DoorPose,
+        lidar: LidarConfig | None = None,
+        detector: PeopleDetector | None = None,
+        tracker: PeopleTracker | None = None,
+        watch: float = 0.5,
+    ):
+        scale = sensor_scale(cfg)
+        self.cfg, self.door = cfg, door
+        self.lidar = lidar or lidar_preset("rplidar-a3" if scale == "metric" else "paper")
+        self.detector = detector or PeopleDetector(detector_preset(scale))
+        self.tracker = tracker or PeopleTracker(tracker_preset(scale))
+        self.walls = robot_walls(cfg)
+        self.watch = watch
+        self.reset(None)
+
+    def reset(self, rng: np.random.Generator | None) -> None:
+        """A new episode: no tracks; noise and dropouts from `rng` (None: noise-free)."""
+        self.tracker.reset()
+        self.rng = rng
+        self.last: Scan | None = None
+        self.detections = np.zeros((0, 3))
+
+    def people(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
+        """(M, 5) x, y, vx, vy, radius in map: the confirmed tracks after scanning scene `b`."""
+        if self.tracker.stamp is None:
+            for k in range(int(round(self.watch / 0.1)), 0, -1):
+                self._scan(state, b, stamp - 0.1 * k)
+        return self._scan(state, b, stamp)
+
+    def _scan(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
+        m = state.mask[b]
+        scan = scan_scenes(
+            self.lidar,
+            self.cfg,
+            state.robot_pos[b : b + 1],
+            state.robot_heading[b : b + 1],
+            state.human_pos[b : b + 1],
+            state.human_vel[b : b + 1],
+            state.human_radius[b : b + 1],
+            m[None],
+            self.rng,
+        )
+        self.last = scan
+        pose = scan.pose[0]
+        walls = to_laser(self.walls, pose)
+        found = self.detector.detect(
+            scan.ranges[0], self.lidar.angle_min, self.lidar.angle_increment, walls=walls
+        )
+        cabin = from_laser(found[:, :2], pose)
+        self.detections = np.concatenate([self.door.points_to_map(cabin), found[:, 2:]], 1)
+        tracks = self.tracker.update(self.detections, stamp)
+        return tracks[:, 1:6]
+
+    def seen(self, slots: int) -> np.ndarray:
+        """(slots,) how many beams of the last scan hit each person slot."""
+        assert self.last is not None
+        hit = self.last.hit[0]
+        return np.bincount(hit[hit >= 0], minlength=slots)
