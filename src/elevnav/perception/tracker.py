@@ -32,7 +32,7 @@ class TrackerConfig:
 
     position_noise: float = 0.05
     """Standard deviation of a detection's position."""
-    acceleration_noise: float = 1.0
+    acceleration_noise: float = 0.25
     """Standard deviation of a person's acceleration (white noise), per second squared."""
     initial_speed: float = 0.5
     """Standard deviation of a new track's velocity (it starts at rest)."""
@@ -66,7 +66,7 @@ TRACKER_PRESETS: dict[str, TrackerConfig] = {
     "metric": TrackerConfig(),
     # The paper world's units: lengths x 4 (elevnav.world.lidar's scale).
     "paper": TrackerConfig(
-        position_noise=0.2, acceleration_noise=4.0, initial_speed=2.0, max_jump=2.0
+        position_noise=0.2, acceleration_noise=1.0, initial_speed=2.0, max_jump=2.0
     ),
 }
 
