@@ -15,12 +15,16 @@ leg_tracker's labelled bags (`../shared/data/lidar-legs`; see elevnav.perception
   5. The forest refitted on the whole development split is written to
      src/elevnav/perception/legs.npz with the CV table and the choices.
 
+--compare: the same CV for each of FEATURE_SETS, each refit forest also scored on simulated
+people (a second lidar's shapes), and the set chosen by SET_RULE
+(docs/lidar-legs-features.json); --fit --inputs NAME then fits that set.
+
 Without --fit: recall, phantoms (people detected and confirmed tracks per scan within 2.5 m)
 and detector + tracker time per scan (one thread) on the development split, beside the
 naive leg-sized-cluster detector; --final adds the final split (run once per shipped
 classifier). Writes docs/lidar-legs.json.
 
-Run: python benchmarks/lidar_legs.py [--fit] [--final]
+Run: python benchmarks/lidar_legs.py [--compare | --fit [--inputs NAME]] [--final]
 """
 
 from __future__ import annotations
@@ -49,6 +53,24 @@ THRESHOLDS = np.round(np.arange(0.05, 0.96, 0.05), 2)
 RECALL_TARGET = 0.90
 TRACKS_TARGET = 0.1
 FOLDS = 4
+SHAPE = (
+    "width",
+    "spread",
+    "circle_radius",
+    "circle_residual",
+    "line_residual",
+    "boundary_length",
+    "depth",
+)
+"""Features of a cluster's shape alone (not where it lies, how many returns it has, or what
+hides it)."""
+SIM_SCENES = 200
+SIM_FOUND = 0.95
+SET_RULE = (
+    f"the fewest CV detections per empty-room scan among the sets whose forest finds >= "
+    f"{SIM_FOUND} of the simulated people it sees (metric, 4 people, {SIM_SCENES} scenes); "
+    "none: the most found there"
+)
 
 
 def _forest():
@@ -71,9 +93,18 @@ def _block(scans: list, i: int) -> list:
     return scans[edges[i] : edges[i + 1]]
 
 
-def _samples(det: PeopleDetector, bags, rooms) -> tuple[list, list]:
+FEATURE_SETS = {
+    "all": INPUTS,
+    "shape": SHAPE,
+    "shape+jitter": (*SHAPE, "boundary_jitter"),
+    "shape+occluded": (*SHAPE, "occluded"),
+}
+"""The inputs --compare tries (`all` was the first shipped forest's)."""
+
+
+def _samples(det: PeopleDetector, bags, rooms, inputs) -> tuple[list, list]:
     """Per labelled bag and per empty-room block: (inputs, is_leg) of its narrow clusters."""
-    blank = LegClassifier.everything()
+    blank = LegClassifier.everything(inputs=inputs)
     pos = []
     for scans in bags.values():
         X, y = [], []
@@ -98,76 +129,142 @@ def _samples(det: PeopleDetector, bags, rooms) -> tuple[list, list]:
     return pos, neg
 
 
-def fit(args) -> None:
-    folder = scoring.data_dir()
-    assert folder is not None, "no lidar-legs data"
+def _stack(parts: list, skip: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    keep = [p for i, p in enumerate(parts) if i != skip]
+    return np.concatenate([p[0] for p in keep]), np.concatenate([p[1] for p in keep])
+
+
+def _dev(folder: Path):
     bag_ids, half = scoring.SPLITS["dev"]
-    bags, rooms = scoring.labelled(folder, bag_ids), scoring.empty_rooms(folder, half)
+    return bag_ids, scoring.labelled(folder, bag_ids), scoring.empty_rooms(folder, half)
+
+
+def cross_validate(bag_ids, bags, rooms, inputs) -> tuple[dict, float, tuple]:
+    """Leave-one-bag-out CV of a forest on `inputs`: per threshold the pooled recall and
+    detections per empty-room scan; the scans' resolution; the (pos, neg) samples."""
     det = PeopleDetector(classifier=LegClassifier.everything())
     resolution = next(iter(bags.values()))[0][0].angle_increment
-    pos, neg = _samples(det, bags, rooms)
-    cv = {float(t): [0, 0, 0, 0] for t in THRESHOLDS}  # found, labels, detections, scans
+    pos, neg = _samples(det, bags, rooms, inputs)
+    cv = {float(t): [0.0, 0, 0.0, 0] for t in THRESHOLDS}  # found, labels, detections, scans
     for fold, k in enumerate(bag_ids):
-        X = np.concatenate(
-            [p[0] for i, p in enumerate(pos) if i != fold]
-            + [n[0] for i, n in enumerate(neg) if i != fold]
-        )
-        y = np.concatenate(
-            [p[1] for i, p in enumerate(pos) if i != fold]
-            + [n[1] for i, n in enumerate(neg) if i != fold]
-        )
-        forest = _forest().fit(X, y)
+        Xp, yp = _stack(pos, skip=fold)
+        Xn, yn = _stack(neg, skip=fold)
+        forest = _forest().fit(np.concatenate([Xp, Xn]), np.concatenate([yp, yn]))
+        blocks = {topic: _block(scans, fold) for topic, scans in rooms.items()}
+        n_labels = sum(len(lab) for _, lab in bags[k])
         for t in THRESHOLDS:
-            clf = LegClassifier.of_forest(forest, INPUTS, float(t), resolution, {})
+            clf = LegClassifier.of_forest(forest, inputs, float(t), resolution, {})
             fold_det = PeopleDetector(det.config, clf)
             r = scoring.leg_recall(fold_det, {k: bags[k]})
-            n_labels = sum(len(lab) for _, lab in bags[k])
-            blocks = {topic: _block(scans, fold) for topic, scans in rooms.items()}
             ph = scoring.phantoms(fold_det, blocks, TrackerConfig())
             row = cv[float(t)]
             row[0] += r["all"] * n_labels
             row[1] += n_labels
             row[2] += ph["detections"] * ph["scans"]
             row[3] += ph["scans"]
-        print(f"fold {fold}: bag {k} held out", flush=True)
+        print(f"  fold {fold}: bag {k} held out", flush=True)
     table = {t: {"recall": r[0] / r[1], "detections": r[2] / r[3]} for t, r in cv.items()}
+    return table, resolution, (pos, neg)
+
+
+def choose_threshold(table: dict) -> float:
+    """The decision rule: the highest threshold whose CV recall is >= RECALL_TARGET."""
+    ok = [t for t, r in table.items() if r["recall"] >= RECALL_TARGET]
+    return max(ok) if ok else min(table)
+
+
+def fitted(inputs, bag_ids, bags, rooms, about: dict) -> tuple[LegClassifier, dict]:
+    """The forest on `inputs` refitted on the whole development split at its CV threshold."""
+    table, resolution, (pos, neg) = cross_validate(bag_ids, bags, rooms, inputs)
+    threshold = choose_threshold(table)
+    X, y = _stack(pos + neg)
+    about = about | {
+        "samples": {"legs": int(y.sum()), "clutter": int((~y).sum())},
+        "cv": {str(t): r for t, r in table.items()},
+    }
+    return LegClassifier.of_forest(_forest().fit(X, y), inputs, threshold, resolution, about), table
+
+
+def _simulated(clf: LegClassifier) -> dict:
+    """The forest on simulated people: the metric world at 4, the paper world at 8."""
+    from elevnav.perception.detector import detector_preset
+    from elevnav.world.config import preset
+
+    return {
+        name: scoring.simulated_recall(
+            PeopleDetector(detector_preset(name), clf), preset(name), n, SIM_SCENES
+        )
+        for name, n in (("metric", 4), ("paper", 8))
+    }
+
+
+def compare(args) -> None:
+    """Each FEATURE_SETS entry: its CV table at its own threshold, and its refit forest on
+    simulated people (a second lidar's shapes: 0.225 degrees, 1 cm noise, round legs)."""
+    folder = scoring.data_dir()
+    assert folder is not None, "no lidar-legs data"
+    bag_ids, bags, rooms = _dev(folder)
+    out = {}
+    for name, inputs in FEATURE_SETS.items():
+        print(f"{name}: {inputs}", flush=True)
+        clf, table = fitted(inputs, bag_ids, bags, rooms, {})
+        t = clf.threshold
+        out[name] = {
+            "inputs": list(inputs),
+            "threshold": t,
+            "cv": table[t],
+            "simulated": _simulated(clf),
+        }
+        print(f"  threshold {t}: CV {table[t]}, simulated {out[name]['simulated']}", flush=True)
+    good = [n for n, r in out.items() if r["simulated"]["metric"]["found"] >= SIM_FOUND]
+    best = (
+        min(good, key=lambda n: out[n]["cv"]["detections"])
+        if good
+        else max(out, key=lambda n: out[n]["simulated"]["metric"]["found"])
+    )
+    print(f"chosen: {best}")
+    result = {
+        "cpu": cpu_model(),
+        "command": "python benchmarks/lidar_legs.py --compare",
+        "rule": SET_RULE,
+        "sets": out,
+        "chosen": best,
+    }
+    write_text_atomic(ROOT / "docs/lidar-legs-features.json", json.dumps(result, indent=1) + "\n")
+
+
+def fit(args) -> None:
+    folder = scoring.data_dir()
+    assert folder is not None, "no lidar-legs data"
+    bag_ids, bags, rooms = _dev(folder)
+    inputs = FEATURE_SETS[args.inputs]
+    import sklearn
+
+    about = {
+        "data": "leg_tracker bags 1-4 (legs) and the first half of negative_2.bag (clutter)",
+        "command": f"python benchmarks/lidar_legs.py --fit --inputs {args.inputs}",
+        "forest": "sklearn RandomForestClassifier(n_estimators=50, min_samples_leaf=5, "
+        "class_weight='balanced', random_state=0)",
+        "sklearn": sklearn.__version__,
+        "rule": f"the highest threshold with leave-one-bag-out recall >= {RECALL_TARGET}",
+    }
+    clf, table = fitted(inputs, bag_ids, bags, rooms, about)
     for t, r in table.items():
         print(
             f"  threshold {t:.2f}: CV recall {r['recall']:.3f}, detections/scan "
             f"{r['detections']:.3f}"
         )
-    ok = [t for t, r in table.items() if r["recall"] >= RECALL_TARGET]
-    threshold = max(ok) if ok else min(table)
-    print(f"threshold {threshold} (the highest with CV recall >= {RECALL_TARGET})")
-    forest = _forest().fit(
-        np.concatenate([p[0] for p in pos] + [n[0] for n in neg]),
-        np.concatenate([p[1] for p in pos] + [n[1] for n in neg]),
-    )
-    import sklearn
-
-    about = {
-        "data": "leg_tracker bags 1-4 (legs) and the first half of negative_2.bag (clutter)",
-        "command": "python benchmarks/lidar_legs.py --fit",
-        "forest": "sklearn RandomForestClassifier(n_estimators=50, min_samples_leaf=5, "
-        "class_weight='balanced', random_state=0)",
-        "sklearn": sklearn.__version__,
-        "samples": {
-            "legs": int(sum(len(p[1]) for p in pos)),
-            "clutter": int(sum(len(n[1]) for n in neg)),
-        },
-        "cv": {str(t): r for t, r in table.items()},
-        "rule": f"the highest threshold with leave-one-bag-out recall >= {RECALL_TARGET}",
-    }
-    clf = LegClassifier.of_forest(forest, INPUTS, float(threshold), resolution, about)
-    final_det = PeopleDetector(det.config, clf)
+    print(f"threshold {clf.threshold} (the highest with CV recall >= {RECALL_TARGET})")
+    final_det = PeopleDetector(classifier=clf)
     hits = {}
     for n in range(2, 7):
         hits[n] = scoring.phantoms(final_det, rooms, TrackerConfig(confirm_hits=n))["tracks"]
         print(f"  confirm_hits {n}: confirmed tracks/scan {hits[n]:.3f}")
     good = [n for n, v in hits.items() if v <= TRACKS_TARGET]
-    about["confirm_hits"] = {"tracks per scan": hits, "chosen": min(good) if good else max(hits)}
+    chosen = min(good) if good else max(hits)
+    clf.about["confirm_hits"] = {"tracks per scan": hits, "chosen": chosen}
     clf.save(SHIPPED)
-    print(f"wrote {SHIPPED} (confirm_hits {about['confirm_hits']['chosen']})")
+    print(f"wrote {SHIPPED} (confirm_hits {clf.about['confirm_hits']['chosen']})")
 
 
 def _timing(det: PeopleDetector, scans, tracker: TrackerConfig) -> dict[str, float]:
@@ -217,10 +314,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--fit", action="store_true", help="fit the classifier on the dev split")
     ap.add_argument("--final", action="store_true", help="also measure the final split")
+    ap.add_argument("--compare", action="store_true", help="compare FEATURE_SETS on dev")
+    ap.add_argument(
+        "--inputs", choices=sorted(FEATURE_SETS), default="all", help="--fit's feature set"
+    )
     args = ap.parse_args()
     folder = scoring.data_dir()
     if folder is None:
         sys.exit("no lidar-legs data: set ELEVNAV_LIDAR_LEGS or put it at ../shared/data")
+    if args.compare:
+        compare(args)
+        return
     if args.fit:
         fit(args)
     result = json.loads(OUT.read_text()) if OUT.exists() else {}

@@ -113,11 +113,13 @@ class LegClassifier:
         write_bytes_atomic(Path(path), buf.getvalue())
 
     @staticmethod
-    def everything(resolution: float = REFERENCE_RESOLUTION) -> LegClassifier:
+    def everything(
+        resolution: float = REFERENCE_RESOLUTION, inputs: tuple[str, ...] = INPUTS
+    ) -> LegClassifier:
         """A classifier that calls every cluster a leg: the naive leg-sized-cluster detector."""
         one = np.ones((1, 1))
         return LegClassifier(
-            INPUTS,
+            inputs,
             -one.astype(np.int64),
             -one.astype(np.int64),
             0 * one.astype(np.int64),
@@ -166,18 +168,16 @@ def forest_scores(
     goes left where its feature is <= the split, as scikit-learn's trees)."""
     out = np.zeros(X.shape[0])
     T = left.shape[0]
-    for c in range(X.shape[0]):
-        total = 0.0
-        for t in range(T):
+    for t in range(T):  # tree by tree: one tree's nodes stay in cache for every row
+        for c in range(X.shape[0]):
             node = 0
             while left[t, node] >= 0:
                 if X[c, feature[t, node]] <= split[t, node]:
                     node = left[t, node]
                 else:
                     node = right[t, node]
-            total += leaf[t, node]
-        out[c] = total / T
-    return out
+            out[c] += leaf[t, node]
+    return out / T
 
 
 def _children_after_parents(child: np.ndarray) -> bool:

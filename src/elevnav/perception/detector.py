@@ -336,10 +336,11 @@ class PeopleDetector:
     def legs(self, clusters: Clusters) -> np.ndarray:
         """(L, 3) x, y, radius of the clusters that are legs (step 4)."""
         f = clusters.features
-        if not len(f):
+        leg = f[:, 1] <= self.config.leg_width if len(f) else np.zeros(0, bool)
+        if not leg.any():
             return np.zeros((0, 3))
-        score = self.classifier.score(f, self.scale, clusters.resolution)
-        leg = (f[:, 1] <= self.config.leg_width) & (score >= self.classifier.threshold)
+        score = self.classifier.score(f[leg], self.scale, clusters.resolution)
+        leg[leg] = score >= self.classifier.threshold
         centre = clusters.centroids()[leg]
         # A leg's centre lies behind its front by about its radius: push the centroid back.
         radius = np.clip(f[leg, 1] / 2, 0.2 * self.config.person_radius, None)

@@ -10,6 +10,7 @@ confirmed tracks per scan within `NEAR` of the laser in the empty rooms (all pha
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterable
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 from elevnav.perception.bags import LaserScan, labelled_scans, read_scans, scan_topics
 from elevnav.perception.detector import PeopleDetector, pair_legs
 from elevnav.perception.tracker import PeopleTracker, TrackerConfig
+from elevnav.world.config import WorldConfig
 
 __all__ = [
     "data_dir",
@@ -29,6 +31,7 @@ __all__ = [
     "empty_rooms",
     "leg_recall",
     "phantoms",
+    "simulated_recall",
 ]
 
 LEG_MATCH = 0.25
@@ -111,3 +114,43 @@ def phantoms(
             confirmed += int((np.hypot(tracks[:, 1], tracks[:, 2]) <= NEAR).sum())
             scans += 1
     return {"scans": scans, "detections": detected / scans, "tracks": confirmed / scans}
+
+
+def simulated_recall(
+    detector: PeopleDetector,
+    cfg: WorldConfig,
+    humans: int,
+    scenes: int,
+    seed: int = 0,
+    min_beams: int = 5,
+) -> dict[str, float]:
+    """The detector on simulated scans of `scenes` validation scenes of `cfg` with `humans`
+    people, the robot at its start (the lidar preset of cfg's units, noise seeded per scene,
+    the known cabin removed): the share of people hit by fewer than `min_beams` beams
+    (`hidden`), the share of the others found (a detection within a person's radius of
+    them: `found`), and detections near nobody per scan (`phantoms`)."""
+    from elevnav.robot.frames import DoorPose
+    from elevnav.robot.senses import LidarSenses
+    from elevnav.rollout import episode_rng, episode_scenario
+    from elevnav.world.dynamics import World
+
+    world = World(cfg)
+    senses = LidarSenses(cfg, DoorPose(0.0, 0.0, math.pi / 2), detector=detector)
+    seen = found = phantoms = 0
+    for k in range(scenes):
+        scenario = episode_scenario(seed, "validation", k, cfg, humans)
+        st = world.initial_state([scenario], humans, [episode_rng(seed, "validation", k)])
+        senses.reset(np.random.default_rng([seed, k]))
+        senses.people(st, 0, 0.0)
+        visible = senses.seen(humans) >= min_beams
+        d = np.linalg.norm(senses.detections[:, None, :2] - st.human_pos[0][None], axis=2)
+        near = d <= st.human_radius[0][None]
+        seen += int(visible.sum())
+        found += int((near.any(0) & visible).sum())
+        phantoms += int((~near.any(1)).sum())
+    total = scenes * humans
+    return {
+        "hidden": 1 - seen / total,
+        "found": found / max(seen, 1),
+        "phantoms": phantoms / scenes,
+    }

@@ -101,14 +101,13 @@ class PeopleTracker:
 
     def predict(self, dt: float) -> None:
         """Move every track `dt` seconds on at its velocity (its covariance grows)."""
+        if not len(self.x):
+            return
         F = np.eye(4)
         F[0, 2] = F[1, 3] = dt
         q = self.config.acceleration_noise**2
-        Q = np.zeros((4, 4))
-        for i in (0, 1):
-            Q[i, i] = q * dt**3 / 3
-            Q[i, i + 2] = Q[i + 2, i] = q * dt**2 / 2
-            Q[i + 2, i + 2] = q * dt
+        a, b, c = q * dt**3 / 3, q * dt**2 / 2, q * dt
+        Q = np.array([[a, 0, b, 0], [0, a, 0, b], [b, 0, c, 0], [0, b, 0, c]])
         self.x = self.x @ F.T
         self.P = F @ self.P @ F.T + Q
 
@@ -130,21 +129,22 @@ class PeopleTracker:
         rows, cols = self._match(det[:, :2])
         matched = np.zeros(len(self.x), bool)
         matched[rows] = True
-        R = cfg.position_noise**2 * np.eye(2)
-        for t, k in zip(rows, cols):
-            P = self.P[t]
-            S = P[:2, :2] + R
-            K = P[:, :2] @ np.linalg.inv(S)
-            self.x[t] = self.x[t] + K @ (det[k, :2] - self.x[t, :2])
-            self.P[t] = (np.eye(4) - K[:, :2] @ np.eye(2, 4)) @ P
+        if len(rows):
+            P = self.P[rows]
+            S = P[:, :2, :2] + cfg.position_noise**2 * np.eye(2)
+            K = P[:, :, :2] @ np.linalg.inv(S)  # (m, 4, 2) Kalman gains
+            innovation = det[cols, :2] - self.x[rows, :2]
+            self.x[rows] += (K @ innovation[:, :, None])[:, :, 0]
+            self.P[rows] = P - K @ P[:, :2, :]
             a = cfg.radius_smoothing
-            self.radius[t] = (1 - a) * self.radius[t] + a * det[k, 2]
+            self.radius[rows] = (1 - a) * self.radius[rows] + a * det[cols, 2]
         self.hits = np.where(matched, self.hits + 1, self.hits)
         self.misses = np.where(matched, 0, self.misses + 1)
         self.confirmed |= self.hits >= cfg.confirm_hits
         alive = np.where(self.confirmed, self.misses <= cfg.max_misses, self.misses == 0)
         self._keep(alive)
-        born = np.setdiff1d(np.arange(len(det)), cols)
+        born = np.ones(len(det), bool)
+        born[cols] = False
         self._birth(det[born])
         show = self.confirmed
         out = np.concatenate(

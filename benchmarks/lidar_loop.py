@@ -1,0 +1,109 @@
+"""What seeing through a lidar costs the shipped beep models, and where the cost comes from.
+
+Each shipped beep model (the metric world at 4 people, the paper world at 8) decides through
+a Navigator (observed lookahead, door at the identity pose) on CASES test cases of seed 0
+(development), four ways, the same cases each:
+
+- `truth`: the simulator's people (elevnav.robot.sim.robot_inputs), no sensing at all;
+- `tracked truth`: every person's true centre and radius as a detection, through the tracker
+  (what tracking alone costs: confirmation delay, velocity lag);
+- `lidar, leg clusters`: the simulated lidar and the detector with every leg-sized cluster a
+  leg (no clutter in the simulator to reject);
+- `lidar` (`elevnav evaluate --sense lidar`): the shipped detector and its forest.
+
+Prints success / collision / timeout per way with 95 % intervals (Wilson) and writes
+docs/lidar-loop.json.
+
+Run: python benchmarks/lidar_loop.py [--cases 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from elevnav.bench import cpu_model
+from elevnav.evaluation import summarize
+from elevnav.io import write_text_atomic
+from elevnav.perception.classifier import LegClassifier
+from elevnav.perception.detector import PeopleDetector, detector_preset
+from elevnav.robot import Navigator
+from elevnav.robot.senses import LidarSenses, sensor_scale
+from elevnav.robot.sim import NavigatorPolicy
+from elevnav.rollout import run_episodes
+from elevnav.world.dynamics import World, WorldState
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = {
+    "metric/navformer-beep": ("models/metric/navformer-beep.zip", 4),
+    "navformer-beep": ("models/navformer-beep.zip", 8),
+}
+
+
+class TrackedTruth(LidarSenses):
+    """The tracker fed every person's true centre and radius (no lidar, no detector)."""
+
+    def _scan(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
+        m = state.mask[b]
+        xy = self.door.points_to_map(state.human_pos[b][m])
+        self.detections = np.concatenate([xy, state.human_radius[b][m][:, None]], 1)
+        return self.tracker.update(self.detections, stamp)[:, 1:6]
+
+
+def wilson(p: float, n: int, z: float = 1.96) -> list[float]:
+    """The 95 % Wilson interval of a rate p over n cases."""
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return [float(centre - half), float(centre + half)]
+
+
+def ways(nav: Navigator) -> dict[str, LidarSenses | None]:
+    scale = sensor_scale(nav.cfg)
+    naive = PeopleDetector(detector_preset(scale), LegClassifier.everything())
+    return {
+        "truth": None,
+        "tracked truth": TrackedTruth(nav.cfg, nav.door),
+        "lidar, leg clusters": LidarSenses(nav.cfg, nav.door, detector=naive),
+        "lidar": LidarSenses(nav.cfg, nav.door),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", type=int, default=300)
+    args = ap.parse_args()
+    out: dict = {
+        "cpu": cpu_model(),
+        "cases": args.cases,
+        "seed": 0,
+        "command": f"python benchmarks/lidar_loop.py --cases {args.cases}",
+    }
+    for name, (model, n) in MODELS.items():
+        nav = Navigator.load(ROOT / model)
+        world = World(nav.cfg)
+        out[name] = {"humans": n}
+        for way, senses in ways(nav).items():
+            policy = NavigatorPolicy(nav, senses)
+            indices = range(n * 1_000_000, n * 1_000_000 + args.cases)
+            eps = run_episodes(world, policy, indices, 0, "test", (n, n), n, num_envs=1)
+            r = summarize(n, eps, nav.cfg)
+            row = {"success": r.success, "collision": r.collision, "timeout": r.timeout}
+            out[name][way] = row | {
+                "success_ci95": wilson(r.success, args.cases),
+                "collision_ci95": wilson(r.collision, args.cases),
+            }
+            lo, hi = out[name][way]["success_ci95"]
+            print(
+                f"{name} @ {n}, {way}: success {r.success:.3f} [{lo:.3f}, {hi:.3f}], "
+                f"collision {r.collision:.3f}, timeout {r.timeout:.3f}",
+                flush=True,
+            )
+    write_text_atomic(ROOT / "docs/lidar-loop.json", json.dumps(out, indent=1) + "\n")
+    print("wrote docs/lidar-loop.json")
+
+
+if __name__ == "__main__":
+    main()
