@@ -31,10 +31,11 @@ from elevnav.io import write_text_atomic
 from elevnav.perception.classifier import LegClassifier
 from elevnav.perception.detector import PeopleDetector, detector_preset
 from elevnav.robot import Navigator
-from elevnav.robot.senses import LidarSenses, sensor_scale
+from elevnav.robot.senses import LidarSenses
 from elevnav.robot.sim import NavigatorPolicy
 from elevnav.rollout import run_episodes
 from elevnav.world.dynamics import World, WorldState
+from elevnav.world.lidar import sensor_scale
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = {

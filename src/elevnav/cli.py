@@ -218,9 +218,13 @@ def _render(args: argparse.Namespace) -> int:
         )
         runs[name if name not in runs else f"{name} (2)"] = ep
     out = Path(args.out)
-    print(f"wrote {draw_cases(out.with_suffix('.png'), cfg, runs)}")
+    from elevnav.world.lidar import lidar_for
+
+    lidar = lidar_for(cfg) if args.lidar else None
+    print(f"wrote {draw_cases(out.with_suffix('.png'), cfg, runs, lidar)}")
     if not args.no_animation:
-        print(f"wrote {animate(out.with_suffix('.mp4' if args.mp4 else '.gif'), cfg, runs)}")
+        anim = out.with_suffix(".mp4" if args.mp4 else ".gif")
+        print(f"wrote {animate(anim, cfg, runs, lidar=lidar)}")
     return 0
 
 
@@ -248,6 +252,7 @@ def _demo(args: argparse.Namespace) -> int:
         args.out,
         progress=not args.quiet,
         preset=args.preset,
+        lidar=args.lidar,
     )
     return 0
 
@@ -444,6 +449,9 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--out", default="episode", help="output path without suffix")
     rd.add_argument("--mp4", action="store_true", help="animate to MP4 (needs ffmpeg)")
     rd.add_argument("--no-animation", action="store_true", help="only the PNG")
+    rd.add_argument(
+        "--lidar", action="store_true", help="draw the scan of a lidar on the robot (red dots)"
+    )
     rd.set_defaults(run=_render)
     ex = sub.add_parser("export", help="write a model's value network as ONNX (onnxruntime)")
     ex.add_argument("model", help="a model file (.zip)")
@@ -463,6 +471,7 @@ def build_parser() -> argparse.ArgumentParser:
     dm.add_argument("--seed", type=int, default=0, help="seed of the test cases")
     dm.add_argument("--out", default="elevnav-demo", help="folder for the figure and animation")
     dm.add_argument("--quiet", action="store_true", help="no progress")
+    dm.add_argument("--lidar", action="store_true", help="draw the robot's lidar scan too")
     dm.set_defaults(run=_demo)
     return parser
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from elevnav.evaluation import run_test_cases, summarize, tables_markdown
 from elevnav.policies import load_policy_or_baseline
 from elevnav.viz.trajectory import animate, draw_cases
+from elevnav.world.lidar import lidar_for
 
 __all__ = ["DEMO_EPISODES", "models_dir", "run_demo"]
 
@@ -39,9 +40,10 @@ def run_demo(
     out: str | Path = "elevnav-demo",
     progress: bool = True,
     preset: str = "paper",
+    lidar: bool = False,
 ) -> dict[str, Path]:
     """Run the demo on `episodes` test cases (default DEMO_EPISODES); returns the files it
-    wrote."""
+    wrote. `lidar`: the figure and animation also draw the robot's lidar scan."""
     episodes = DEMO_EPISODES if episodes is None else episodes
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
@@ -98,7 +100,7 @@ def run_demo(
         ("animation", animate, out / "beep-case.gif"),
     ):
         t0 = time.perf_counter()
-        files[kind] = draw(file, cfg, shown)
+        files[kind] = draw(file, cfg, shown, lidar=lidar_for(cfg) if lidar else None)
         took = f" ({time.perf_counter() - t0:.1f} s)" if progress else ""
         print(f"wrote the {kind}: {file}{took}")
     return files

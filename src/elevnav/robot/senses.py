@@ -17,15 +17,9 @@ from elevnav.robot.frames import DoorPose, rotate
 from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import WorldState
 from elevnav.world.geometry import robot_walls
-from elevnav.world.lidar import LidarConfig, Scan, lidar_preset, scan_scenes
+from elevnav.world.lidar import LidarConfig, Scan, lidar_for, scan_scenes, sensor_scale
 
-__all__ = ["LidarSenses", "sensor_scale", "to_laser", "from_laser"]
-
-
-def sensor_scale(cfg: WorldConfig) -> str:
-    """The presets (lidar, detector, tracker) for `cfg`'s units: `paper` for the paper world's
-    (people of radius about 1), else `metric`."""
-    return "paper" if cfg.human_radius > 0.5 else "metric"
+__all__ = ["LidarSenses", "to_laser", "from_laser"]
 
 
 def to_laser(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -56,7 +50,7 @@ class LidarSenses:
     ):
         scale = sensor_scale(cfg)
         self.cfg, self.door = cfg, door
-        self.lidar = lidar or lidar_preset("rplidar-a3" if scale == "metric" else "paper")
+        self.lidar = lidar or lidar_for(cfg)
         self.detector = detector or PeopleDetector(detector_preset(scale))
         self.tracker = tracker or PeopleTracker(tracker_preset(scale))
         self.walls = robot_walls(cfg)

@@ -17,8 +17,9 @@ import numpy as np
 from elevnav.rollout import Episode
 from elevnav.viz.frames import _pyplot, draw_cabin, draw_robot, margin
 from elevnav.world.config import WorldConfig
+from elevnav.world.lidar import LidarConfig, scan_scenes
 
-__all__ = ["draw_cases", "animate", "write_gif"]
+__all__ = ["draw_cases", "animate", "write_gif", "episode_scan"]
 
 
 def _cabin(ax, cfg: WorldConfig, ymin: float) -> None:
@@ -31,10 +32,38 @@ def _cabin(ax, cfg: WorldConfig, ymin: float) -> None:
     ax.set_yticks([])
 
 
-def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str) -> Callable[[int | None], None]:
+def episode_scan(cfg: WorldConfig, lidar: LidarConfig, ep: Episode, k: int) -> np.ndarray:
+    """(P, 2) the returns (cabin frame) a lidar on the robot gets at recorded step k of `ep`
+    (people's velocities from their recorded steps; noise seeded by k)."""
+    pos = np.asarray(ep.positions)
+    heading = ep.headings[k] if ep.headings else np.pi / 2
+    vel = (pos[k, 1:] - pos[k - 1, 1:]) / cfg.time_step if k else np.zeros_like(pos[k, 1:])
+    mask = np.asarray(ep.mask[0], bool)[None]
+    scan = scan_scenes(
+        lidar,
+        cfg,
+        pos[k, :1],
+        np.array([heading]),
+        pos[k, 1:][None],
+        vel[None],
+        np.full(mask.shape, cfg.human_radius),
+        mask,
+        np.random.default_rng(k),
+    )
+    r = scan.ranges[0]
+    ok = np.isfinite(r)
+    x, y, yaw = scan.pose[0]
+    a = yaw + lidar.angles[ok]
+    return np.stack([x + r[ok] * np.cos(a), y + r[ok] * np.sin(a)], 1)
+
+
+def _draw_episode(
+    ax, cfg: WorldConfig, ep: Episode, title: str, lidar: LidarConfig | None = None
+) -> Callable[[int | None], None]:
     """Draw what does not move (the cabin, each human where it started) and return a function
     that shows step k of the episode, or its end with the outcome for None. An animation calls
-    it once a frame: it moves the artists drawn here instead of drawing them again."""
+    it once a frame: it moves the artists drawn here instead of drawing them again. With
+    `lidar`, each step also shows the returns of a lidar on the robot (red dots)."""
     from matplotlib.patches import Circle
 
     pos = np.array(ep.positions)  # (T + 1, 1 + N, 2)
@@ -53,6 +82,7 @@ def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str) -> Callable[[in
     path = ax.plot([], [], color="tab:orange", lw=1.5)[0]
     heading = (lambda k: ep.headings[k]) if ep.headings else (lambda k: np.pi / 2)
     robot = draw_robot(ax, cfg, pos[0, 0], heading(0))
+    returns = ax.scatter([], [], s=2, c="tab:red", lw=0, zorder=5) if lidar else None
     beep_steps = np.flatnonzero(ep.beeped)
     beeps = [
         ax.add_patch(Circle(pos[t, 0], 0.12 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
@@ -67,6 +97,8 @@ def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str) -> Callable[[in
             trail.set_data(*(pos[: k + 1, 1 + i].T if moved else ([], [])))
         path.set_data(pos[: k + 1, 0, 0], pos[: k + 1, 0, 1])
         robot(pos[k, 0], heading(k))
+        if returns is not None and lidar is not None:
+            returns.set_offsets(episode_scan(cfg, lidar, ep, k))
         for t, beep in zip(beep_steps, beeps):
             beep.set_visible(bool(t < k))
         if step is None:
@@ -78,12 +110,14 @@ def _draw_episode(ax, cfg: WorldConfig, ep: Episode, title: str) -> Callable[[in
     return show
 
 
-def draw_cases(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode]) -> Path:
-    """A PNG with one panel per policy's run of the same case."""
+def draw_cases(
+    path: str | Path, cfg: WorldConfig, runs: dict[str, Episode], lidar: LidarConfig | None = None
+) -> Path:
+    """A PNG with one panel per policy's run of the same case (with `lidar`: its last scan)."""
     plt = _pyplot(False)
     fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 5.2), squeeze=False)
     for ax, (name, ep) in zip(axes[0], runs.items()):
-        _draw_episode(ax, cfg, ep, name)(None)
+        _draw_episode(ax, cfg, ep, name, lidar)(None)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -93,10 +127,15 @@ def draw_cases(path: str | Path, cfg: WorldConfig, runs: dict[str, Episode]) -> 
 
 
 def animate(
-    path: str | Path, cfg: WorldConfig, runs: dict[str, Episode], fps: int = 8, dpi: int = 80
+    path: str | Path,
+    cfg: WorldConfig,
+    runs: dict[str, Episode],
+    fps: int = 8,
+    dpi: int = 80,
+    lidar: LidarConfig | None = None,
 ) -> Path:
     """An animation of the runs side by side: MP4 if `path` ends in .mp4 (needs ffmpeg),
-    else a GIF."""
+    else a GIF. With `lidar`, every frame shows the robot's scan."""
     from matplotlib import animation
 
     plt = _pyplot(False)
@@ -107,7 +146,9 @@ def animate(
             "an MP4 needs ffmpeg on the PATH (apt-get install ffmpeg); write a .gif instead"
         )
     fig, axes = plt.subplots(1, len(runs), figsize=(3.2 * len(runs), 5.2), dpi=dpi, squeeze=False)
-    panels = [_draw_episode(ax, cfg, ep, name) for ax, (name, ep) in zip(axes[0], runs.items())]
+    panels = [
+        _draw_episode(ax, cfg, ep, name, lidar) for ax, (name, ep) in zip(axes[0], runs.items())
+    ]
 
     def frames() -> Iterator[None]:
         for k in range(max(len(ep.positions) for ep in runs.values())):

@@ -27,6 +27,8 @@ __all__ = [
     "LidarConfig",
     "LIDAR_PRESETS",
     "lidar_preset",
+    "lidar_for",
+    "sensor_scale",
     "Scan",
     "cast_rays",
     "people_circles",
@@ -122,6 +124,17 @@ def lidar_preset(name: str, **overrides: object) -> LidarConfig:
     if name not in LIDAR_PRESETS:
         raise ConfigError(f"unknown lidar preset {name!r}; choose one of {sorted(LIDAR_PRESETS)}")
     return replace(LIDAR_PRESETS[name], **overrides)
+
+
+def sensor_scale(cfg: WorldConfig) -> str:
+    """The sensing presets' name for `cfg`'s units: `paper` for the paper world's (people of
+    radius about 1), else `metric` (metres)."""
+    return "paper" if cfg.human_radius > 0.5 else "metric"
+
+
+def lidar_for(cfg: WorldConfig) -> LidarConfig:
+    """The lidar preset of `cfg`'s units: `rplidar-a3` in metres, `paper` in its units."""
+    return lidar_preset("rplidar-a3" if sensor_scale(cfg) == "metric" else "paper")
 
 
 class Scan(NamedTuple):
