@@ -182,6 +182,33 @@ def _detect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ros(args: argparse.Namespace) -> int:
+    from elevnav.ros.node import run_node
+
+    if args.stale <= 0:
+        raise ValueError(f"--stale must be > 0, got {args.stale}")
+    return run_node(args)
+
+
+def _ros_sim(args: argparse.Namespace) -> int:
+    from elevnav.ros.sim import run_sim
+
+    if args.episodes < 1 or args.humans < 0:
+        raise ValueError("--episodes must be >= 1 and --humans >= 0")
+    return run_sim(args)
+
+
+def _say(args: argparse.Namespace) -> int:
+    from elevnav.robot.voice import Voice
+
+    voice = Voice(phrase=args.phrase, language=args.language, volume=args.volume)
+    if args.wav:
+        print(f"wrote {voice.render(args.wav)}")
+    else:
+        voice.say()
+    return 0
+
+
 def _render(args: argparse.Namespace) -> int:
     from elevnav.config import override
     from elevnav.evaluation import load_policy_or_baseline
@@ -428,6 +455,78 @@ def build_parser() -> argparse.ArgumentParser:
     dt.add_argument("--reach", type=float, default=4.0, help="metres drawn around the laser")
     dt.add_argument("--frames", type=int, default=120, help="the GIF's frames at most")
     dt.set_defaults(run=_detect)
+
+    def topics(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--door",
+            type=float,
+            nargs=3,
+            default=[0.0, 0.0, 1.5707963267948966],
+            metavar=("X", "Y", "YAW"),
+            help="the door pose in the odom/map frame",
+        )
+        p.add_argument("--frame", default="odom", help="the frame of odometry and people")
+        p.add_argument("--odom-topic", default="/odom")
+        p.add_argument("--scan-topic", default="/scan")
+        p.add_argument("--people-topic", default="/people")
+
+    def voice_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--phrase", default="Excuse me, may I come in?")
+        p.add_argument("--language", default="en", help="an espeak-ng voice (en, de, en-us+f3)")
+        p.add_argument("--volume", type=int, default=100, help="espeak-ng amplitude, 0-200")
+
+    ro = sub.add_parser(
+        "ros", help="run the Navigator as a ROS 1 node (odom + people in, cmd_vel out)"
+    )
+    ro.add_argument("model", help="a model file (.zip or .onnx)")
+    topics(ro)
+    ro.add_argument(
+        "--people",
+        choices=["scan", "cloud"],
+        default="scan",
+        help="people from a LaserScan (detector + tracker) or a PointCloud2 (x, y, vx, vy, radius)",
+    )
+    ro.add_argument("--cmd-vel-topic", default="/cmd_vel")
+    ro.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="decide once per odometry message with people of the same stamp",
+    )
+    ro.add_argument("--rate", type=float, help="decisions per second (the model's by default)")
+    ro.add_argument("--stale", type=float, default=0.5, help="inputs older than this stop it")
+    ro.add_argument(
+        "--mount",
+        type=float,
+        nargs=3,
+        default=[0.0, 0.0, 0.0],
+        metavar=("X", "Y", "YAW"),
+        help="the laser's pose on the robot",
+    )
+    ro.add_argument("--linear-accel", type=float, default=0.0, help="smoother limit (0: off)")
+    ro.add_argument("--angular-accel", type=float, default=0.0, help="smoother limit (0: off)")
+    ro.add_argument("--shield-margin", type=float, default=0.0)
+    voice_args(ro)
+    ro.add_argument("--mute", action="store_true", help="no tone or phrase on a beep")
+    ro.set_defaults(run=_ros)
+    rs = sub.add_parser("ros-sim", help="elevnav's world as a ROS 1 robot for `elevnav ros`")
+    rs.add_argument("model", help="the model file whose world to simulate")
+    topics(rs)
+    rs.add_argument(
+        "--sense",
+        choices=["truth", "lidar"],
+        default="truth",
+        help="publish the true people (PointCloud2) or a simulated LaserScan",
+    )
+    rs.add_argument("--humans", type=int, default=4)
+    rs.add_argument("--episodes", type=int, default=10)
+    rs.add_argument("--seed", type=int, default=0)
+    rs.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the node")
+    rs.add_argument("--out", default="ros-sim.json", help="the cases' outcomes (JSON)")
+    rs.set_defaults(run=_ros_sim)
+    sy = sub.add_parser("say", help="the clear-path voice: play it, or --wav FILE")
+    voice_args(sy)
+    sy.add_argument("--wav", help="render to this WAV file instead of playing")
+    sy.set_defaults(run=_say)
     rd = sub.add_parser("render", help="draw an episode (PNG) and animate it (GIF or MP4)")
     rd.add_argument("policy", nargs="+", help="one or two model files or baselines")
     rd.add_argument("--seed", type=int, default=0, help="the test case to draw")

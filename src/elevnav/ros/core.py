@@ -1,0 +1,163 @@
+"""What the ROS node does, free of ROS: checked inputs in, a command (or a stop and its cause)
+out. `elevnav.ros.node` only turns messages into these calls and the results into messages.
+
+Inputs: odometry (pose x, y, yaw and velocity vx, vy, both in the odom/map frame the door pose
+is given in) and people, either as the Navigator's (N, 5) rows or as laser scans (detected and
+tracked here, the laser at `mount` on the robot). Every input is checked: a non-finite value,
+an empty scan or a stamp older than the last one is refused (its cause returned); `decide`
+stops the robot (zero velocity) with a cause while odometry or people are missing or older
+than `stale` seconds, and decides again as soon as good input returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from elevnav.perception.detector import PeopleDetector
+from elevnav.perception.tracker import PeopleTracker
+from elevnav.robot.frames import rotate
+from elevnav.robot.navigator import Command, Navigator
+
+__all__ = ["NodeCore", "Stop", "VelocitySmoother"]
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Zero velocity, and why."""
+
+    cause: str
+
+
+@dataclass
+class VelocitySmoother:
+    """Limits how fast the commanded (linear, angular) may change: `linear_accel` (m/s^2) and
+    `angular_accel` (rad/s^2); 0 leaves that one free. Stops are not smoothed."""
+
+    linear_accel: float = 0.0
+    angular_accel: float = 0.0
+    last: tuple[float, float] = (0.0, 0.0)
+    stamp: float | None = None
+
+    def __call__(self, linear: float, angular: float, stamp: float) -> tuple[float, float]:
+        """The smoothed command at `stamp`."""
+        dt = 0.0 if self.stamp is None else max(stamp - self.stamp, 0.0)
+        out = []
+        for want, was, limit in zip(
+            (linear, angular), self.last, (self.linear_accel, self.angular_accel)
+        ):
+            if limit > 0 and self.stamp is not None:
+                want = was + float(np.clip(want - was, -limit * dt, limit * dt))
+            out.append(want)
+        self.last, self.stamp = (out[0], out[1]), stamp
+        return out[0], out[1]
+
+    def reset(self) -> None:
+        """Forget the last command (the robot stands)."""
+        self.last, self.stamp = (0.0, 0.0), None
+
+
+@dataclass
+class NodeCore:
+    """The node's state between messages (see the module's doc)."""
+
+    navigator: Navigator
+    stale: float = 0.5
+    detector: PeopleDetector | None = None
+    tracker: PeopleTracker | None = None
+    mount: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    smoother: VelocitySmoother = field(default_factory=VelocitySmoother)
+    odom: tuple[np.ndarray, np.ndarray, float] | None = None
+    people: tuple[np.ndarray, float] | None = None
+    done: bool = False
+
+    def reset(self) -> None:
+        """A new entry: the Navigator's clock, the tracks and the smoother start again."""
+        self.navigator.reset()
+        if self.tracker is not None:
+            self.tracker.reset()
+        self.smoother.reset()
+        self.people = None
+        self.done = False
+
+    def on_odom(
+        self, pose: tuple[float, float, float], velocity: tuple[float, float], stamp: float
+    ) -> str | None:
+        """Take odometry; returns why it was refused (None: taken)."""
+        p, v = np.asarray(pose, dtype=np.float64), np.asarray(velocity, dtype=np.float64)
+        if not (np.isfinite(p).all() and np.isfinite(v).all() and math.isfinite(stamp)):
+            return f"odometry is not finite (pose {p.tolist()}, velocity {v.tolist()})"
+        if self.odom is not None and stamp < self.odom[2]:
+            return f"odometry stamp {stamp} is older than the last ({self.odom[2]})"
+        self.odom = (p, v, float(stamp))
+        return None
+
+    def on_people(self, people: np.ndarray, stamp: float) -> str | None:
+        """Take tracked people (N, 5) x, y, vx, vy, radius in the odom frame."""
+        P = np.asarray(people, dtype=np.float64)
+        if P.size == 0:
+            P = np.zeros((0, 5))
+        if P.ndim != 2 or P.shape[1] != 5:
+            return f"people must be (N, 5) x, y, vx, vy, radius, got shape {P.shape}"
+        if not (np.isfinite(P).all() and math.isfinite(stamp)) or (P[:, 4] <= 0).any():
+            return "people are not finite with radius > 0"
+        if self.people is not None and stamp < self.people[1]:
+            return f"people stamp {stamp} is older than the last ({self.people[1]})"
+        self.people = (P, float(stamp))
+        return None
+
+    def on_scan(
+        self, ranges: np.ndarray, angle_min: float, angle_increment: float, stamp: float
+    ) -> str | None:
+        """Take a laser scan: its people, detected and tracked in the odom frame by the latest
+        odometry (the laser at `mount` on the robot)."""
+        assert self.detector is not None and self.tracker is not None
+        r = np.asarray(ranges, dtype=np.float64)
+        if r.ndim != 1 or r.size == 0:
+            return "the scan is empty"
+        if not (
+            math.isfinite(angle_min)
+            and math.isfinite(angle_increment)
+            and angle_increment > 0
+            and math.isfinite(stamp)
+        ):
+            return f"the scan's angles are bad (angle_min {angle_min}, increment {angle_increment})"
+        if np.isnan(r).all():
+            return "the scan holds no valid range"
+        if self.odom is None:
+            return "no odometry yet to place the scan"
+        if self.people is not None and stamp < self.people[1]:
+            return f"scan stamp {stamp} is older than the last ({self.people[1]})"
+        found = self.detector.detect(r, angle_min, angle_increment)
+        (x, y, yaw), _, _ = self.odom
+        mx, my, myaw = self.mount
+        laser = np.array([x, y]) + rotate(np.array([mx, my]), yaw)
+        xy = rotate(found[:, :2], yaw + myaw) + laser
+        tracks = self.tracker.update(np.concatenate([xy, found[:, 2:]], 1), stamp)
+        self.people = (tracks[:, 1:6], float(stamp))
+        return None
+
+    def decide(self, now: float) -> Command | Stop:
+        """The command at time `now`, or a Stop naming what is missing or stale."""
+        if self.odom is None:
+            return Stop("no odometry yet")
+        if now - self.odom[2] > self.stale:
+            return Stop(f"odometry is stale ({now - self.odom[2]:.3f} s old > {self.stale} s)")
+        if self.people is None:
+            return Stop("no people yet (a scan or a people message)")
+        if now - self.people[1] > self.stale:
+            return Stop(f"people are stale ({now - self.people[1]:.3f} s old > {self.stale} s)")
+        if self.done:
+            return Stop("the entry has ended (reset for the next)")
+        pose, velocity, stamp = self.odom
+        try:
+            cmd = self.navigator.decide(tuple(pose), tuple(velocity), self.people[0], stamp)
+        except ValueError as e:
+            return Stop(f"the Navigator refused its inputs: {e}")
+        if cmd.status != "entering":
+            self.done = True
+            return cmd
+        linear, angular = self.smoother(cmd.linear, cmd.angular, stamp)
+        return cmd._replace(linear=linear, angular=angular)

@@ -1,0 +1,179 @@
+"""`elevnav ros-sim MODEL`: elevnav's world as a ROS 1 robot, one step per decision.
+
+For each test case (the same cases as `elevnav evaluate`: seed, crowd size, index) it resets
+the node (`/elevnav/reset`, a String naming the case, answered by `/elevnav/state`
+"waiting: NAME"), then every step publishes the people (`people`, a PointCloud2 of the true
+x, y, vx, vy, radius, or `scan`, the simulated lidar's LaserScan) and then `odom`, all in the
+map frame of `--door`, stamped with the case's clock; it waits for the node's
+`/elevnav/decision` of that stamp, turns its command (cmd_vel's linear / angular, or vx / vy,
+and the beep) into the world's move, and steps. It writes each case's outcome as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
+from elevnav.robot.frames import DoorPose, rotate
+from elevnav.robot.sim import robot_inputs
+from elevnav.rollout import episode_rng, episode_scenario
+from elevnav.ros import import_rospy, quaternion_of
+from elevnav.world.dynamics import EVENTS, RUNNING, World
+from elevnav.world.geometry import N_MOVES
+from elevnav.world.lidar import lidar_for, scan_scenes
+
+__all__ = ["run_sim", "action_of"]
+
+
+def action_of(world: World, cmd: dict, yaw_map: float, door: DoorPose) -> int:
+    """The world's action nearest a decision's command (+ N_MOVES if it beeps)."""
+    moves = world.moves
+    if world.cfg.kinematics == "unicycle":
+        want = np.array([cmd["linear"], cmd["angular"]])
+    else:
+        v_map = rotate(np.array([cmd["vx"], cmd["vy"]]), yaw_map)
+        want = door.vectors_to_cabin(v_map)
+    move = int(np.argmin(np.linalg.norm(moves - want, axis=1)))
+    return move + N_MOVES * bool(cmd["beep"])
+
+
+def run_sim(args: Any) -> int:
+    """Run the cases, then write `args.out` (args: the `elevnav ros-sim` command line)."""
+    rospy = import_rospy()
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import LaserScan, PointCloud2
+    from std_msgs.msg import String
+
+    from elevnav.ros.node import people_cloud
+
+    _, cfg, _ = load_policy_or_baseline(args.model)
+    world = World(cfg)
+    door = DoorPose.of(args.door)
+    lidar = lidar_for(cfg)
+    rospy.init_node("elevnav_sim", anonymous=False, disable_signals=True)
+    odom_pub = rospy.Publisher(args.odom_topic, Odometry, queue_size=10)
+    if args.sense == "lidar":
+        people_pub = rospy.Publisher(args.scan_topic, LaserScan, queue_size=10)
+    else:
+        people_pub = rospy.Publisher(args.people_topic, PointCloud2, queue_size=10)
+    reset_pub = rospy.Publisher("/elevnav/reset", String, queue_size=10, latch=True)
+    cond = threading.Condition()
+    seen: dict[str, Any] = {"state": None, "decisions": {}}
+
+    def on_state(msg: Any) -> None:
+        with cond:
+            seen["state"] = msg.data
+            cond.notify_all()
+
+    def on_decision(msg: Any) -> None:
+        d = json.loads(msg.data)
+        with cond:
+            seen["decisions"][round(d["stamp"], 6)] = d
+            cond.notify_all()
+
+    rospy.Subscriber("/elevnav/state", String, on_state, queue_size=10)
+    rospy.Subscriber("/elevnav/decision", String, on_decision, queue_size=100)
+
+    def wait(test, what: str, again=None) -> Any:
+        """Wait for test() to hold, calling again() (a re-publish) each second meanwhile."""
+        for _ in range(max(int(args.timeout), 1)):
+            with cond:
+                if cond.wait_for(test, timeout=1.0):
+                    return test()
+            if again is not None:
+                again()
+        raise RuntimeError(f"no {what} from the node within {args.timeout} s")
+
+    for pub in (odom_pub, people_pub):
+        wait(lambda p=pub: p.get_num_connections() > 0, f"subscriber on {pub.resolved_name}")
+
+    results = []
+    rng = np.random.default_rng(args.seed)
+    for k in range(args.episodes):
+        index = args.humans * 1_000_000 + k
+        name = f"case {index}"
+        scenario = episode_scenario(args.seed, "test", index, cfg, args.humans)
+        state = world.initial_state(
+            [scenario], max(args.humans, 1), [episode_rng(args.seed, "test", index)]
+        )
+        reset_pub.publish(String(data=name))
+        wait(lambda n=name: seen["state"] == f"waiting: {n}", f"reset answer for {name}")
+        base = 1000.0 + k * (cfg.time_limit + 10.0)
+        beeps = 0
+        while True:
+            inputs = robot_inputs(state, 0, door, cfg.time_step)
+            stamp = base + inputs["stamp"]
+            when = rospy.Time.from_sec(stamp)
+            if args.sense == "lidar":
+                scan = scan_scenes(
+                    lidar,
+                    cfg,
+                    state.robot_pos,
+                    state.robot_heading,
+                    state.human_pos,
+                    state.human_vel,
+                    state.human_radius,
+                    state.mask,
+                    rng,
+                )
+                msg = LaserScan()
+                msg.header.stamp, msg.header.frame_id = when, "laser"
+                msg.angle_min, msg.angle_increment = lidar.angle_min, lidar.angle_increment
+                msg.angle_max = lidar.angle_min + lidar.angle_increment * (lidar.beams - 1)
+                msg.range_min, msg.range_max = lidar.range_min, lidar.range_max
+                msg.ranges = scan.ranges[0].tolist()
+            x, y, yaw = inputs["pose"]
+            people_msg = (
+                msg if args.sense == "lidar" else people_cloud(inputs["people"], stamp, args.frame)
+            )
+            odom = Odometry()
+            odom.header.stamp, odom.header.frame_id = when, args.frame
+            odom.child_frame_id = "base_link"
+            odom.pose.pose.position.x, odom.pose.pose.position.y = x, y
+            q = odom.pose.pose.orientation
+            q.x, q.y, q.z, q.w = quaternion_of(yaw)
+            vx, vy = rotate(np.asarray(inputs["velocity"]), -yaw)
+            odom.twist.twist.linear.x, odom.twist.twist.linear.y = float(vx), float(vy)
+
+            def send(people_msg=people_msg, odom=odom) -> None:
+                people_pub.publish(people_msg)
+                odom_pub.publish(odom)
+
+            send()
+            key = round(stamp, 6)
+            d = wait(lambda key=key: seen["decisions"].get(key), f"decision at {stamp}", send)
+            if "stop" in d:
+                raise RuntimeError(f"the node stopped in {name}: {d['stop']}")
+            action = action_of(world, d, yaw, door)
+            state, out = world.step(state, np.array([action]))
+            beeps += int(out.beeped[0])
+            if out.event[0] != RUNNING:
+                break
+        results.append(
+            {
+                "index": index,
+                "event": EVENTS[int(out.event[0])],
+                "steps": int(state.step[0]),
+                "beeps": beeps,
+            }
+        )
+        rospy.loginfo(f"elevnav_sim: {name}: {results[-1]['event']}")
+    success = sum(r["event"] == "success" for r in results) / max(len(results), 1)
+    data = {
+        "model": str(args.model),
+        "sense": args.sense,
+        "seed": args.seed,
+        "humans": args.humans,
+        "door": list(door),
+        "success": success,
+        "cases": results,
+    }
+    write_text_atomic(Path(args.out), json.dumps(data, indent=1) + "\n")
+    print(f"{len(results)} cases: success {success:.3f}; wrote {args.out}")
+    return 0

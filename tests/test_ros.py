@@ -1,0 +1,244 @@
+"""The ROS 1 node and simulator against a real roscore (Debian's ros-core), the node's input
+checks, and the voice."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import wave
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from elevnav.robot import Navigator
+from elevnav.robot.sim import NavigatorPolicy
+from elevnav.robot.voice import RATE, Voice
+from elevnav.rollout import run_episodes
+from elevnav.ros.core import NodeCore, Stop, VelocitySmoother
+from elevnav.world.dynamics import World
+
+ROOT = Path(__file__).resolve().parents[1]
+METRIC = str(ROOT / "models/metric/navformer-beep.zip")
+DOOR = ["1.3", "-2.1", "0.7"]
+needs_ros = pytest.mark.skipif(
+    shutil.which("roscore") is None, reason="ROS 1 (apt-get install ros-core) is absent here"
+)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def ros_env(tmp_path):
+    """A real roscore on a free loopback port with its own ROS_HOME, stopped by its pid."""
+    port = _free_port()
+    env = dict(
+        os.environ,
+        ROS_HOME=str(tmp_path / "ros"),
+        ROS_IP="127.0.0.1",
+        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
+    )
+    core = subprocess.Popen(
+        ["roscore", "-p", str(port)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.2)
+    else:
+        core.kill()
+        pytest.fail("roscore did not start")
+    yield env
+    os.killpg(core.pid, 15)
+    core.wait(timeout=30)
+
+
+def _elevnav(env, *args, **kw) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "elevnav", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        **kw,
+    )
+
+
+def _stop(proc: subprocess.Popen) -> str:
+    proc.terminate()
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    return out
+
+
+def _in_process(cases: int, humans: int) -> list[tuple[str, int, int]]:
+    nav = Navigator.load(METRIC, door=tuple(float(d) for d in DOOR))
+    eps = run_episodes(
+        World(nav.cfg),
+        NavigatorPolicy(nav),
+        range(humans * 1_000_000, humans * 1_000_000 + cases),
+        0,
+        "test",
+        (humans, humans),
+        humans,
+        num_envs=1,
+    )
+    return [(e.event, e.steps, e.beeps) for e in eps]
+
+
+@needs_ros
+def test_closed_loop_through_ros_matches_in_process(ros_env, tmp_path):
+    node = _elevnav(
+        ros_env, "ros", METRIC, "--people", "cloud", "--lockstep", "--mute", "--door", *DOOR
+    )
+    out = tmp_path / "sim.json"
+    sim = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "ros-sim",
+            METRIC,
+            "--humans",
+            "4",
+            "--episodes",
+            "50",
+            "--door",
+            *DOOR,
+            "--out",
+            str(out),
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    log = _stop(node)
+    assert sim.returncode == 0, sim.stdout + sim.stderr + log
+    got = [(c["event"], c["steps"], c["beeps"]) for c in json.loads(out.read_text())["cases"]]
+    assert got == _in_process(50, 4)
+
+
+@needs_ros
+def test_lidar_loop_through_ros(ros_env, tmp_path):
+    node = _elevnav(
+        ros_env, "ros", METRIC, "--people", "scan", "--lockstep", "--mute", "--door", *DOOR
+    )
+    out = tmp_path / "sim.json"
+    sim = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "elevnav",
+            "ros-sim",
+            METRIC,
+            "--sense",
+            "lidar",
+            "--humans",
+            "2",
+            "--episodes",
+            "5",
+            "--door",
+            *DOOR,
+            "--out",
+            str(out),
+        ],
+        env=ros_env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    log = _stop(node)
+    assert sim.returncode == 0, sim.stdout + sim.stderr + log
+    data = json.loads(out.read_text())
+    assert data["sense"] == "lidar" and len(data["cases"]) == 5
+    assert 0.0 <= data["success"] <= 1.0
+
+
+@needs_ros
+def test_node_stops_on_missing_input_and_names_it(ros_env):
+    node = _elevnav(ros_env, "ros", METRIC, "--people", "cloud", "--mute", "--stale", "0.3")
+    time.sleep(6)
+    log = _stop(node)
+    assert "stopped: no odometry yet" in log
+
+
+def _core() -> NodeCore:
+    return NodeCore(Navigator.load(METRIC), stale=0.5)
+
+
+def test_core_refuses_bad_input_and_recovers():
+    core = _core()
+    assert core.decide(0.0) == Stop("no odometry yet")
+    assert "not finite" in core.on_odom((0.0, math.nan, 1.57), (0.0, 0.0), 0.0)
+    assert core.on_odom((0.0, -0.6, math.pi / 2), (0.0, 0.0), 1.0) is None
+    assert core.decide(1.0) == Stop("no people yet (a scan or a people message)")
+    assert "not finite" in core.on_people(np.array([[0.0, 1.0, 0.0, np.inf, 0.25]]), 1.0)
+    assert "(N, 5)" in core.on_people(np.zeros((2, 3)), 1.0)
+    assert core.on_people(np.array([[0.2, 1.2, 0.0, 0.0, 0.25]]), 1.0) is None
+    cmd = core.decide(1.0)
+    assert not isinstance(cmd, Stop) and cmd.status == "entering"
+    assert "older" in core.on_odom((0.0, -0.6, math.pi / 2), (0.0, 0.0), 0.5)
+    stale = core.decide(2.0)
+    assert isinstance(stale, Stop) and "odometry is stale" in stale.cause
+    assert core.on_odom((0.0, -0.6, math.pi / 2), (0.0, 0.0), 2.0) is None
+    stale = core.decide(2.0)
+    assert isinstance(stale, Stop) and "people are stale" in stale.cause
+    assert core.on_people(np.zeros((0, 5)), 2.0) is None  # nobody in sight is fine
+    assert not isinstance(core.decide(2.0), Stop)
+
+
+def test_core_scan_checks():
+    from elevnav.perception.detector import PeopleDetector
+    from elevnav.perception.tracker import PeopleTracker
+
+    core = NodeCore(Navigator.load(METRIC), detector=PeopleDetector(), tracker=PeopleTracker())
+    assert core.on_scan(np.zeros(0), 0.0, 0.01, 0.0) == "the scan is empty"
+    assert "no odometry" in core.on_scan(np.ones(100), 0.0, 0.01, 0.0)
+    core.on_odom((0.0, -0.6, math.pi / 2), (0.0, 0.0), 0.0)
+    assert "angles" in core.on_scan(np.ones(100), math.nan, 0.01, 0.0)
+    assert core.on_scan(np.full(100, np.nan), 0.0, 0.01, 0.0) == "the scan holds no valid range"
+    assert core.on_scan(np.full(100, np.inf), -math.pi, 0.02, 0.0) is None
+    assert core.people is not None and core.people[0].shape == (0, 5)
+
+
+def test_velocity_smoother_limits_changes():
+    smooth = VelocitySmoother(linear_accel=0.5, angular_accel=2.0)
+    assert smooth(0.26, 1.82, 0.0) == (0.26, 1.82)  # the first command is taken as it is
+    lin, ang = smooth(0.0, -1.82, 0.25)
+    assert lin == pytest.approx(0.26 - 0.125) and ang == pytest.approx(1.82 - 0.5)
+
+
+@pytest.mark.skipif(shutil.which("espeak-ng") is None, reason="espeak-ng is absent here")
+def test_voice_renders_a_wav_with_the_tone_first(tmp_path):
+    voice = Voice(tone_s=0.3)
+    path = voice.render(tmp_path / "beep.wav")
+    with wave.open(str(path)) as w:
+        assert w.getframerate() == RATE and w.getnchannels() == 1
+        x = np.frombuffer(w.readframes(w.getnframes()), dtype=np.int16).astype(float)
+    tone = x[: int(0.3 * RATE)]
+    spectrum = np.abs(np.fft.rfft(tone))
+    assert np.fft.rfftfreq(len(tone), 1 / RATE)[np.argmax(spectrum)] == pytest.approx(880, abs=5)
+    speech = x[int(0.35 * RATE) :]
+    assert 1.0 < len(speech) / RATE < 4.0 and np.abs(speech).max() > 1000
+    with pytest.raises(ValueError, match="volume"):
+        Voice(volume=300)
