@@ -175,6 +175,44 @@ def test_lidar_loop_through_ros(ros_env, tmp_path):
 
 
 @needs_ros
+def test_roslaunch_runs_the_node_and_the_simulator(tmp_path):
+    from elevnav.ros import PACKAGE
+
+    port = _free_port()
+    out = tmp_path / "launch.json"
+    env = dict(
+        os.environ,
+        ROS_HOME=str(tmp_path / "ros"),
+        ROS_IP="127.0.0.1",
+        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
+        ELEVNAV_PYTHON=sys.executable,
+        ROS_PACKAGE_PATH=f"{PACKAGE}:/usr/share",
+    )
+    run = subprocess.run(
+        [
+            "roslaunch",
+            "-p",
+            str(port),
+            "elevnav",
+            "elevnav.launch",
+            f"model:={METRIC}",
+            f"door:={' '.join(DOOR)}",
+            "sim:=true",
+            "humans:=2",
+            "episodes:=3",
+            f"out:={out}",
+            "extra:=--mute",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.exists(), run.stdout[-3000:] + run.stderr[-3000:]
+    assert len(json.loads(out.read_text())["cases"]) == 3
+
+
+@needs_ros
 def test_node_stops_on_missing_input_and_names_it(ros_env):
     node = _elevnav(ros_env, "ros", METRIC, "--people", "cloud", "--mute", "--stale", "0.3")
     time.sleep(6)

@@ -11,9 +11,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["import_rospy", "yaw_of", "quaternion_of", "DEBIAN_DIST_PACKAGES"]
+__all__ = ["import_rospy", "yaw_of", "quaternion_of", "DEBIAN_DIST_PACKAGES", "PACKAGE"]
 
 DEBIAN_DIST_PACKAGES = Path("/usr/lib/python3/dist-packages")
+PACKAGE = Path(__file__).with_name("package")
+"""A ROS package folder (package.xml, launch/elevnav.launch, nodes/elevnav_node): put it on
+ROS_PACKAGE_PATH and `roslaunch elevnav elevnav.launch model:=...` runs the node."""
 
 
 def import_rospy() -> Any:

@@ -4,15 +4,18 @@ For each test case (the same cases as `elevnav evaluate`: seed, crowd size, inde
 the node (`/elevnav/reset`, a String naming the case, answered by `/elevnav/state`
 "waiting: NAME"), then every step publishes the people (`people`, a PointCloud2 of the true
 x, y, vx, vy, radius, or `scan`, the simulated lidar's LaserScan) and then `odom`, all in the
-map frame of `--door`, stamped with the case's clock; it waits for the node's
+map frame of `--door`, stamped with the case's clock, with tf (`odom` -> `base_link` ->
+`laser`) and the true people (`/elevnav_sim/people`, PoseArray) for rviz; it waits for the node's
 `/elevnav/decision` of that stamp, turns its command (cmd_vel's linear / angular, or vx / vy,
-and the beep) into the world's move, and steps. It writes each case's outcome as JSON.
+and the beep) into the world's move, and steps. It writes each case's outcome as JSON, and
+the time from publishing a step's inputs to receiving its decision (`latency_ms`).
 """
 
 from __future__ import annotations
 
 import json
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -43,9 +46,22 @@ def action_of(world: World, cmd: dict, yaw_map: float, door: DoorPose) -> int:
     return move + N_MOVES * bool(cmd["beep"])
 
 
+def _transform(parent: str, child: str, x: float, y: float, yaw: float, when: Any) -> Any:
+    """A geometry_msgs/TransformStamped of `child` in `parent` (planar)."""
+    from geometry_msgs.msg import TransformStamped
+
+    t = TransformStamped()
+    t.header.stamp, t.header.frame_id, t.child_frame_id = when, parent, child
+    t.transform.translation.x, t.transform.translation.y = x, y
+    q = t.transform.rotation
+    q.x, q.y, q.z, q.w = quaternion_of(yaw)
+    return t
+
+
 def run_sim(args: Any) -> int:
     """Run the cases, then write `args.out` (args: the `elevnav ros-sim` command line)."""
     rospy = import_rospy()
+    from geometry_msgs.msg import Pose, PoseArray
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import LaserScan, PointCloud2
     from std_msgs.msg import String
@@ -63,6 +79,14 @@ def run_sim(args: Any) -> int:
     else:
         people_pub = rospy.Publisher(args.people_topic, PointCloud2, queue_size=10)
     reset_pub = rospy.Publisher("/elevnav/reset", String, queue_size=10, latch=True)
+    truth_pub = rospy.Publisher("~people", PoseArray, queue_size=10)
+    import tf2_ros
+
+    tf = tf2_ros.TransformBroadcaster()
+    mx, my, myaw = lidar.mount
+    tf2_ros.StaticTransformBroadcaster().sendTransform(
+        _transform("base_link", "laser", mx, my, myaw, rospy.Time(0))
+    )
     cond = threading.Condition()
     seen: dict[str, Any] = {"state": None, "decisions": {}}
 
@@ -94,6 +118,7 @@ def run_sim(args: Any) -> int:
         wait(lambda p=pub: p.get_num_connections() > 0, f"subscriber on {pub.resolved_name}")
 
     results = []
+    latency: list[float] = []
     rng = np.random.default_rng(args.seed)
     for k in range(args.episodes):
         index = args.humans * 1_000_000 + k
@@ -141,13 +166,25 @@ def run_sim(args: Any) -> int:
             vx, vy = rotate(np.asarray(inputs["velocity"]), -yaw)
             odom.twist.twist.linear.x, odom.twist.twist.linear.y = float(vx), float(vy)
 
-            def send(people_msg=people_msg, odom=odom) -> None:
+            truth = PoseArray()
+            truth.header = odom.header
+            for px, py, *_ in inputs["people"]:
+                pose = Pose()
+                pose.position.x, pose.position.y, pose.orientation.w = px, py, 1.0
+                truth.poses.append(pose)
+            moved = _transform(args.frame, "base_link", x, y, yaw, when)
+
+            def send(people_msg=people_msg, odom=odom, truth=truth, moved=moved) -> None:
+                tf.sendTransform(moved)
+                truth_pub.publish(truth)
                 people_pub.publish(people_msg)
                 odom_pub.publish(odom)
 
+            sent = time.perf_counter()
             send()
             key = round(stamp, 6)
             d = wait(lambda key=key: seen["decisions"].get(key), f"decision at {stamp}", send)
+            latency.append(time.perf_counter() - sent)
             if "stop" in d:
                 raise RuntimeError(f"the node stopped in {name}: {d['stop']}")
             action = action_of(world, d, yaw, door)
