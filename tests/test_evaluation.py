@@ -145,3 +145,22 @@ def test_a_result_file_says_how_the_model_decided(tmp_path):
         doc = json.loads((tmp_path / "r.json").read_text())
         assert doc["decision"].items() >= decision.items()
     assert doc["decision"]["beam"] == 3
+
+
+def test_results_json_is_strict_json_where_a_mean_has_no_episodes(tmp_path):
+    """No success at all: the mean time is undefined, written null (JSON has no NaN), and
+    the table prints '-'."""
+    import json
+
+    from elevnav.cli import main
+
+    out = tmp_path / "r.json"
+    assert (
+        main(
+            ["evaluate", "orca", "--humans", "8", "--episodes", "2", "--json", str(out), "--quiet"]
+        )
+        == 0
+    )
+    text = out.read_text()
+    assert "NaN" not in text
+    assert json.loads(text)["results"][0]["time"] is None

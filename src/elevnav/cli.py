@@ -35,9 +35,9 @@ def _bench(args: argparse.Namespace) -> int:
         )
         print(format_bench(report))
     if args.json:
-        from elevnav.io import write_text_atomic
+        from elevnav.io import json_text, write_text_atomic
 
-        write_text_atomic(Path(args.json), json.dumps(report, indent=2) + "\n")
+        write_text_atomic(Path(args.json), json_text(report))
         print(f"wrote {args.json}")
     return 0
 

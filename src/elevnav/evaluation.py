@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
-import json
+import math
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,7 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from elevnav.config import override, to_dict
-from elevnav.io import write_text_atomic
+from elevnav.io import json_text, write_text_atomic
 from elevnav.policies import BASELINES, ValuePolicy, load_policy_or_baseline
 from elevnav.policies.base import Policy
 from elevnav.rollout import Episode, episode_scenario, run_episodes
@@ -449,6 +449,11 @@ def run_validation_cases(
     )
 
 
+def _cell(value: float, digits: int) -> str:
+    """A table's number, or `-` where there is none (the time of no success)."""
+    return f"{value:.{digits}f}" if math.isfinite(value) else "-"
+
+
 def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
     """Tables I (success, timeout, time) and II (collision, reward) for several policies."""
     sizes = [r.humans for r in next(iter(rows.values()))]
@@ -460,7 +465,7 @@ def tables_markdown(rows: dict[str, list[CrowdResult]]) -> str:
     for name, results in rows.items():
         t1.append(
             f"| {name} | "
-            + " | ".join(f"{r.success:.2f} | {r.timeout:.2f} | {r.time:.2f}" for r in results)
+            + " | ".join(f"{r.success:.2f} | {r.timeout:.2f} | {_cell(r.time, 2)}" for r in results)
             + " |"
         )
         t2.append(
@@ -494,7 +499,7 @@ def results_json(
         doc |= {"model_sha256": sha}
     if decision is not None:
         doc |= {"decision": decision}
-    return json.dumps(doc, indent=2) + "\n"
+    return json_text(doc)
 
 
 def decision_rule(

@@ -5,12 +5,18 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import hashlib
+import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 __all__ = [
+    "json_text",
     "write_bytes_atomic",
     "write_text_atomic",
     "seal",
@@ -48,6 +54,22 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    return value
+
+
+def json_text(data: Any, indent: int | None = 2) -> str:
+    """`data` as strict JSON text (with a final newline): a number that is not finite (a mean
+    over no episodes, say) is written `null`, never the `NaN` JSON does not have."""
+    return json.dumps(_finite(data), indent=indent, allow_nan=False) + "\n"
 
 
 def write_text_atomic(path: Path, text: str) -> None:

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from elevnav.io import write_text_atomic
+from elevnav.io import json_text, write_text_atomic
 from elevnav.policies import load_policy_or_baseline
 from elevnav.robot.frames import DoorPose, rotate
 from elevnav.robot.sim import robot_inputs
@@ -211,6 +211,6 @@ def run_sim(args: Any) -> int:
         "success": success,
         "cases": results,
     }
-    write_text_atomic(Path(args.out), json.dumps(data, indent=1) + "\n")
+    write_text_atomic(Path(args.out), json_text(data, indent=1))
     print(f"{len(results)} cases: success {success:.3f}; wrote {args.out}")
     return 0

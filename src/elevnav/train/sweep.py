@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from elevnav.config import ConfigError, from_dict, parse_value, to_dict
-from elevnav.io import write_text_atomic
+from elevnav.io import json_text, write_text_atomic
 from elevnav.process import keep_freed_memory
 from elevnav.stats import metric_ci95
 from elevnav.train.config import TrainConfig, load_train_config
@@ -338,7 +338,7 @@ class _Counter:
 
     def write(self) -> dict[str, Any]:
         doc = self.document()
-        write_text_atomic(self.out / "sweep.json", json.dumps(doc, indent=2) + "\n")
+        write_text_atomic(self.out / "sweep.json", json_text(doc))
         return doc
 
 

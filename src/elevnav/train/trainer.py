@@ -35,6 +35,7 @@ from elevnav.config import to_dict
 from elevnav.evaluation import run_validation_cases, summarize
 from elevnav.io import (
     DamagedFileError,
+    json_text,
     lock_folder,
     seal,
     unseal,
@@ -610,6 +611,6 @@ def _train(
         "validation": state["history"],
         "minutes_to_success": minutes_to_success(state["history"], cfg.free_beep_price_from),
     }
-    write_text_atomic(run_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(run_dir / "summary.json", json_text(summary))
     writer.close()
     return run_dir
