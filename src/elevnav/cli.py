@@ -4,13 +4,53 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 from elevnav.process import keep_freed_memory
 
 __all__ = ["main"]
+
+SEED_MAX = 2**63 - 1
+
+
+def number(
+    kind: type, low: float | None = None, high: float | None = None, above: bool = False
+) -> Callable[[str], float | int]:
+    """An argparse type: an int or a finite float of `kind` in [low, high] (`above`: > low),
+    or an error naming the value and what is allowed (argparse adds the option's name)."""
+
+    def parse(text: str) -> float | int:
+        try:
+            value = kind(text)
+        except ValueError:
+            what = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+        if kind is float and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if low is not None and (value < low or (above and value == low)):
+            raise argparse.ArgumentTypeError(f"{value} must be {'>' if above else '>='} {low}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"{value} must be <= {high}")
+        return value
+
+    parse.__name__ = "integer" if kind is int else "number"
+    return parse
+
+
+def out_path(text: str) -> str:
+    """An argparse type: a non-empty output path."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an output path must not be empty")
+    return text
+
+
+SEED = number(int, 0, SEED_MAX)
+COUNT = number(int, 1)
+SIZE = number(int, 0, 1000)
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -121,11 +161,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     cfg = override(cfg, args.set)
     humans = args.humans or list(range(cfg.crowd[0], cfg.crowd[1] + 1))
     scenarios = load_scenarios(args.scenarios, cfg) if args.scenarios else None
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.num_envs < 1:
-        raise ValueError(f"--num-envs must be >= 1, got {args.num_envs}")
+    if args.humans is not None and len(set(args.humans)) != len(args.humans):
+        raise ValueError(f"--humans {args.humans} names a crowd size twice")
+    if args.json and args.csv and Path(args.json).resolve() == Path(args.csv).resolve():
+        raise ValueError(f"--json and --csv are the same file ({args.json})")
     distributed = args.workers is not None or args.address is not None
+    if args.beam is not None and args.lookahead == 1:
+        raise ValueError("--beam prunes a deeper search: give --lookahead 2 or more with it")
     search = None if (args.lookahead, args.beam) == (1, None) else (args.lookahead, args.beam)
     results = evaluate(
         args.policy if distributed or args.sense == "lidar" else policy,
@@ -168,8 +210,6 @@ def _detect(args: argparse.Namespace) -> int:
     from elevnav.perception.tracker import TrackerConfig
     from elevnav.viz.scans import watch_bag, write_detections
 
-    if args.reach <= 0 or args.frames < 1:
-        raise ValueError(f"--reach must be > 0 and --frames >= 1, got {args.reach}, {args.frames}")
     chosen = load_leg_classifier().about.get("confirm_hits", {}).get("chosen", 3)
     seen = watch_bag(args.bag, args.topic, tracker=TrackerConfig(confirm_hits=int(chosen)))
     people = sum(len(s.people) for s in seen) / len(seen)
@@ -185,16 +225,12 @@ def _detect(args: argparse.Namespace) -> int:
 def _ros(args: argparse.Namespace) -> int:
     from elevnav.ros.node import run_node
 
-    if args.stale <= 0:
-        raise ValueError(f"--stale must be > 0, got {args.stale}")
     return run_node(args)
 
 
 def _ros_sim(args: argparse.Namespace) -> int:
     from elevnav.ros.sim import run_sim
 
-    if args.episodes < 1 or args.humans < 0:
-        raise ValueError("--episodes must be >= 1 and --humans >= 0")
     return run_sim(args)
 
 
@@ -290,9 +326,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="measure ORCA, env and lookahead speed against pyrvo")
     bench.add_argument("--json", metavar="OUT", help="also write the figures as JSON")
-    bench.add_argument("--repeats", type=int, default=3, help="timed runs per figure (best kept)")
-    bench.add_argument("--min-time", type=float, default=0.3, help="seconds per timed run")
-    bench.add_argument("--seed", type=int, default=0, help="seed of the benchmark scenes")
+    bench.add_argument(
+        "--repeats", type=number(int, 1, 1000), default=3, help="timed runs per figure (best kept)"
+    )
+    bench.add_argument(
+        "--min-time",
+        type=number(float, 0, 600, above=True),
+        default=0.3,
+        help="seconds per timed run",
+    )
+    bench.add_argument("--seed", type=SEED, default=0, help="seed of the benchmark scenes")
     bench.add_argument(
         "--no-reference",
         action="store_true",
@@ -306,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bench.add_argument(
         "--threads",
-        type=int,
+        type=number(int, 1, 256),
         default=2,
         help="PyTorch/MKL threads of the --train figures (a training run's `threads`)",
     )
@@ -353,7 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument(
         "--cpus-per-trial",
-        type=int,
+        type=number(int, 1, 4096),
         default=1,
         help="cores per trial (and its `threads`); default 1: a trial per core",
     )
@@ -365,15 +408,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--humans",
-        type=int,
+        type=SIZE,
         nargs="+",
         help="crowd sizes (default: each of the world's crowd, 5 6 7 8 in the paper's)",
     )
-    ev.add_argument("--episodes", type=int, default=1000, help="test cases per crowd size")
+    ev.add_argument(
+        "--episodes", type=number(int, 1, 10**7), default=1000, help="test cases per crowd size"
+    )
     ev.add_argument(
         "--preset", choices=["paper", "metric"], help="a baseline's world (default: paper)"
     )
-    ev.add_argument("--seed", type=int, default=0, help="seed of the test cases")
+    ev.add_argument("--seed", type=SEED, default=0, help="seed of the test cases")
     ev.add_argument("--scenarios", metavar="FILE", help="evaluate on these scenarios instead")
     ev.add_argument(
         "--set",
@@ -382,7 +427,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a world field, e.g. placement=door; repeatable",
     )
-    ev.add_argument("--num-envs", type=int, default=32, help="episodes run in parallel")
+    ev.add_argument(
+        "--num-envs", type=number(int, 1, 4096), default=32, help="episodes run in parallel"
+    )
     ev.add_argument(
         "--no-shield",
         action="store_true",
@@ -391,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--lookahead",
-        type=int,
+        type=number(int, 1, 8),
         default=1,
         metavar="D",
         help="steps a value model searches ahead: 1 (the paper's), 2 (34 times the network "
@@ -399,14 +446,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--beam",
-        type=int,
+        type=number(int, 1, 10**6),
         metavar="K",
         help="with --lookahead > 1, search only the K best actions by the one-step score at "
         "each level (E17 in docs/experiments.md; default: every action)",
     )
     ev.add_argument(
         "--shield-margin",
-        type=float,
+        type=number(float, 0),
         default=0.0,
         metavar="M",
         help="the shield keeps a value model's predicted gap to every person and wall at "
@@ -439,27 +486,36 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--workers",
-        type=int,
+        type=number(int, 1, 4096),
         metavar="N",
         help="spread the cases over N Ray workers on this machine (the same numbers, bit for bit)",
     )
     ev.add_argument("--address", help="spread the cases over this Ray cluster (auto or host:port)")
-    ev.add_argument("--json", metavar="OUT", help="write the results as JSON")
-    ev.add_argument("--csv", metavar="OUT", help="write the results as CSV")
+    ev.add_argument("--json", type=out_path, metavar="OUT", help="write the results as JSON")
+    ev.add_argument("--csv", type=out_path, metavar="OUT", help="write the results as CSV")
     ev.add_argument("--quiet", action="store_true", help="no progress")
     ev.set_defaults(run=_evaluate)
     dt = sub.add_parser("detect", help="find the people in a bag's laser scans (PNG and GIF)")
     dt.add_argument("bag", help="a ROS 1 or ROS 2 bag with sensor_msgs/LaserScan messages")
     dt.add_argument("--topic", help="the LaserScan topic (needed when the bag has several)")
-    dt.add_argument("--out", default="detect.png", help="the PNG (a GIF is written beside it)")
-    dt.add_argument("--reach", type=float, default=4.0, help="metres drawn around the laser")
-    dt.add_argument("--frames", type=int, default=120, help="the GIF's frames at most")
+    dt.add_argument(
+        "--out", type=out_path, default="detect.png", help="the PNG (a GIF is written beside it)"
+    )
+    dt.add_argument(
+        "--reach",
+        type=number(float, 0, above=True),
+        default=4.0,
+        help="metres drawn around the laser",
+    )
+    dt.add_argument(
+        "--frames", type=number(int, 1, 10000), default=120, help="the GIF's frames at most"
+    )
     dt.set_defaults(run=_detect)
 
     def topics(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--door",
-            type=float,
+            type=number(float),
             nargs=3,
             default=[0.0, 0.0, 1.5707963267948966],
             metavar=("X", "Y", "YAW"),
@@ -473,7 +529,9 @@ def build_parser() -> argparse.ArgumentParser:
     def voice_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--phrase", default="Excuse me, may I come in?")
         p.add_argument("--language", default="en", help="an espeak-ng voice (en, de, en-us+f3)")
-        p.add_argument("--volume", type=int, default=100, help="espeak-ng amplitude, 0-200")
+        p.add_argument(
+            "--volume", type=number(int, 0, 200), default=100, help="espeak-ng amplitude, 0-200"
+        )
 
     ro = sub.add_parser(
         "ros", help="run the Navigator as a ROS 1 node (odom + people in, cmd_vel out)"
@@ -492,19 +550,32 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="decide once per odometry message with people of the same stamp",
     )
-    ro.add_argument("--rate", type=float, help="decisions per second (the model's by default)")
-    ro.add_argument("--stale", type=float, default=0.5, help="inputs older than this stop it")
+    ro.add_argument(
+        "--rate",
+        type=number(float, 0, 1000, above=True),
+        help="decisions per second (the model's by default)",
+    )
+    ro.add_argument(
+        "--stale",
+        type=number(float, 0, above=True),
+        default=0.5,
+        help="inputs older than this stop it",
+    )
     ro.add_argument(
         "--mount",
-        type=float,
+        type=number(float),
         nargs=3,
         default=[0.0, 0.0, 0.0],
         metavar=("X", "Y", "YAW"),
         help="the laser's pose on the robot",
     )
-    ro.add_argument("--linear-accel", type=float, default=0.0, help="smoother limit (0: off)")
-    ro.add_argument("--angular-accel", type=float, default=0.0, help="smoother limit (0: off)")
-    ro.add_argument("--shield-margin", type=float, default=0.0)
+    ro.add_argument(
+        "--linear-accel", type=number(float, 0), default=0.0, help="smoother limit (0: off)"
+    )
+    ro.add_argument(
+        "--angular-accel", type=number(float, 0), default=0.0, help="smoother limit (0: off)"
+    )
+    ro.add_argument("--shield-margin", type=number(float, 0), default=0.0)
     voice_args(ro)
     ro.add_argument("--mute", action="store_true", help="no tone or phrase on a beep")
     ro.set_defaults(run=_ros)
@@ -517,11 +588,18 @@ def build_parser() -> argparse.ArgumentParser:
         default="truth",
         help="publish the true people (PointCloud2) or a simulated LaserScan",
     )
-    rs.add_argument("--humans", type=int, default=4)
-    rs.add_argument("--episodes", type=int, default=10)
-    rs.add_argument("--seed", type=int, default=0)
-    rs.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for the node")
-    rs.add_argument("--out", default="ros-sim.json", help="the cases' outcomes (JSON)")
+    rs.add_argument("--humans", type=SIZE, default=4)
+    rs.add_argument("--episodes", type=COUNT, default=10)
+    rs.add_argument("--seed", type=SEED, default=0)
+    rs.add_argument(
+        "--timeout",
+        type=number(float, 0, above=True),
+        default=30.0,
+        help="seconds to wait for the node",
+    )
+    rs.add_argument(
+        "--out", type=out_path, default="ros-sim.json", help="the cases' outcomes (JSON)"
+    )
     rs.set_defaults(run=_ros_sim)
     sy = sub.add_parser("say", help="the clear-path voice: play it, or --wav FILE")
     voice_args(sy)
@@ -529,15 +607,15 @@ def build_parser() -> argparse.ArgumentParser:
     sy.set_defaults(run=_say)
     rd = sub.add_parser("render", help="draw an episode (PNG) and animate it (GIF or MP4)")
     rd.add_argument("policy", nargs="+", help="one or two model files or baselines")
-    rd.add_argument("--seed", type=int, default=0, help="the test case to draw")
+    rd.add_argument("--seed", type=SEED, default=0, help="the test case to draw")
     rd.add_argument(
         "--preset", choices=["paper", "metric"], help="a baseline's world (default: paper)"
     )
     rd.add_argument(
-        "--humans", type=int, help="crowd size of a random case (default: the world's largest)"
+        "--humans", type=SIZE, help="crowd size of a random case (default: the world's largest)"
     )
     rd.add_argument("--scenario", metavar="FILE", help="draw this scenario file's case instead")
-    rd.add_argument("--index", type=int, default=0, help="which scenario of the file")
+    rd.add_argument("--index", type=number(int, 0), default=0, help="which scenario of the file")
     rd.add_argument(
         "--set",
         action="append",
@@ -545,7 +623,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a world field; repeatable",
     )
-    rd.add_argument("--out", default="episode", help="output path without suffix")
+    rd.add_argument("--out", type=out_path, default="episode", help="output path without suffix")
     rd.add_argument("--mp4", action="store_true", help="animate to MP4 (needs ffmpeg)")
     rd.add_argument("--no-animation", action="store_true", help="only the PNG")
     rd.add_argument(
@@ -565,10 +643,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="whose shipped model: the paper's world, or the metric one's unicycle TurtleBot",
     )
     dm.add_argument("--against", default="orca", help="policy to compare with")
-    dm.add_argument("--episodes", type=int, help="test cases (default: 100)")
-    dm.add_argument("--humans", type=int, help="crowd size (default: the world's largest)")
-    dm.add_argument("--seed", type=int, default=0, help="seed of the test cases")
-    dm.add_argument("--out", default="elevnav-demo", help="folder for the figure and animation")
+    dm.add_argument("--episodes", type=COUNT, help="test cases (default: 100)")
+    dm.add_argument("--humans", type=SIZE, help="crowd size (default: the world's largest)")
+    dm.add_argument("--seed", type=SEED, default=0, help="seed of the test cases")
+    dm.add_argument(
+        "--out", type=out_path, default="elevnav-demo", help="folder for the figure and animation"
+    )
     dm.add_argument("--quiet", action="store_true", help="no progress")
     dm.add_argument("--lidar", action="store_true", help="draw the robot's lidar scan too")
     dm.set_defaults(run=_demo)
@@ -588,6 +668,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, ImportError, OSError, RuntimeError) as err:
         print(f"elevnav {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"\nelevnav {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover
