@@ -139,10 +139,13 @@ def test_closed_loop_through_ros_matches_in_process(ros_env, tmp_path):
 
 
 @needs_ros
-def test_lidar_loop_through_ros(ros_env, tmp_path):
-    node = _elevnav(
-        ros_env, "ros", METRIC, "--people", "scan", "--lockstep", "--mute", "--door", *DOOR
-    )
+def test_lidar_loop_through_ros_matches_sense_lidar(ros_env, tmp_path):
+    """LaserScans on the wire (float32 ranges), detected and tracked in the node: the same
+    outcomes, case by case, as `elevnav evaluate --sense lidar` (the same noise seeds)."""
+    from elevnav.policies import load_policy_or_baseline
+    from elevnav.robot.sim import sensed_policy
+
+    node = _elevnav(ros_env, "ros", METRIC, "--people", "scan", "--lockstep", "--mute")
     out = tmp_path / "sim.json"
     sim = subprocess.run(
         [
@@ -154,11 +157,9 @@ def test_lidar_loop_through_ros(ros_env, tmp_path):
             "--sense",
             "lidar",
             "--humans",
-            "2",
+            "3",
             "--episodes",
-            "5",
-            "--door",
-            *DOOR,
+            "12",
             "--out",
             str(out),
         ],
@@ -170,8 +171,20 @@ def test_lidar_loop_through_ros(ros_env, tmp_path):
     log = _stop(node)
     assert sim.returncode == 0, sim.stdout + sim.stderr + log
     data = json.loads(out.read_text())
-    assert data["sense"] == "lidar" and len(data["cases"]) == 5
-    assert 0.0 <= data["success"] <= 1.0
+    assert data["sense"] == "lidar" and data["latency_ms"]["steps"] > 0
+    _, cfg, _ = load_policy_or_baseline(METRIC)
+    eps = run_episodes(
+        World(cfg),
+        sensed_policy(METRIC, cfg),
+        range(3_000_000, 3_000_012),
+        0,
+        "test",
+        (3, 3),
+        3,
+        num_envs=1,
+    )
+    got = [(c["event"], c["steps"], c["beeps"]) for c in data["cases"]]
+    assert got == [(e.event, e.steps, e.beeps) for e in eps]
 
 
 @needs_ros
@@ -251,12 +264,17 @@ def test_core_scan_checks():
 
     core = NodeCore(Navigator.load(METRIC), detector=PeopleDetector(), tracker=PeopleTracker())
     assert core.on_scan(np.zeros(0), 0.0, 0.01, 0.0) == "the scan is empty"
-    assert "no odometry" in core.on_scan(np.ones(100), 0.0, 0.01, 0.0)
+    assert core.on_scan(np.full(100, np.inf), -math.pi, 0.02, 0.0) is None  # waits for odom
+    assert core.people is None and core.decide(0.0) == Stop("no odometry yet")
     core.on_odom((0.0, -0.6, math.pi / 2), (0.0, 0.0), 0.0)
+    assert core.people is not None  # placed once odometry of its time came
     assert "angles" in core.on_scan(np.ones(100), math.nan, 0.01, 0.0)
     assert core.on_scan(np.full(100, np.nan), 0.0, 0.01, 0.0) == "the scan holds no valid range"
     assert core.on_scan(np.full(100, np.inf), -math.pi, 0.02, 0.0) is None
     assert core.people is not None and core.people[0].shape == (0, 5)
+    assert "older" in core.on_scan(np.full(100, np.inf), -math.pi, 0.02, -1.0)
+    core.on_odom((0.0, -0.4, math.pi / 2), (0.0, 0.0), 1.0)
+    np.testing.assert_allclose(core.pose_at(0.5), [0.0, -0.5, math.pi / 2])
 
 
 def test_velocity_smoother_limits_changes():

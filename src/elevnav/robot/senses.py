@@ -19,7 +19,17 @@ from elevnav.world.dynamics import WorldState
 from elevnav.world.geometry import robot_walls
 from elevnav.world.lidar import LidarConfig, Scan, lidar_for, scan_scenes, sensor_scale
 
-__all__ = ["LidarSenses", "to_laser", "from_laser"]
+__all__ = ["LidarSenses", "to_laser", "from_laser", "watch_stamps", "WATCH", "SCAN_PERIOD"]
+
+WATCH = 0.5
+"""Seconds the robot watches the open door before its first decision."""
+SCAN_PERIOD = 0.1
+"""The lidar's scan period while it watches (10 Hz)."""
+
+
+def watch_stamps(stamp: float, watch: float = WATCH) -> list[float]:
+    """The stamps of the scans taken while watching before a first decision at `stamp`."""
+    return [stamp - SCAN_PERIOD * k for k in range(int(round(watch / SCAN_PERIOD)), 0, -1)]
 
 
 def to_laser(xy: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -46,7 +56,7 @@ class LidarSenses:
         lidar: LidarConfig | None = None,
         detector: PeopleDetector | None = None,
         tracker: PeopleTracker | None = None,
-        watch: float = 0.5,
+        watch: float = WATCH,
     ):
         scale = sensor_scale(cfg)
         self.cfg, self.door = cfg, door
@@ -67,8 +77,8 @@ class LidarSenses:
     def people(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
         """(M, 5) x, y, vx, vy, radius in map: the confirmed tracks after scanning scene `b`."""
         if self.tracker.stamp is None:
-            for k in range(int(round(self.watch / 0.1)), 0, -1):
-                self._scan(state, b, stamp - 0.1 * k)
+            for earlier in watch_stamps(stamp, self.watch):
+                self._scan(state, b, earlier)
         return self._scan(state, b, stamp)
 
     def _scan(self, state: WorldState, b: int, stamp: float) -> np.ndarray:

@@ -1,5 +1,7 @@
 """What the ROS node does, free of ROS: checked inputs in, a command (or a stop and its cause)
 out. `elevnav.ros.node` only turns messages into these calls and the results into messages.
+A scan's people are found with the known cabin's returns removed (the walls and door frame,
+placed by the door pose), as `elevnav.robot.senses` does in the simulator.
 
 Inputs: odometry (pose x, y, yaw and velocity vx, vy, both in the odom/map frame the door pose
 is given in) and people, either as the Navigator's (N, 5) rows or as laser scans (detected and
@@ -20,8 +22,12 @@ from elevnav.perception.detector import PeopleDetector
 from elevnav.perception.tracker import PeopleTracker
 from elevnav.robot.frames import rotate
 from elevnav.robot.navigator import Command, Navigator
+from elevnav.world.geometry import robot_walls
 
-__all__ = ["NodeCore", "Stop", "VelocitySmoother"]
+__all__ = ["NodeCore", "Stop", "VelocitySmoother", "MAX_PENDING"]
+
+MAX_PENDING = 50
+"""Scans held at most while odometry of their time has not come."""
 
 
 @dataclass(frozen=True)
@@ -72,6 +78,16 @@ class NodeCore:
     odom: tuple[np.ndarray, np.ndarray, float] | None = None
     people: tuple[np.ndarray, float] | None = None
     done: bool = False
+    poses: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    """Recent odometry (stamp, pose), to place a scan where the robot was at its stamp."""
+    pending: list[tuple[np.ndarray, float, float, float]] = field(default_factory=list)
+    """Scans newer than the latest odometry, placed when odometry catches up."""
+    known_cabin: bool = True
+    """Remove the returns of the cabin's walls and door frame (from the door pose)."""
+
+    def __post_init__(self) -> None:
+        nav = self.navigator
+        self.walls = nav.door.points_to_map(robot_walls(nav.cfg))
 
     def reset(self) -> None:
         """A new entry: the Navigator's clock, the tracks and the smoother start again."""
@@ -81,6 +97,22 @@ class NodeCore:
         self.smoother.reset()
         self.people = None
         self.done = False
+        self.pending = []
+        self.odom, self.poses = None, []
+
+    def pose_at(self, stamp: float) -> np.ndarray:
+        """The robot's pose (x, y, yaw) at `stamp`, interpolated in the recent odometry (the
+        oldest one before it)."""
+        stamps = [t for t, _ in self.poses]
+        k = int(np.searchsorted(stamps, stamp))
+        if k == 0:
+            return self.poses[0][1]
+        if k == len(stamps):
+            return self.poses[-1][1]
+        (t0, p0), (t1, p1) = self.poses[k - 1], self.poses[k]
+        w = (stamp - t0) / (t1 - t0) if t1 > t0 else 1.0
+        turn = math.remainder(p1[2] - p0[2], 2 * math.pi)
+        return np.array([*(p0[:2] + w * (p1[:2] - p0[:2])), p0[2] + w * turn])
 
     def on_odom(
         self, pose: tuple[float, float, float], velocity: tuple[float, float], stamp: float
@@ -92,6 +124,11 @@ class NodeCore:
         if self.odom is not None and stamp < self.odom[2]:
             return f"odometry stamp {stamp} is older than the last ({self.odom[2]})"
         self.odom = (p, v, float(stamp))
+        self.poses = [*self.poses[-49:], (float(stamp), p)]
+        ready = [scan for scan in self.pending if scan[3] <= stamp]
+        self.pending = [scan for scan in self.pending if scan[3] > stamp]
+        for ranges, angle_min, angle_increment, scan_stamp in ready:
+            self._track(ranges, angle_min, angle_increment, scan_stamp)
         return None
 
     def on_people(self, people: np.ndarray, stamp: float) -> str | None:
@@ -111,8 +148,9 @@ class NodeCore:
     def on_scan(
         self, ranges: np.ndarray, angle_min: float, angle_increment: float, stamp: float
     ) -> str | None:
-        """Take a laser scan: its people, detected and tracked in the odom frame by the latest
-        odometry (the laser at `mount` on the robot)."""
+        """Take a laser scan: its people, detected and tracked in the odom frame, the laser
+        at `mount` on the robot where odometry puts it at the scan's stamp (a scan newer than
+        the latest odometry waits for it)."""
         assert self.detector is not None and self.tracker is not None
         r = np.asarray(ranges, dtype=np.float64)
         if r.ndim != 1 or r.size == 0:
@@ -126,18 +164,29 @@ class NodeCore:
             return f"the scan's angles are bad (angle_min {angle_min}, increment {angle_increment})"
         if np.isnan(r).all():
             return "the scan holds no valid range"
-        if self.odom is None:
-            return "no odometry yet to place the scan"
-        if self.people is not None and stamp < self.people[1]:
-            return f"scan stamp {stamp} is older than the last ({self.people[1]})"
-        found = self.detector.detect(r, angle_min, angle_increment)
-        (x, y, yaw), _, _ = self.odom
+        seen = ([self.people[1]] if self.people else []) + [t for *_, t in self.pending]
+        if seen and stamp < max(seen):
+            return f"scan stamp {stamp} is older than the last ({max(seen)})"
+        if self.odom is None or stamp > self.odom[2]:
+            if len(self.pending) >= MAX_PENDING:
+                return f"{MAX_PENDING} scans wait for odometry newer than theirs: scan dropped"
+            self.pending.append((r, float(angle_min), float(angle_increment), float(stamp)))
+            return None
+        self._track(r, angle_min, angle_increment, stamp)
+        return None
+
+    def _track(self, r: np.ndarray, angle_min: float, angle_increment: float, stamp: float) -> None:
+        """Detect a scan's people and track them in the odom frame, the laser placed by the
+        robot's pose at the scan's stamp."""
+        assert self.detector is not None and self.tracker is not None
+        x, y, yaw = self.pose_at(stamp)
         mx, my, myaw = self.mount
         laser = np.array([x, y]) + rotate(np.array([mx, my]), yaw)
+        walls = rotate(self.walls - laser, -(yaw + myaw)) if self.known_cabin else None
+        found = self.detector.detect(r, angle_min, angle_increment, walls=walls)
         xy = rotate(found[:, :2], yaw + myaw) + laser
         tracks = self.tracker.update(np.concatenate([xy, found[:, 2:]], 1), stamp)
         self.people = (tracks[:, 1:6], float(stamp))
-        return None
 
     def decide(self, now: float) -> Command | Stop:
         """The command at time `now`, or a Stop naming what is missing or stale."""

@@ -24,6 +24,7 @@ import numpy as np
 from elevnav.io import json_text, write_text_atomic
 from elevnav.policies import load_policy_or_baseline
 from elevnav.robot.frames import DoorPose, rotate
+from elevnav.robot.senses import watch_stamps
 from elevnav.robot.sim import robot_inputs
 from elevnav.rollout import episode_rng, episode_scenario
 from elevnav.ros import import_rospy, quaternion_of
@@ -56,6 +57,14 @@ def _transform(parent: str, child: str, x: float, y: float, yaw: float, when: An
     q = t.transform.rotation
     q.x, q.y, q.z, q.w = quaternion_of(yaw)
     return t
+
+
+def _percentiles(seconds: list[float]) -> dict[str, float]:
+    ms = np.asarray(seconds) * 1e3
+    if not len(ms):
+        return {"steps": 0}
+    p50, p99 = np.percentile(ms, [50, 99])
+    return {"steps": len(ms), "p50": float(p50), "p99": float(p99), "max": float(ms.max())}
 
 
 def run_sim(args: Any) -> int:
@@ -104,6 +113,27 @@ def run_sim(args: Any) -> int:
     rospy.Subscriber("/elevnav/state", String, on_state, queue_size=10)
     rospy.Subscriber("/elevnav/decision", String, on_decision, queue_size=100)
 
+    def scan_msg(state: Any, when: Any) -> Any:
+        """The simulated lidar's LaserScan of scene 0 of `state` (noise from `rng`)."""
+        scan = scan_scenes(
+            lidar,
+            cfg,
+            state.robot_pos,
+            state.robot_heading,
+            state.human_pos,
+            state.human_vel,
+            state.human_radius,
+            state.mask,
+            rng,
+        )
+        msg = LaserScan()
+        msg.header.stamp, msg.header.frame_id = when, "laser"
+        msg.angle_min, msg.angle_increment = lidar.angle_min, lidar.angle_increment
+        msg.angle_max = lidar.angle_min + lidar.angle_increment * (lidar.beams - 1)
+        msg.range_min, msg.range_max = lidar.range_min, lidar.range_max
+        msg.ranges = scan.ranges[0].tolist()
+        return msg
+
     def wait(test, what: str, again=None) -> Any:
         """Wait for test() to hold, calling again() (a re-publish) each second meanwhile."""
         for _ in range(max(int(args.timeout), 1)):
@@ -119,7 +149,6 @@ def run_sim(args: Any) -> int:
 
     results = []
     latency: list[float] = []
-    rng = np.random.default_rng(args.seed)
     for k in range(args.episodes):
         index = args.humans * 1_000_000 + k
         name = f"case {index}"
@@ -127,6 +156,8 @@ def run_sim(args: Any) -> int:
         state = world.initial_state(
             [scenario], max(args.humans, 1), [episode_rng(args.seed, "test", index)]
         )
+        # The lidar's noise as `evaluate --sense lidar` draws it: from the case's own seed.
+        rng = episode_rng(args.seed, "test", index).spawn(1)[0]
         reset_pub.publish(String(data=name))
         wait(lambda n=name: seen["state"] == f"waiting: {n}", f"reset answer for {name}")
         base = 1000.0 + k * (cfg.time_limit + 10.0)
@@ -136,23 +167,10 @@ def run_sim(args: Any) -> int:
             stamp = base + inputs["stamp"]
             when = rospy.Time.from_sec(stamp)
             if args.sense == "lidar":
-                scan = scan_scenes(
-                    lidar,
-                    cfg,
-                    state.robot_pos,
-                    state.robot_heading,
-                    state.human_pos,
-                    state.human_vel,
-                    state.human_radius,
-                    state.mask,
-                    rng,
-                )
-                msg = LaserScan()
-                msg.header.stamp, msg.header.frame_id = when, "laser"
-                msg.angle_min, msg.angle_increment = lidar.angle_min, lidar.angle_increment
-                msg.angle_max = lidar.angle_min + lidar.angle_increment * (lidar.beams - 1)
-                msg.range_min, msg.range_max = lidar.range_min, lidar.range_max
-                msg.ranges = scan.ranges[0].tolist()
+                if state.step[0] == 0:  # the robot has watched the open door (as in-process)
+                    for earlier in watch_stamps(stamp):
+                        people_pub.publish(scan_msg(state, rospy.Time.from_sec(earlier)))
+                msg = scan_msg(state, when)
             x, y, yaw = inputs["pose"]
             people_msg = (
                 msg if args.sense == "lidar" else people_cloud(inputs["people"], stamp, args.frame)
@@ -209,6 +227,7 @@ def run_sim(args: Any) -> int:
         "humans": args.humans,
         "door": list(door),
         "success": success,
+        "latency_ms": _percentiles(latency),
         "cases": results,
     }
     write_text_atomic(Path(args.out), json_text(data, indent=1))
