@@ -160,3 +160,25 @@ def test_render_draws_a_unicycle_episode(tmp_path):
     env.step(6)
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3
+
+
+@pytest.mark.parametrize("step_model", ["turn-then-drive", "arc"])
+def test_step_unicycle_drives_any_command_as_step_drives_a_move(step_model):
+    """A move's own (speed, turn rate) steps bit for bit as the move; a command between
+    moves (a smoothed one) moves the robot between them."""
+    cfg = preset("metric", unicycle_step=step_model)
+    world = World(cfg)
+    rng = np.random.default_rng(0)
+    state = world.initial_state([random_scenario(cfg, 2, rng)], 2, [rng])
+    for move in (0, 3, 9, 15, 16):
+        a, out_a = world.step(state, np.array([move]))
+        b, out_b = world.step_unicycle(state, world.moves[move][None], np.array([False]))
+        np.testing.assert_array_equal(a.robot_pos, b.robot_pos)
+        np.testing.assert_array_equal(a.robot_heading, b.robot_heading)
+        assert out_a.reward[0] == out_b.reward[0]
+    half = world.step_unicycle(state, np.array([[0.13, 0.0]]), np.array([False]))[0]
+    full = world.step(state, np.array([3]))[0]
+    travelled = np.hypot(*(half.robot_pos[0] - state.robot_pos[0]))
+    assert travelled == pytest.approx(np.hypot(*(full.robot_pos[0] - state.robot_pos[0])) / 2)
+    with pytest.raises(ValueError, match="finite"):
+        world.step_unicycle(state, np.array([[np.nan, 0.0]]), np.array([False]))

@@ -588,6 +588,11 @@ def build_parser() -> argparse.ArgumentParser:
         default="truth",
         help="publish the true people (PointCloud2) or a simulated LaserScan",
     )
+    rs.add_argument(
+        "--continuous",
+        action="store_true",
+        help="drive each command as it comes (a smoothed one too), not the nearest move",
+    )
     rs.add_argument("--humans", type=SIZE, default=4)
     rs.add_argument("--episodes", type=COUNT, default=10)
     rs.add_argument("--seed", type=SEED, default=0)

@@ -7,7 +7,8 @@ x, y, vx, vy, radius, or `scan`, the simulated lidar's LaserScan) and then `odom
 map frame of `--door`, stamped with the case's clock, with tf (`odom` -> `base_link` ->
 `laser`) and the true people (`/elevnav_sim/people`, PoseArray) for rviz; it waits for the node's
 `/elevnav/decision` of that stamp, turns its command (cmd_vel's linear / angular, or vx / vy,
-and the beep) into the world's move, and steps. It writes each case's outcome as JSON, and
+and the beep) into the world's move (with `--continuous`, drives the command as it is: a
+smoothed one too), and steps. It writes each case's outcome as JSON, and
 the time from publishing a step's inputs to receiving its decision (`latency_ms`).
 """
 
@@ -32,7 +33,7 @@ from elevnav.world.dynamics import EVENTS, RUNNING, World
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.lidar import lidar_for, scan_scenes
 
-__all__ = ["run_sim", "action_of"]
+__all__ = ["run_sim", "action_of", "smoothness"]
 
 
 def action_of(world: World, cmd: dict, yaw_map: float, door: DoorPose) -> int:
@@ -57,6 +58,19 @@ def _transform(parent: str, child: str, x: float, y: float, yaw: float, when: An
     q = t.transform.rotation
     q.x, q.y, q.z, q.w = quaternion_of(yaw)
     return t
+
+
+def smoothness(path: list[tuple[np.ndarray, float]], dt: float) -> dict[str, float]:
+    """How smooth a path of (position, heading) per step is: the RMS jerk of its speed
+    (third difference of position along the path / dt^3) and its mean turn rate (rad/s)."""
+    if len(path) < 2:
+        return {"jerk_rms": 0.0, "turn_rate": 0.0}
+    pos = np.array([p for p, _ in path])
+    heading = np.array([h for _, h in path])
+    speed = np.hypot(*np.diff(pos, axis=0).T) / dt
+    jerk = np.diff(speed, 2) / dt**2 if len(speed) > 2 else np.zeros(1)
+    turns = np.abs(np.remainder(np.diff(heading) + np.pi, 2 * np.pi) - np.pi) / dt
+    return {"jerk_rms": float(np.sqrt(np.mean(jerk**2))), "turn_rate": float(turns.mean())}
 
 
 def _percentiles(seconds: list[float]) -> dict[str, float]:
@@ -162,6 +176,7 @@ def run_sim(args: Any) -> int:
         wait(lambda n=name: seen["state"] == f"waiting: {n}", f"reset answer for {name}")
         base = 1000.0 + k * (cfg.time_limit + 10.0)
         beeps = 0
+        path: list[tuple[np.ndarray, float]] = []
         while True:
             inputs = robot_inputs(state, 0, door, cfg.time_step)
             stamp = base + inputs["stamp"]
@@ -205,19 +220,22 @@ def run_sim(args: Any) -> int:
             latency.append(time.perf_counter() - sent)
             if "stop" in d:
                 raise RuntimeError(f"the node stopped in {name}: {d['stop']}")
-            action = action_of(world, d, yaw, door)
-            state, out = world.step(state, np.array([action]))
+            before = state
+            if args.continuous and cfg.kinematics == "unicycle":
+                command = np.array([[d["linear"], d["angular"]]])
+                state, out = world.step_unicycle(state, command, np.array([bool(d["beep"])]))
+            elif args.continuous:
+                v_cabin = door.vectors_to_cabin(rotate(np.array([d["vx"], d["vy"]]), yaw))
+                state, out = world.step_velocity(state, v_cabin[None], np.array([bool(d["beep"])]))
+            else:
+                state, out = world.step(state, np.array([action_of(world, d, yaw, door)]))
+            path.append((before.robot_pos[0].copy(), float(before.robot_heading[0])))
             beeps += int(out.beeped[0])
             if out.event[0] != RUNNING:
                 break
-        results.append(
-            {
-                "index": index,
-                "event": EVENTS[int(out.event[0])],
-                "steps": int(state.step[0]),
-                "beeps": beeps,
-            }
-        )
+        path.append((state.robot_pos[0].copy(), float(state.robot_heading[0])))
+        outcome = {"event": EVENTS[int(out.event[0])], "steps": int(state.step[0]), "beeps": beeps}
+        results.append({"index": index, **outcome, **smoothness(path, cfg.time_step)})
         rospy.loginfo(f"elevnav_sim: {name}: {results[-1]['event']}")
     success = sum(r["event"] == "success" for r in results) / max(len(results), 1)
     data = {
@@ -228,6 +246,9 @@ def run_sim(args: Any) -> int:
         "door": list(door),
         "success": success,
         "latency_ms": _percentiles(latency),
+        "smoothness": {
+            key: float(np.mean([r[key] for r in results])) for key in ("jerk_rms", "turn_rate")
+        },
         "cases": results,
     }
     write_text_atomic(Path(args.out), json_text(data, indent=1))

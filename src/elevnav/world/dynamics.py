@@ -775,6 +775,30 @@ class World:
         headings = np.where(moving, angle, state.robot_heading)
         return self._advance(state, velocities, beeps, headings)
 
+    def step_unicycle(
+        self, state: WorldState, commands: np.ndarray, beeps: np.ndarray
+    ) -> tuple[WorldState, StepOutcome]:
+        """Advance every scene by one step with a unicycle robot driving any (speed, turn
+        rate) of `commands` (B, 2) (a smoothed command, not only a move), as `step` moves it
+        (`WorldConfig.unicycle_step`), beeping where `beeps` (B,) is True."""
+        if self.cfg.kinematics != "unicycle":
+            raise ValueError("step_unicycle drives a unicycle robot: use step_velocity")
+        b = state.mask.shape[0]
+        commands = np.ascontiguousarray(commands, dtype=np.float64)
+        if commands.shape != (b, 2) or not np.all(np.isfinite(commands)):
+            raise ValueError(f"{b} scenes need finite (speed, turn rate) (B, 2) commands")
+        vel, heading = np.empty((b, 2)), np.empty(b)
+        _motions(
+            self.params.kinematics,
+            commands,
+            np.arange(b, dtype=np.int64),
+            np.ascontiguousarray(state.robot_heading, dtype=np.float64),
+            self.cfg.time_step,
+            vel,
+            heading,
+        )
+        return self._advance(state, vel, beeps, heading)
+
     def _advance(
         self, state: WorldState, velocities: np.ndarray, beeps: np.ndarray, headings: np.ndarray
     ) -> tuple[WorldState, StepOutcome]:
