@@ -225,12 +225,73 @@ def test_roslaunch_runs_the_node_and_the_simulator(tmp_path):
     assert len(json.loads(out.read_text())["cases"]) == 3
 
 
+FEEDER = """
+import json, math, sys, time
+import numpy as np
+from elevnav.ros import import_rospy, quaternion_of
+from elevnav.ros.node import people_cloud
+rospy = import_rospy()
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import String
+rospy.init_node("feeder", disable_signals=True)
+states = []
+rospy.Subscriber("/elevnav/state", String, lambda m: states.append(m.data))
+odom_pub = rospy.Publisher("/odom", Odometry, queue_size=10)
+people_pub = rospy.Publisher("/people", PointCloud2, queue_size=10)
+while odom_pub.get_num_connections() == 0 or people_pub.get_num_connections() == 0:
+    time.sleep(0.1)
+def odom(x=0.0, y=-0.6, stamp=None):
+    m = Odometry()
+    m.header.stamp = rospy.Time.from_sec(stamp if stamp is not None else rospy.get_time())
+    m.pose.pose.position.x, m.pose.pose.position.y = x, y
+    q = m.pose.pose.orientation
+    q.x, q.y, q.z, q.w = quaternion_of(math.pi / 2)
+    odom_pub.publish(m)
+def people(rows):
+    people_pub.publish(people_cloud(np.array(rows).reshape(-1, 5), rospy.get_time(), "odom"))
+def phase(name, seconds, *send):
+    states.append("--" + name)
+    end = time.time() + seconds
+    while time.time() < end:
+        for f in send:
+            f()
+        time.sleep(0.1)
+phase("nothing", 1.5)
+phase("nan odometry", 0.6, lambda: odom(x=float("nan")))
+phase("good", 1.5, odom, lambda: people([[0.2, 1.2, 0.0, 0.0, 0.25]]))
+phase("people lost", 1.5, odom)
+phase("back", 1.5, odom, lambda: people([]))
+phase("out of order", 0.6, lambda: odom(stamp=rospy.get_time() - 5.0))
+print(json.dumps(states))
+"""
+
+
 @needs_ros
-def test_node_stops_on_missing_input_and_names_it(ros_env):
-    node = _elevnav(ros_env, "ros", METRIC, "--people", "cloud", "--mute", "--stale", "0.3")
-    time.sleep(6)
+def test_node_stops_on_bad_input_names_it_and_recovers(ros_env):
+    node = _elevnav(
+        ros_env, "ros", METRIC, "--people", "cloud", "--mute", "--stale", "0.4", "--rate", "10"
+    )
+    feed = subprocess.run(
+        [sys.executable, "-c", FEEDER], env=ros_env, capture_output=True, text=True, timeout=120
+    )
     log = _stop(node)
-    assert "stopped: no odometry yet" in log
+    assert feed.returncode == 0, feed.stderr[-3000:] + log[-3000:]
+    states = json.loads(feed.stdout.strip().splitlines()[-1])
+    phases: dict[str, list[str]] = {}
+    current = "start"
+    for s in states:
+        if s.startswith("--"):
+            current = s[2:]
+        else:
+            phases.setdefault(current, []).append(s)
+    assert "stopped: no odometry yet" in phases["nothing"] + phases.get("start", [])
+    assert "input refused: odometry is not finite" in log
+    assert "entering" in phases["good"]
+    assert any(s.startswith("stopped: people are stale") for s in phases["people lost"])
+    assert phases["back"][-1] == "entering"
+    assert "is older than the last" in log
+    assert "Traceback" not in log
 
 
 def _core() -> NodeCore:
@@ -256,6 +317,14 @@ def test_core_refuses_bad_input_and_recovers():
     assert isinstance(stale, Stop) and "people are stale" in stale.cause
     assert core.on_people(np.zeros((0, 5)), 2.0) is None  # nobody in sight is fine
     assert not isinstance(core.decide(2.0), Stop)
+
+
+def test_core_stops_where_the_door_pose_does_not_fit():
+    core = NodeCore(Navigator.load(METRIC, door=(10.0, 0.0, math.pi / 2)))
+    core.on_odom((0.0, -0.6, math.pi / 2), (0.0, 0.0), 0.0)
+    core.on_people(np.zeros((0, 5)), 0.0)
+    stop = core.decide(0.0)
+    assert isinstance(stop, Stop) and "is the door pose right" in stop.cause
 
 
 def test_core_scan_checks():

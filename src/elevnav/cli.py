@@ -237,7 +237,7 @@ def _ros_sim(args: argparse.Namespace) -> int:
 def _say(args: argparse.Namespace) -> int:
     from elevnav.robot.voice import Voice
 
-    voice = Voice(phrase=args.phrase, language=args.language, volume=args.volume)
+    voice = Voice(phrase=args.phrase, language=args.language, volume=args.volume, tone_hz=args.tone)
     if args.wav:
         print(f"wrote {voice.render(args.wav)}")
     else:
@@ -531,6 +531,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--language", default="en", help="an espeak-ng voice (en, de, en-us+f3)")
         p.add_argument(
             "--volume", type=number(int, 0, 200), default=100, help="espeak-ng amplitude, 0-200"
+        )
+        p.add_argument(
+            "--tone", type=number(float, 20, 20000), default=880.0, help="the tone's pitch (Hz)"
         )
 
     ro = sub.add_parser(

@@ -201,6 +201,13 @@ class NodeCore:
         if self.done:
             return Stop("the entry has ended (reset for the next)")
         pose, velocity, stamp = self.odom
+        cfg = self.navigator.cfg
+        x, y = self.navigator.door.points_to_cabin(pose[:2])
+        if not (abs(x) <= cfg.cabin_width and -2 * cfg.hall_depth <= y <= cfg.cabin_depth):
+            return Stop(
+                f"the robot stands at ({x:.2f}, {y:.2f}) from the door (right, in): not before "
+                f"it nor in the cabin; is the door pose right?"
+            )
         try:
             cmd = self.navigator.decide(tuple(pose), tuple(velocity), self.people[0], stamp)
         except ValueError as e:

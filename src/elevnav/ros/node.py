@@ -95,7 +95,13 @@ def run_node(args: Any) -> int:
         mount=tuple(args.mount),
         smoother=VelocitySmoother(args.linear_accel, args.angular_accel),
     )
-    voice = Voice(phrase=args.phrase, language=args.language, volume=args.volume, mute=args.mute)
+    voice = Voice(
+        phrase=args.phrase,
+        language=args.language,
+        volume=args.volume,
+        tone_hz=args.tone,
+        mute=args.mute,
+    )
     rospy.init_node("elevnav", anonymous=False, disable_signals=True)
     lock = threading.Lock()
     cmd_pub = rospy.Publisher(args.cmd_vel_topic, Twist, queue_size=10)
