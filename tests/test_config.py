@@ -65,11 +65,21 @@ def test_overrides():
         (["door_width"], "key=value"),
         (["max_neighbors=0"], "max_neighbors = 0 must be >= 1"),
         (["door_width=1.5"], "door_width = 1.5 must be wider than the robot"),
+        (["reward_success=nan"], "reward_success = 'nan' is not a valid float"),
+        (["time_limit=1e300"], "must be 1 to 100000 time steps"),
+        (["time_step=1e10"], "time_limit = 9.0 must be 1 to 100000 time steps"),
     ],
 )
 def test_bad_overrides_are_named(items, message):
     with pytest.raises(ConfigError, match=message):
         override(preset("paper"), items)
+
+
+@pytest.mark.parametrize("field", ["reward_success", "reward_timeout", "robot_v_pref"])
+def test_non_finite_world_values_are_refused(field):
+    for value in (float("nan"), float("-inf")):
+        with pytest.raises(ConfigError, match=f"{field} = .* must be finite"):
+            WorldConfig(**{field: value})
 
 
 def test_unknown_preset():

@@ -180,3 +180,39 @@ def test_files_that_are_not_elevnav_onnx_are_refused(tmp_path, capsys):
     assert "not one elevnav exported" in capsys.readouterr().err
     assert main(["export", str(junk), "--onnx", str(tmp_path / "x.onnx")]) == 2
     assert not (tmp_path / "x.onnx").exists()
+
+
+def test_a_damaged_or_edited_export_is_refused(exported, tmp_path):
+    """One changed weight, or edited metadata, and the file no longer loads."""
+    import onnx
+    from onnx import numpy_helper
+
+    from elevnav.deploy.onnx_model import load_onnx_policy
+
+    source = exported["sarl"][1]
+    proto = onnx.load(str(source))
+    init = proto.graph.initializer[0]
+    w = numpy_helper.to_array(init).copy()
+    w.flat[0] += 1.0
+    init.CopyFrom(numpy_helper.from_array(w, init.name))
+    edited = tmp_path / "edited.onnx"
+    onnx.save(proto, str(edited))
+    with pytest.raises(ModelFileError, match="damaged"):
+        load_onnx_policy(edited)
+    proto = onnx.load(str(source))
+    entry = next(p for p in proto.metadata_props if p.key == "elevnav")
+    info = json.loads(entry.value)
+    for key, value, message in (
+        ("n_actions", 18, "not 17 or 34"),
+        ("beep_gate", "no", "must be a bool"),
+        ("version", 1, "export the model again"),
+    ):
+        entry.value = json.dumps(info | {key: value})
+        bad = tmp_path / f"{key}.onnx"
+        onnx.save(proto, str(bad))
+        with pytest.raises(ModelFileError, match=message):
+            load_onnx_policy(bad)
+    entry.value = "{not json"
+    onnx.save(proto, str(tmp_path / "json.onnx"))
+    with pytest.raises(ModelFileError, match="not JSON"):
+        load_onnx_policy(tmp_path / "json.onnx")

@@ -13,7 +13,7 @@ import torch
 from test_train import TINY
 
 from elevnav.evaluation import summarize
-from elevnav.models import ModelFileError, load_model, save_model
+from elevnav.models import ModelFileError, load_model, load_policy, save_model
 from elevnav.nets import NonFiniteError, make_network
 from elevnav.policies import ValuePolicy
 from elevnav.rollout import run_episodes
@@ -161,3 +161,24 @@ def test_non_finite_or_inconsistent_model_files_are_refused(tmp_path):
     with pytest.raises(ModelFileError, match="n_actions = 20"):
         load_model(tmp_path / "acts.zip")
     assert meta["world"] == to_dict(preset("paper"))
+    gate = {**meta, "train": {"config": {"beep_gate": "no"}}}
+    _zip(tmp_path / "gate.zip", gate, make_network("sarl").state_dict())
+    with pytest.raises(ModelFileError, match="beep_gate = 'no' is not true or false"):
+        load_policy(tmp_path / "gate.zip")
+
+
+def test_a_zip_bomb_is_refused_before_it_is_read(tmp_path):
+    """weights.pt that would unpack past the limit: refused from the zip's directory, without
+    decompressing it."""
+    from elevnav.models import MEMBER_LIMITS
+
+    bomb = tmp_path / "bomb.zip"
+    chunk = bytes(1 << 20)
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("meta.json", json.dumps({"format": "x"}))
+        with zf.open("weights.pt", "w", force_zip64=True) as member:
+            for _ in range(MEMBER_LIMITS["weights.pt"] // len(chunk) + 1):
+                member.write(chunk)
+    assert bomb.stat().st_size < 2 << 20
+    with pytest.raises(ModelFileError, match="would unpack to"):
+        load_model(bomb)

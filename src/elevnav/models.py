@@ -72,6 +72,10 @@ def save_model(
     write_bytes_atomic(Path(path), buf.getvalue())
 
 
+MEMBER_LIMITS = {"meta.json": 1 << 20, "weights.pt": 1 << 28}
+"""The most bytes a model file's members may unpack to (checked before any is read)."""
+
+
 def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
     """The network (in eval mode) and metadata of a model file."""
     import torch
@@ -88,6 +92,13 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
                 raise ModelFileError(
                     f"{path} is a zip but not an elevnav model file (it holds {sorted(names)[:5]})"
                 )
+            for name, limit in MEMBER_LIMITS.items():
+                size = zf.getinfo(name).file_size
+                if size > limit:
+                    raise ModelFileError(
+                        f"{path}: {name} would unpack to {size} bytes (more than {limit}): "
+                        f"not an elevnav model file"
+                    )
             meta = json.loads(zf.read("meta.json"))
             raw = zf.read("weights.pt")
     except zipfile.BadZipFile as err:
@@ -155,4 +166,11 @@ def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, Wor
 
 def trained_gate(meta: dict) -> bool:
     """Whether a model file's metadata says it was trained with the beep gate (so acts with it)."""
-    return bool(meta.get("train", {}).get("config", {}).get("beep_gate", False))
+    train = meta.get("train", {})
+    config = train.get("config", {}) if isinstance(train, dict) else None
+    if not isinstance(config, dict):
+        raise ModelFileError("meta.json train.config is not an object")
+    gate = config.get("beep_gate", False)
+    if not isinstance(gate, bool):
+        raise ModelFileError(f"meta.json train.config.beep_gate = {gate!r} is not true or false")
+    return gate

@@ -13,6 +13,7 @@ onnx and onnxruntime are an optional extra: `pip install -e ".[onnx]"`.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import tempfile
 import warnings
@@ -39,7 +40,8 @@ __all__ = [
 ]
 
 FORMAT = "elevnav-onnx"
-VERSION = 1
+VERSION = 2
+"""2: the metadata records `graph_sha256`, checked on every load (1 had no integrity check)."""
 OPSET = 17
 INPUTS = ("robot", "humans", "mask")
 OUTPUTS = ("value", "attention")
@@ -126,6 +128,7 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
         "inputs": {"robot": "float32 (B, R)", "humans": "float32 (B, N, 7)", "mask": "int8 (B, N)"},
         "outputs": {"value": "float32 (B, 1)", "attention": "float32 (B, N)"},
         "source_weights_sha256": meta.get("weights_sha256"),
+        "graph_sha256": graph_sha256(proto),
     }
     entry = proto.metadata_props.add()
     entry.key, entry.value = "elevnav", json.dumps(info)
@@ -143,6 +146,11 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
         )
     write_bytes_atomic(Path(out), data)
     return info
+
+
+def graph_sha256(proto: Any) -> str:
+    """The SHA-256 of an ONNX model's graph (its nodes and every weight), not its metadata."""
+    return hashlib.sha256(proto.graph.SerializeToString(deterministic=True)).hexdigest()
 
 
 def mismatch(got: np.ndarray, want: np.ndarray) -> float:
@@ -163,9 +171,29 @@ def onnx_metadata(path: str | Path) -> dict[str, Any]:
     props = {p.key: p.value for p in proto.metadata_props}
     if "elevnav" not in props:
         raise ModelFileError(f"{path} is an ONNX file but not one elevnav exported")
-    info = json.loads(props["elevnav"])
-    if info.get("format") != FORMAT or info.get("version") != VERSION:
-        raise ModelFileError(f"{path}: unsupported elevnav ONNX format {info.get('format')!r}")
+    try:
+        info = json.loads(props["elevnav"])
+    except (json.JSONDecodeError, RecursionError) as err:
+        raise ModelFileError(f"{path}: its elevnav metadata is not JSON ({err})") from None
+    if not isinstance(info, dict) or info.get("format") != FORMAT:
+        raise ModelFileError(f"{path}: not elevnav ONNX metadata")
+    if info.get("version") != VERSION:
+        raise ModelFileError(
+            f"{path}: elevnav ONNX version {info.get('version')!r} is not {VERSION} (an export "
+            f"from before weights were checked: export the model again)"
+        )
+    if info.get("graph_sha256") != graph_sha256(proto):
+        raise ModelFileError(
+            f"{path} is damaged: its graph's SHA-256 differs from the one its metadata records"
+        )
+    for key, kind in (("world", dict), ("n_actions", int), ("beep_gate", bool)):
+        value = info.get(key)
+        if not isinstance(value, kind) or (kind is not bool and isinstance(value, bool)):
+            raise ModelFileError(
+                f"{path}: metadata field {key!r} must be a {kind.__name__}, got {value!r}"
+            )
+    if info["n_actions"] not in (17, 34):
+        raise ModelFileError(f"{path}: metadata n_actions = {info['n_actions']} is not 17 or 34")
     return info
 
 
@@ -189,7 +217,7 @@ def load_onnx_policy(
     info = onnx_metadata(path)
     world = saved_world(info["world"], f"{Path(path).name} world")
     value = OnnxValue(path, threads)
-    gate = bool(info.get("beep_gate", False))  # files exported before the gate have none
+    gate = info["beep_gate"]
     policy = ValuePolicy(
         None, info["n_actions"], world.discount, shield=shield, value=value, beep_gate=gate
     )

@@ -4,7 +4,7 @@ presets (`paper`, `metric`)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from elevnav.config import ConfigError, from_dict, replace
@@ -26,6 +26,8 @@ KINEMATICS = ("holonomic", "unicycle")
 """The robot drives `WorldConfig.kinematics` names."""
 UNICYCLE_STEPS = ("turn-then-drive", "arc")
 """How a unicycle's move may carry it through a step (`WorldConfig.unicycle_step`)."""
+MAX_STEPS = 100_000
+"""The most steps an episode may have (time_limit / time_step)."""
 PLACEMENTS = ("uniform", "door", "mixed")
 """The random crowds `WorldConfig.placement` names."""
 
@@ -140,6 +142,10 @@ class WorldConfig:
     """Discount per unit of time x v_pref: each step is discounted by gamma**(dt * v_pref)."""
 
     def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                _check(self, f.name, False, "must be finite")
         positive = (
             "cabin_width",
             "cabin_depth",
@@ -221,6 +227,12 @@ class WorldConfig:
             "time_limit",
             abs(steps - round(steps)) < 1e-9,
             f"must be a whole number of time steps ({self.time_step})",
+        )
+        _check(
+            self,
+            "time_limit",
+            1 <= steps <= MAX_STEPS,
+            f"must be 1 to {MAX_STEPS} time steps ({self.time_step} s each)",
         )
 
     @property
