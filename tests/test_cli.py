@@ -49,9 +49,13 @@ def test_bad_command_exits_nonzero():
     assert proc.returncode != 0 and "invalid choice" in proc.stderr
 
 
-def _cli(*args: str) -> subprocess.CompletedProcess:
+def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "elevnav", *args], capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "elevnav", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
     )
 
 
@@ -78,13 +82,16 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
         (["render", "orca", "--out", ""], "argument --out: an output path must not be empty"),
         (["demo", "--episodes", "0"], "argument --episodes: 0 must be >= 1"),
         (["ros-sim", "m.zip", "--timeout", "inf"], "'inf' is not a finite number"),
+        (["evaluate", "orca", "--address", "127.0.0.1:1"], "nothing answers at the Ray address"),
+        (["evaluate", "orca", "--address", "nowhere"], "is not host:port"),
+        (["sweep", "sarl", "--seeds", "0", "--cpus-per-trial", "100"], "more than any machine"),
         (["train", "--resume", "nowhere", "--set", "seed=1"], "drop CONFIG and --set"),
         (["sweep", "sarl", "--seeds", "0,x"], "--seeds must be integers"),
         (["sweep", "sarl", "--seeds", "0", "--set", "seed=1,2"], "give seeds with --seeds"),
     ],
 )
-def test_bad_input_is_a_named_error(args, message):
-    proc = _cli(*args)
+def test_bad_input_is_a_named_error(args, message, tmp_path):
+    proc = _cli(*args, cwd=tmp_path)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr
 

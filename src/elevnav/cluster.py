@@ -13,11 +13,12 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import socket
 import time
 from collections.abc import Iterator
 from types import ModuleType
 
-__all__ = ["require_ray", "connect", "RAY_EXTRA"]
+__all__ = ["require_ray", "connect", "reachable", "RAY_EXTRA"]
 
 RAY_EXTRA = 'pip install "elevnav[ray]"'
 
@@ -31,6 +32,23 @@ def require_ray() -> ModuleType:
             f"sweeps and distributed evaluation run on Ray, which is not installed: {RAY_EXTRA}"
         ) from None
     return ray
+
+
+def reachable(address: str, timeout: float = 10.0) -> None:
+    """Fail fast, naming it, where `address` (`host:port`; `auto` is Ray's to find) does not
+    answer: Ray itself would retry for minutes."""
+    if address == "auto" or address.startswith("ray://"):
+        return
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConnectionError(f"the Ray address {address!r} is not host:port (or auto)")
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            pass
+    except OSError as err:
+        raise ConnectionError(
+            f"nothing answers at the Ray address {address!r} within {timeout:.0f} s ({err})"
+        ) from None
 
 
 @contextlib.contextmanager
@@ -52,6 +70,7 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> Iterator
     if address is None:
         ray.init(address="local", num_cpus=num_cpus or os.cpu_count(), **kwargs)
     else:
+        reachable(address)
         try:
             ray.init(address=address, **kwargs)
         except (ConnectionError, RuntimeError, ValueError) as err:

@@ -403,7 +403,7 @@ def run_sweep(
         raise ConfigError(f"--cpus-per-trial must be >= 1, got {cpus_per_trial}")
     out = Path(out)
     base, trials = make_trials(config, seeds, sets, out, cpus_per_trial)
-    require_ray()
+    ray = require_ray()
     # Tune's own console tables: our progress lines replace them.
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     from ray import tune
@@ -421,6 +421,12 @@ def run_sweep(
     if todo:
         specs = [{"config": t.config, "run": str(t.run.resolve())} for t in trials]
         with connect(address) as start_s:
+            cpus = max((n.get("Resources", {}).get("CPU", 0.0) for n in ray.nodes()), default=0)
+            if cpus_per_trial > cpus:
+                raise ConfigError(
+                    f"--cpus-per-trial {cpus_per_trial} is more than any machine of the "
+                    f"cluster has ({cpus:g} cores): no trial could ever start"
+                )
             tuner = tune.Tuner(
                 tune.with_resources(
                     tune.with_parameters(_tune_trial, trials=specs), {"cpu": cpus_per_trial}
