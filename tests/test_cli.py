@@ -84,6 +84,8 @@ def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
         (["ros-sim", "m.zip", "--timeout", "inf"], "'inf' is not a finite number"),
         (["evaluate", "orca", "--address", "127.0.0.1:1"], "nothing answers at the Ray address"),
         (["evaluate", "orca", "--address", "nowhere"], "is not host:port"),
+        (["train", "sarl", "--set", "name=../../escaped"], "TrainConfig.name = '../../escaped'"),
+        (["train", "sarl", "--set", "threads=1000"], "threads = 1000 must be in [1, 256]"),
         (["sweep", "sarl", "--seeds", "0", "--cpus-per-trial", "100"], "more than any machine"),
         (["train", "--resume", "nowhere", "--set", "seed=1"], "drop CONFIG and --set"),
         (["sweep", "sarl", "--seeds", "0,x"], "--seeds must be integers"),

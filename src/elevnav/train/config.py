@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -123,6 +124,10 @@ class TrainConfig:
 
         if self.network not in NETWORKS:
             raise bad("network", f"must be one of {', '.join(sorted(NETWORKS))}")
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", self.name):
+            raise bad("name", "must be 1-64 letters, digits, '.', '_' or '-' (a folder name)")
+        if not 1 <= self.threads <= 256:
+            raise bad("threads", "must be in [1, 256]")
         for name in (
             "batch_size",
             "capacity",
