@@ -164,3 +164,39 @@ def test_results_json_is_strict_json_where_a_mean_has_no_episodes(tmp_path):
     text = out.read_text()
     assert "NaN" not in text
     assert json.loads(text)["results"][0]["time"] is None
+
+
+def test_the_final_split_is_its_own_case_stream_and_recorded(tmp_path):
+    import json
+
+    from elevnav.cli import main
+    from elevnav.rollout import episode_scenario
+    from elevnav.world.config import preset
+
+    cfg = preset("paper")
+    test = episode_scenario(0, "test", 5_000_000, cfg, 5)
+    final = episode_scenario(0, "final", 5_000_000, cfg, 5)
+    assert not np.array_equal(test.humans, final.humans)
+    out = tmp_path / "f.json"
+    args = ["evaluate", "orca", "--humans", "5", "--episodes", "2", "--split", "final"]
+    assert main([*args, "--json", str(out), "--quiet"]) == 0
+    assert json.loads(out.read_text())["split"] == "final"
+
+
+def test_the_readme_final_figures_are_the_stored_final_results():
+    """Each shipped model's final-split result file (benchmarks/final.py) and the README's
+    final table say the same."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    readme = root.joinpath("README.md").read_text()
+    files = sorted(root.joinpath("docs/final").glob("*.json"))
+    assert files, "no final results stored"
+    for f in files:
+        data = json.loads(f.read_text())
+        assert data["split"] == "final"
+        cells = ", ".join(
+            f"{r['humans']}: {r['success']:.3f} / {r['collision']:.3f}" for r in data["results"]
+        )
+        assert f"| {f.stem} | {cells} |" in readme, f.stem

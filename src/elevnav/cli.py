@@ -186,6 +186,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         shield_margin=args.shield_margin,
         model_set=tuple(args.model_set),
         sense=args.sense,
+        split=args.split,
     )
     print(tables_markdown({name: results}))
     decision = decision_rule(
@@ -198,7 +199,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.sense,
     )
     outputs = write_outputs(
-        name, args.seed, results, cfg, args.json, args.csv, args.policy, decision
+        name, args.seed, results, cfg, args.json, args.csv, args.policy, decision, args.split
     )
     for path in outputs:
         print(f"wrote {path}")
@@ -419,6 +420,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--preset", choices=["paper", "metric"], help="a baseline's world (default: paper)"
     )
     ev.add_argument("--seed", type=SEED, default=0, help="seed of the test cases")
+    ev.add_argument(
+        "--split",
+        choices=["test", "final"],
+        default="test",
+        help="the case stream: test (development, where every choice is made) or final "
+        "(untouched; benchmarks/final.py scores each shipped model on it once)",
+    )
     ev.add_argument("--scenarios", metavar="FILE", help="evaluate on these scenarios instead")
     ev.add_argument(
         "--set",

@@ -140,6 +140,7 @@ def _run_job(
     n_max: int,
     scenarios: list[Scenario] | None,
     on_episode=None,
+    split: str = "test",
 ) -> list[Episode]:
     if job.humans < 0:
         assert scenarios is not None
@@ -149,7 +150,7 @@ def _run_job(
             policy,
             k,
             seed,
-            "test",
+            split,
             (0, 0),
             n_max,
             num_envs,
@@ -166,6 +167,7 @@ def _run_job(
         n_max,
         first=job.first,
         on_episode=on_episode,
+        split=split,
     )
 
 
@@ -197,8 +199,11 @@ def evaluate(
     shield_margin: float = 0.0,
     model_set: tuple[str, ...] = (),
     sense: str = "truth",
+    split: str = "test",
 ) -> list[CrowdResult]:
-    """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row).
+    """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row), on the
+    cases of `split`: `test` (development: every choice is made on these) or `final` (a case
+    stream no experiment reads; `benchmarks/final.py` scores each shipped model on it once).
     `sense="lidar"` drives a model file through a Navigator that sees the people by the
     simulated lidar, detector and tracker (`elevnav.robot.senses`), one robot at a time,
     with the observed lookahead (`truth`: given the simulator's people).
@@ -236,6 +241,8 @@ def evaluate(
             "--lookahead-model observed (the exact one steps the simulator's)"
         )
     decide = Rule(search, lookahead_model, shield_margin, tuple(model_set))
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
     if sense not in SENSES:
         raise ValueError(f"sense must be one of {list(SENSES)}, got {sense!r}")
     if sense == "lidar":
@@ -275,7 +282,7 @@ def evaluate(
         _rule(policy, decide, cfg)
         jobs = _jobs(humans, episodes, scenarios, max(total, 1))
         runs = [
-            _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, lambda _ep: tick())
+            _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, lambda _ep: tick(), split)
             for job in jobs
         ]
     else:
@@ -295,6 +302,7 @@ def evaluate(
             shield,
             decide,
             tick,
+            split,
         )
     by_row: dict[int, list[Episode]] = {}
     for job, eps in zip(jobs, runs):
@@ -316,6 +324,7 @@ def _run_on_ray(
     shield: bool,
     rule: Rule,
     tick,
+    split: str = "test",
 ) -> tuple[list[list[Episode]], list[_Job]]:
     """The jobs of an evaluation as Ray tasks (a few per core), their episodes in order."""
     from elevnav.cluster import connect, require_ray
@@ -329,7 +338,7 @@ def _run_on_ray(
         total = len(scenarios) if scenarios is not None else episodes * len(humans)
         jobs = _jobs(humans, episodes, scenarios, max(num_envs, -(-total // (4 * cpus))))
         task = ray.remote(num_cpus=1)(_remote_job)
-        shared = ray.put((name, model, shield, rule, cfg, seed, num_envs, n_max, scenarios))
+        shared = ray.put((name, model, shield, rule, cfg, seed, num_envs, n_max, scenarios, split))
         pending = {task.remote(shared, job): k for k, job in enumerate(jobs)}
         runs: list[list[Episode]] = [[] for _ in jobs]
         while pending:
@@ -347,7 +356,7 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
     from elevnav.process import keep_freed_memory
 
     keep_freed_memory()
-    name, model, shield, rule, cfg, seed, num_envs, n_max, scenarios = shared
+    name, model, shield, rule, cfg, seed, num_envs, n_max, scenarios, split = shared
     if model is None:
         policy, _, _ = load_policy_or_baseline(name, cfg)
     else:
@@ -356,9 +365,12 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
             path.write_bytes(model)
             policy, _, _ = load_policy_or_baseline(str(path), None, shield)
     _rule(policy, rule, cfg)
-    return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios)
+    return _run_job(policy, cfg, job, seed, num_envs, n_max, scenarios, split=split)
 
 
+SPLITS = ("test", "final")
+"""The case streams: `test` (development) and `final` (untouched: scored once per shipped
+model by benchmarks/final.py)."""
 SENSES = ("truth", "lidar")
 """How an evaluated policy knows the people: the simulator's, or its lidar's (`--sense`)."""
 
@@ -410,14 +422,16 @@ def run_test_cases(
     record: bool = False,
     first: int = 0,
     on_episode=None,
+    split: str = "test",
 ) -> list[Episode]:
-    """Test cases `first`..`first + episodes - 1` with `humans` humans, run by `policy`."""
+    """Test cases `first`..`first + episodes - 1` with `humans` humans of `split` (`test` or
+    `final`), run by `policy`."""
     return run_episodes(
         World(cfg),
         policy,
         case_indices(humans, episodes, first),
         seed,
-        "test",
+        split,
         (humans, humans),
         n_max or max(humans, 1),
         num_envs,
@@ -489,11 +503,13 @@ def results_json(
     cfg: WorldConfig,
     model: str | None = None,
     decision: dict | None = None,
+    split: str = "test",
 ) -> str:
     """The `evaluate --json` document (SPEC.md section 5), with the whole test world `cfg`,
     for a model file `model` its SHA-256 and the `decision` rule it acted by (`decision_rule`):
     a result never stands for another model, world or rule than the one it was measured with."""
-    doc = {"policy": name, "seed": seed, "results": [asdict(r) for r in results]}
+    doc = {"policy": name, "seed": seed, "split": split}
+    doc |= {"results": [asdict(r) for r in results]}
     doc |= {"world": to_dict(cfg)}
     if model is not None and (sha := model_sha256(model)):
         doc |= {"model_sha256": sha}
@@ -561,11 +577,12 @@ def write_outputs(
     csv_out: str | None,
     model: str | None = None,
     decision: dict | None = None,
+    split: str = "test",
 ) -> list[str]:
     """Write the requested JSON/CSV files atomically; returns what was written."""
     written = []
     if json_out:
-        doc = results_json(name, seed, results, cfg, model, decision)
+        doc = results_json(name, seed, results, cfg, model, decision, split)
         write_text_atomic(Path(json_out), doc)
         written.append(json_out)
     if csv_out:

@@ -20,7 +20,7 @@ from elevnav.world.scenarios import Scenario, random_scenario
 
 __all__ = ["PHASES", "Episode", "episode_scenario", "draw_scenario", "episode_rng", "run_episodes"]
 
-PHASES = {"imitation": 0, "train": 1, "validation": 2, "test": 3}
+PHASES = {"imitation": 0, "train": 1, "validation": 2, "test": 3, "final": 4}
 """Seed ranges: episode i of phase p is seeded by (seed, PHASES[p], i)."""
 
 

@@ -1,0 +1,52 @@
+"""The final test set: each shipped beep model scored once on the `final` case stream, which
+no experiment, setting choice or tie-break reads (`elevnav evaluate --split final`; seeds
+(0, PHASES["final"], case)). 1000 cases per crowd size, the model's own decision rule (one
+step ahead, shielded, the exact lookahead it was trained with). A model whose SHA-256 already
+has a final result is not scored again: the script refuses, so a figure on the final cases is
+never the best of several looks. Writes docs/final/<model>.json and prints the table the
+README carries (tests/test_evaluation.py checks the two agree).
+
+Run: python benchmarks/final.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from elevnav.evaluation import decision_rule, evaluate, model_sha256, results_json
+from elevnav.io import write_text_atomic
+from elevnav.policies import load_policy_or_baseline
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "docs/final"
+MODELS = {
+    "navformer-beep": ("models/navformer-beep.zip", [5, 6, 7, 8]),
+    "metric-navformer-beep": ("models/metric/navformer-beep.zip", [1, 2, 3, 4]),
+}
+CASES = 1000
+
+
+def main() -> None:
+    for name, (model, humans) in MODELS.items():
+        path = ROOT / model
+        out = OUT / f"{name}.json"
+        sha = model_sha256(path)
+        if out.exists() and json.loads(out.read_text()).get("model_sha256") == sha:
+            print(f"{name}: scored on the final cases already ({out}); not again")
+            continue
+        policy, cfg, label = load_policy_or_baseline(str(path))
+        results = evaluate(policy, cfg, humans, CASES, seed=0, split="final")
+        doc = results_json(label, 0, results, cfg, str(path), decision_rule(policy, True), "final")
+        write_text_atomic(out, doc)
+        print(f"wrote {out}")
+    for name in MODELS:
+        data = json.loads((OUT / f"{name}.json").read_text())
+        cells = ", ".join(
+            f"{r['humans']}: {r['success']:.3f} / {r['collision']:.3f}" for r in data["results"]
+        )
+        print(f"| {name} | {cells} |")
+
+
+if __name__ == "__main__":
+    main()
