@@ -22,6 +22,7 @@ from elevnav.perception.detector import PeopleDetector
 from elevnav.perception.tracker import PeopleTracker
 from elevnav.robot.frames import rotate
 from elevnav.robot.navigator import Command, Navigator
+from elevnav.robot.senses import from_laser, to_laser
 from elevnav.world.geometry import robot_walls
 
 __all__ = ["NodeCore", "Stop", "VelocitySmoother", "MAX_PENDING"]
@@ -181,10 +182,10 @@ class NodeCore:
         assert self.detector is not None and self.tracker is not None
         x, y, yaw = self.pose_at(stamp)
         mx, my, myaw = self.mount
-        laser = np.array([x, y]) + rotate(np.array([mx, my]), yaw)
-        walls = rotate(self.walls - laser, -(yaw + myaw)) if self.known_cabin else None
+        laser = np.array([*(np.array([x, y]) + rotate(np.array([mx, my]), yaw)), yaw + myaw])
+        walls = to_laser(self.walls, laser) if self.known_cabin else None
         found = self.detector.detect(r, angle_min, angle_increment, walls=walls)
-        xy = rotate(found[:, :2], yaw + myaw) + laser
+        xy = from_laser(found[:, :2], laser)
         tracks = self.tracker.update(np.concatenate([xy, found[:, 2:]], 1), stamp)
         self.people = (tracks[:, 1:6], float(stamp))
 
