@@ -9,7 +9,8 @@ What it does, in order, and why:
    door is knows these.
 3. **Segments**: consecutive returns closer than `cluster_dist` form one cluster (a leg seen
    at 2 m by a 0.35-degree lidar gives about ten returns 1 cm apart; two legs side by side
-   are usually a gap apart). Clusters of fewer than `min_points` returns are dropped: noise.
+   often make one cluster, which real labels also call a leg). Clusters of fewer than
+   `min_points` returns are dropped: noise.
 4. **Leg-shaped clusters**: each cluster's shape features (`cluster_features`: width, fitted
    circle, straightness, spread, ...) are scored by a random forest fitted on real
    labelled scans (`elevnav.perception.classifier`; `benchmarks/lidar_legs.py --fit`); a
@@ -19,8 +20,6 @@ What it does, in order, and why:
 5. **People from legs**: legs within `pair_dist` of each other are paired, nearest pairs
    first, into a person at their midpoint whose radius covers both legs (at least
    `person_radius`); an unpaired leg (the other hidden) is a person at that leg.
-6. **Bodies** (`bodies=True`, for a sensor that sees people as one round body): a round
-   cluster wider than a leg and at most `body_width` is a person at its fitted circle.
 """
 
 from __future__ import annotations
@@ -84,17 +83,13 @@ class DetectorConfig:
     """The least radius of a detected person."""
     wall_margin: float = 0.05
     """Returns within this of a known wall are the wall's."""
-    bodies: bool = False
-    """Also find people seen as one round body (a simulated circle per person)."""
-    body_width: float = 0.6
-    """With `bodies`: a body's cluster is at most this wide."""
     min_range: float = 0.05
     """Returns nearer than this are ignored (the robot's own body)."""
     max_range: float = math.inf
     """Returns farther than this are ignored."""
 
     def __post_init__(self) -> None:
-        for name in ("cluster_dist", "leg_width", "pair_dist", "person_radius", "body_width"):
+        for name in ("cluster_dist", "leg_width", "pair_dist", "person_radius"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"DetectorConfig.{name} = {v!r} must be finite and > 0")
@@ -121,7 +116,6 @@ DETECTOR_PRESETS: dict[str, DetectorConfig] = {
         pair_dist=1.8,
         person_radius=1.0,
         wall_margin=0.2,
-        body_width=2.4,
         min_range=0.2,
     ),
 }
@@ -342,7 +336,8 @@ class PeopleDetector:
         score = self.classifier.score(f[leg], self.scale, clusters.resolution)
         leg[leg] = score >= self.classifier.threshold
         centre = clusters.centroids()[leg]
-        # A leg's centre lies behind its front by about its radius: push the centroid back.
+        # The returns' centroid lies in front of the leg's centre (a visible half circle's
+        # centroid is 2 r / pi in front of it): push it back by about half the radius.
         radius = np.clip(f[leg, 1] / 2, 0.2 * self.config.person_radius, None)
         dist = np.maximum(np.hypot(centre[:, 0], centre[:, 1]), 1e-9)
         centre = centre * ((dist + radius / 2) / dist)[:, None]
@@ -358,20 +353,7 @@ class PeopleDetector:
         """(K, 3) x, y, radius of the people in one scan, in the laser frame. `walls`
         (M, 2, 2), in the laser frame, are known walls whose returns are not people."""
         clusters = self.clusters(ranges, angle_min, angle_increment, walls)
-        people = pair_legs(self.legs(clusters), self.config.pair_dist, self.config.person_radius)
-        if self.config.bodies and len(clusters.features):
-            people = np.concatenate([people, self._bodies(clusters)])
-        return people
-
-    def _bodies(self, clusters: Clusters) -> np.ndarray:
-        f, cfg = clusters.features, self.config
-        body = (f[:, 1] > cfg.leg_width) & (f[:, 1] <= cfg.body_width)
-        body &= f[:, 3] <= cfg.body_width
-        centre = clusters.centroids()[body]
-        radius = np.maximum(f[body, 3], cfg.person_radius)
-        dist = np.maximum(np.hypot(centre[:, 0], centre[:, 1]), 1e-9)
-        centre = centre * ((dist + radius / 2) / dist)[:, None]
-        return np.concatenate([centre, radius[:, None]], 1)
+        return pair_legs(self.legs(clusters), self.config.pair_dist, self.config.person_radius)
 
 
 def pair_legs(legs: np.ndarray, pair_dist: float, person_radius: float) -> np.ndarray:
