@@ -217,3 +217,27 @@ def test_the_robot_may_observe_the_time_left(kinematics, width):
     for a in range(34):
         nxt, _ = world.step(state, np.array([a]))
         np.testing.assert_array_equal(look.robot[0, a], world.observe(nxt).robot[0])
+
+
+def test_bad_env_arguments_are_named_and_an_env_deep_copies():
+    import copy
+
+    import gymnasium as gym
+
+    from elevnav.config import ConfigError
+    from elevnav.envs import ENV_ID
+    from elevnav.world.config import preset
+
+    for kwargs, message in (
+        (dict(humans=(True, 8)), "humans must be an int or a"),
+        (dict(n_max=2.7), "n_max = 2.7 must be an int"),
+        (dict(config="paper"), "config must be a WorldConfig"),
+        (dict(config=preset("metric"), preset="metric"), "not both"),
+    ):
+        with pytest.raises(ConfigError, match=message):
+            gym.make(ENV_ID, **kwargs)
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    twin = copy.deepcopy(env)
+    a, b = env.step(3)[0], twin.step(3)[0]
+    assert all(np.array_equal(a[k], b[k]) for k in a)

@@ -40,6 +40,13 @@ def make_world_config(
 ) -> WorldConfig:
     """The world config an environment runs: `config` if given, else the preset, with
     keyword overrides of any WorldConfig field."""
+    if config is not None and not isinstance(config, WorldConfig):
+        raise ConfigError(
+            f"config must be a WorldConfig, got {type(config).__name__} {config!r} "
+            f"(a preset's name goes in preset=)"
+        )
+    if config is not None and preset_name != "paper":
+        raise ConfigError(f"give config= or preset= ({preset_name!r}), not both")
     base = config if config is not None else preset(preset_name)
     return replace(base, **overrides) if overrides else base
 
@@ -50,7 +57,7 @@ def _humans_range(humans: int | tuple[int, int] | list[int]) -> tuple[int, int]:
     elif (
         isinstance(humans, (tuple, list))
         and len(humans) == 2
-        and all(isinstance(h, (int, np.integer)) for h in humans)
+        and all(isinstance(h, (int, np.integer)) and not isinstance(h, bool) for h in humans)
     ):
         lo, hi = int(humans[0]), int(humans[1])
     else:
@@ -87,6 +94,10 @@ class _Episodes:
         self.preset = preset_name if config is None else None
         self.humans = _humans_range(self.cfg.crowd if humans is None else humans)
         # At least one row, so an empty cabin still has a well-formed observation space.
+        if n_max is not None and (
+            not isinstance(n_max, (int, np.integer)) or isinstance(n_max, bool)
+        ):
+            raise ConfigError(f"n_max = {n_max!r} must be an int")
         self.n_max = max(1, self.humans[1]) if n_max is None else int(n_max)
         if self.n_max < max(1, self.humans[1]):
             raise ConfigError(f"n_max = {n_max} is below the largest crowd {self.humans[1]}")

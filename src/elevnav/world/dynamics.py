@@ -666,6 +666,13 @@ class World:
         self.obstacles: ObstacleSet = build_obstacles(human_walls(cfg))
         self._local = threading.local()
 
+    def __getstate__(self) -> dict:
+        """A World copies and pickles as its config: the per-thread scratch starts empty."""
+        return {"cfg": self.cfg}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["cfg"])
+
     # -- state ---------------------------------------------------------------------------------
 
     def initial_state(
