@@ -222,10 +222,6 @@ def test_the_robot_may_observe_the_time_left(kinematics, width):
 def test_bad_env_arguments_are_named_and_an_env_deep_copies():
     import copy
 
-    import gymnasium as gym
-
-    from elevnav.config import ConfigError
-    from elevnav.envs import ENV_ID
     from elevnav.world.config import preset
 
     for kwargs, message in (
