@@ -200,3 +200,14 @@ def test_the_readme_final_figures_are_the_stored_final_results():
             f"{r['humans']}: {r['success']:.3f} / {r['collision']:.3f}" for r in data["results"]
         )
         assert f"| {f.stem} | {cells} |" in readme, f.stem
+
+
+def test_evaluate_names_bad_crowd_sizes():
+    from elevnav.evaluation import evaluate
+    from elevnav.world.config import preset
+
+    for humans in ([], [-1], [True]):
+        with pytest.raises(ValueError, match="humans must be one or more crowd sizes"):
+            evaluate("orca", preset("paper"), humans, 1, 0, progress=False)
+    (row,) = evaluate("orca", preset("paper"), [np.int64(5)], 1, 0, progress=False)
+    assert row.humans == 5

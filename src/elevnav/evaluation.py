@@ -216,6 +216,13 @@ def evaluate(
     the cases are split into batches run by Ray tasks; `policy` must then be a baseline's
     name or a model file's path (loaded by every task, with `shield`). The numbers are the
     same, bit for bit, as a local run: every case depends only on its seed."""
+    if scenarios is None and not (
+        humans
+        and all(
+            isinstance(n, int | np.integer) and not isinstance(n, bool) and n >= 0 for n in humans
+        )
+    ):
+        raise ValueError(f"humans must be one or more crowd sizes (ints >= 0), got {humans!r}")
     n_max = max([len(s.humans) for s in scenarios] + [1]) if scenarios is not None else max(humans)
     total = len(scenarios) if scenarios is not None else episodes * len(humans)
     if total == 0:
