@@ -15,13 +15,36 @@ import types
 import typing
 from typing import Any, TypeVar, cast
 
-__all__ = ["ConfigError", "from_dict", "to_dict", "override", "parse_value", "replace"]
+__all__ = [
+    "ConfigError",
+    "check_field",
+    "named_preset",
+    "from_dict",
+    "to_dict",
+    "override",
+    "parse_value",
+    "replace",
+]
 
 T = TypeVar("T")
 
 
 class ConfigError(ValueError):
     """A configuration value or key is invalid; the message names it."""
+
+
+def check_field(cfg: Any, name: str, ok: bool, why: str) -> None:
+    """Raise ConfigError `Type.name = value why` unless `ok`: a config's own field check."""
+    if not ok:
+        raise ConfigError(f"{type(cfg).__name__}.{name} = {getattr(cfg, name)!r} {why}")
+
+
+def named_preset(presets: dict[str, T], name: str, what: str, **overrides: Any) -> T:
+    """The preset `name` of `presets` with keyword overrides applied; an unknown name raises
+    ConfigError `unknown WHAT 'name'; choose one of [...]`."""
+    if name not in presets:
+        raise ConfigError(f"unknown {what} {name!r}; choose one of {sorted(presets)}")
+    return replace(presets[name], **overrides)
 
 
 def replace(cfg: T, **changes: Any) -> T:

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from elevnav.config import ConfigError, replace
+from elevnav.config import check_field, named_preset
 from elevnav.perception.classifier import LegClassifier, load_leg_classifier
 
 __all__ = [
@@ -91,19 +91,15 @@ class DetectorConfig:
     def __post_init__(self) -> None:
         for name in ("cluster_dist", "leg_width", "pair_dist", "person_radius"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"DetectorConfig.{name} = {v!r} must be finite and > 0")
-        if self.min_points < 3:
-            raise ConfigError(
-                f"DetectorConfig.min_points = {self.min_points!r} must be >= 3 (a circle fit)"
-            )
-        if not self.wall_margin >= 0:
-            raise ConfigError(f"DetectorConfig.wall_margin = {self.wall_margin!r} must be >= 0")
-        if not 0 <= self.min_range < self.max_range:
-            raise ConfigError(
-                f"DetectorConfig.min_range = {self.min_range!r} must be >= 0 and below "
-                f"max_range ({self.max_range!r})"
-            )
+            check_field(self, name, math.isfinite(v) and v > 0, "must be finite and > 0")
+        check_field(self, "min_points", self.min_points >= 3, "must be >= 3 (a circle fit)")
+        check_field(self, "wall_margin", self.wall_margin >= 0, "must be >= 0")
+        check_field(
+            self,
+            "min_range",
+            0 <= self.min_range < self.max_range,
+            f"must be >= 0 and below max_range ({self.max_range!r})",
+        )
 
 
 DETECTOR_PRESETS: dict[str, DetectorConfig] = {
@@ -123,11 +119,7 @@ DETECTOR_PRESETS: dict[str, DetectorConfig] = {
 
 def detector_preset(name: str, **overrides: object) -> DetectorConfig:
     """The named detector settings (`metric` or `paper`) with keyword overrides applied."""
-    if name not in DETECTOR_PRESETS:
-        raise ConfigError(
-            f"unknown detector preset {name!r}; choose one of {sorted(DETECTOR_PRESETS)}"
-        )
-    return replace(DETECTOR_PRESETS[name], **overrides)
+    return named_preset(DETECTOR_PRESETS, name, "detector preset", **overrides)
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from elevnav.config import ConfigError, replace
+from elevnav.config import check_field, named_preset
 
 __all__ = ["TrackerConfig", "TRACKER_PRESETS", "tracker_preset", "PeopleTracker", "TRACK_COLUMNS"]
 
@@ -51,15 +51,10 @@ class TrackerConfig:
     def __post_init__(self) -> None:
         for name in ("position_noise", "acceleration_noise", "initial_speed", "gate", "max_jump"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"TrackerConfig.{name} = {v!r} must be finite and > 0")
+            check_field(self, name, math.isfinite(v) and v > 0, "must be finite and > 0")
         for name in ("confirm_hits", "max_misses"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"TrackerConfig.{name} = {getattr(self, name)!r} must be >= 1")
-        if not 0 < self.radius_smoothing <= 1:
-            raise ConfigError(
-                f"TrackerConfig.radius_smoothing = {self.radius_smoothing!r} must be in (0, 1]"
-            )
+            check_field(self, name, getattr(self, name) >= 1, "must be >= 1")
+        check_field(self, "radius_smoothing", 0 < self.radius_smoothing <= 1, "must be in (0, 1]")
 
 
 TRACKER_PRESETS: dict[str, TrackerConfig] = {
@@ -73,11 +68,7 @@ TRACKER_PRESETS: dict[str, TrackerConfig] = {
 
 def tracker_preset(name: str, **overrides: object) -> TrackerConfig:
     """The named tracker settings (`metric` or `paper`) with keyword overrides applied."""
-    if name not in TRACKER_PRESETS:
-        raise ConfigError(
-            f"unknown tracker preset {name!r}; choose one of {sorted(TRACKER_PRESETS)}"
-        )
-    return replace(TRACKER_PRESETS[name], **overrides)
+    return named_preset(TRACKER_PRESETS, name, "tracker preset", **overrides)
 
 
 class PeopleTracker:

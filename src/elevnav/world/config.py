@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from elevnav.config import ConfigError, from_dict, replace
+from elevnav.config import ConfigError, check_field, from_dict, named_preset
 from elevnav.world.crowd import RESPONSES
 from elevnav.world.geometry import robot_position_problem
 from elevnav.world.orca import OrcaParams
@@ -145,7 +145,7 @@ class WorldConfig:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, float) and not math.isfinite(value):
-                _check(self, f.name, False, "must be finite")
+                check_field(self, f.name, False, "must be finite")
         positive = (
             "cabin_width",
             "cabin_depth",
@@ -164,71 +164,73 @@ class WorldConfig:
             "robot_turn_rate",
         )
         for name in positive:
-            _check(self, name, getattr(self, name) > 0, "must be > 0")
+            check_field(self, name, getattr(self, name) > 0, "must be > 0")
         for name in ("safety_space", "door_zone", "clearance", "reaction_delay", "discomfort_dist"):
-            _check(self, name, getattr(self, name) >= 0, "must be >= 0")
-        _check(
+            check_field(self, name, getattr(self, name) >= 0, "must be >= 0")
+        check_field(
             self,
             "door_width",
             self.door_width <= self.cabin_width,
             f"must be <= cabin_width ({self.cabin_width})",
         )
-        _check(
+        check_field(
             self,
             "yield_time_horizon_obst",
             self.yield_time_horizon_obst is None or self.yield_time_horizon_obst > 0,
             "must be > 0 (or null: time_horizon_obst)",
         )
-        _check(
+        check_field(
             self,
             "max_neighbors",
             self.max_neighbors >= 1,
             "must be >= 1 (with 0, ORCA lets humans walk through each other)",
         )
-        _check(
+        check_field(
             self,
             "door_width",
             self.door_width > 2 * self.robot_radius,
             f"must be wider than the robot (2 x robot_radius = {2 * self.robot_radius})",
         )
-        _check(
+        check_field(
             self,
             "crowd",
             0 <= self.crowd[0] <= self.crowd[1],
             "must be (min, max) with 0 <= min <= max",
         )
-        _check(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
-        _check(
+        check_field(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
+        check_field(
             self, "placement", self.placement in PLACEMENTS, f"must be one of {list(PLACEMENTS)}"
         )
-        _check(
+        check_field(
             self,
             "kinematics",
             self.kinematics in KINEMATICS,
             f"must be one of {list(KINEMATICS)}",
         )
-        _check(
+        check_field(
             self,
             "unicycle_step",
             self.unicycle_step in UNICYCLE_STEPS,
             f"must be one of {list(UNICYCLE_STEPS)}",
         )
-        _check(
+        check_field(
             self, "robot_start_heading", math.isfinite(self.robot_start_heading), "must be finite"
         )
-        _check(self, "response", self.response in RESPONSES, f"must be one of {list(RESPONSES)}")
-        _check(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
-        _check(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
+        check_field(
+            self, "response", self.response in RESPONSES, f"must be one of {list(RESPONSES)}"
+        )
+        check_field(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
+        check_field(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
         problem = robot_position_problem(self, self.robot_start)
-        _check(self, "robot_start", problem is None, f"is invalid: {problem}")
+        check_field(self, "robot_start", problem is None, f"is invalid: {problem}")
         steps = self.time_limit / self.time_step
-        _check(
+        check_field(
             self,
             "time_limit",
             abs(steps - round(steps)) < 1e-9,
             f"must be a whole number of time steps ({self.time_step})",
         )
-        _check(
+        check_field(
             self,
             "time_limit",
             1 <= steps <= MAX_STEPS,
@@ -260,11 +262,6 @@ class WorldConfig:
     def discount(self) -> float:
         """Per-step discount gamma ** (time_step * robot_v_pref)."""
         return self.gamma ** (self.time_step * self.robot_v_pref)
-
-
-def _check(cfg: Any, name: str, ok: bool, why: str) -> None:
-    if not ok:
-        raise ConfigError(f"{type(cfg).__name__}.{name} = {getattr(cfg, name)!r} {why}")
 
 
 PRESETS: dict[str, WorldConfig] = {
@@ -318,6 +315,4 @@ def saved_world(data: dict[str, Any], where: str) -> WorldConfig:
 
 def preset(name: str, **overrides: Any) -> WorldConfig:
     """The named world preset (`paper` or `metric`) with keyword overrides applied."""
-    if name not in PRESETS:
-        raise ConfigError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
-    return replace(PRESETS[name], **overrides)
+    return named_preset(PRESETS, name, "preset", **overrides)

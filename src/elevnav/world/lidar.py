@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from elevnav.config import ConfigError, replace
+from elevnav.config import check_field, named_preset
 from elevnav.world.config import WorldConfig
 from elevnav.world.geometry import robot_walls
 
@@ -75,15 +75,17 @@ class LidarConfig:
 
     def __post_init__(self) -> None:
         for name in ("fov", "range_min", "leg_radius", "still_speed"):
-            _need(self, name, getattr(self, name) > 0, "must be > 0")
-        _need(self, "beams", self.beams >= 1, "must be >= 1")
-        _need(self, "fov", self.fov <= 2 * math.pi + 1e-12, "must be <= 2 pi")
-        _need(self, "range_max", self.range_max > self.range_min, "must be > range_min")
-        _need(self, "range_noise", self.range_noise >= 0, "must be >= 0")
-        _need(self, "dropout", 0 <= self.dropout < 1, "must be in [0, 1)")
-        _need(self, "leg_offset", self.leg_offset >= self.leg_radius, "must be >= leg_radius")
+            check_field(self, name, getattr(self, name) > 0, "must be > 0")
+        check_field(self, "beams", self.beams >= 1, "must be >= 1")
+        check_field(self, "fov", self.fov <= 2 * math.pi + 1e-12, "must be <= 2 pi")
+        check_field(self, "range_max", self.range_max > self.range_min, "must be > range_min")
+        check_field(self, "range_noise", self.range_noise >= 0, "must be >= 0")
+        check_field(self, "dropout", 0 <= self.dropout < 1, "must be in [0, 1)")
+        check_field(self, "leg_offset", self.leg_offset >= self.leg_radius, "must be >= leg_radius")
         values = (self.angle_min, self.range_max, self.range_noise, *self.mount)
-        _need(self, "angle_min", all(math.isfinite(v) for v in values), "and mount must be finite")
+        check_field(
+            self, "angle_min", all(math.isfinite(v) for v in values), "and mount must be finite"
+        )
 
     @property
     def angle_increment(self) -> float:
@@ -94,11 +96,6 @@ class LidarConfig:
     def angles(self) -> np.ndarray:
         """(beams,) each beam's angle in the laser frame."""
         return self.angle_min + self.angle_increment * np.arange(self.beams)
-
-
-def _need(cfg: LidarConfig, name: str, ok: bool, why: str) -> None:
-    if not ok:
-        raise ConfigError(f"LidarConfig.{name} = {getattr(cfg, name)!r} {why}")
 
 
 LIDAR_PRESETS: dict[str, LidarConfig] = {
@@ -121,9 +118,7 @@ LIDAR_PRESETS: dict[str, LidarConfig] = {
 
 def lidar_preset(name: str, **overrides: object) -> LidarConfig:
     """The named lidar (`rplidar-a3` or `paper`) with keyword overrides applied."""
-    if name not in LIDAR_PRESETS:
-        raise ConfigError(f"unknown lidar preset {name!r}; choose one of {sorted(LIDAR_PRESETS)}")
-    return replace(LIDAR_PRESETS[name], **overrides)
+    return named_preset(LIDAR_PRESETS, name, "lidar preset", **overrides)
 
 
 def sensor_scale(cfg: WorldConfig) -> str:
