@@ -22,12 +22,19 @@ import numpy as np
 
 from elevnav.io import write_bytes_atomic
 
-__all__ = ["LegClassifier", "load_leg_classifier", "forest_scores", "SHIPPED", "INPUTS"]
+__all__ = [
+    "LegClassifier",
+    "load_leg_classifier",
+    "forest_scores",
+    "SHIPPED",
+    "FEATURES",
+    "INPUTS",
+]
 
 SHIPPED = Path(__file__).with_name("legs.npz")
 """The shipped classifier."""
 
-INPUTS = (
+FEATURES = (
     "points",
     "width",
     "spread",
@@ -40,7 +47,15 @@ INPUTS = (
     "occluded",
     "depth",
 )
-"""The cluster features (elevnav.perception.detector.FEATURES) the forest reads."""
+"""The columns of `elevnav.perception.detector.cluster_features` (named here, where the
+forest reads them): returns in the cluster; first-to-last distance; RMS distance to the
+centroid; radius of the least-squares circle and the RMS distance of the
+returns to it; RMS distance to the best line; summed and standard deviation of neighbouring
+returns' distances; the centroid's distance from the laser; how many of the two neighbours
+outside the cluster are nearer the laser (an occluded edge); how far the cluster bulges
+towards the laser from its end points' chord (a leg's front is round)."""
+INPUTS = FEATURES
+"""The cluster features the first forest read, all of them (a fit may read fewer)."""
 
 REFERENCE_RESOLUTION = 2 * np.pi / 1024
 """The training scans' angle between beams (leg_tracker's lasers: 0.352 degrees)."""
@@ -71,8 +86,6 @@ class LegClassifier:
     ) -> np.ndarray:
         """(C, len(inputs)) the forest's inputs from (C, len(FEATURES)) cluster features seen
         by a lidar `resolution` radians between beams (None: the training lidar's)."""
-        from elevnav.perception.detector import FEATURES
-
         ratio = 1.0 if resolution is None else self.resolution / resolution
         cols = []
         for name in self.inputs:

@@ -31,7 +31,7 @@ import numba as nb
 import numpy as np
 
 from elevnav.config import check_field, named_preset
-from elevnav.perception.classifier import LegClassifier, load_leg_classifier
+from elevnav.perception.classifier import FEATURES, LegClassifier, load_leg_classifier
 
 __all__ = [
     "DetectorConfig",
@@ -44,26 +44,6 @@ __all__ = [
     "cluster_features",
     "FEATURES",
 ]
-
-FEATURES = (
-    "points",
-    "width",
-    "spread",
-    "circle_radius",
-    "circle_residual",
-    "line_residual",
-    "boundary_length",
-    "boundary_jitter",
-    "distance",
-    "occluded",
-    "depth",
-)
-"""The columns of `cluster_features`: returns in the cluster; first-to-last distance; RMS
-distance to the centroid; radius of the least-squares circle and the RMS distance of the
-returns to it; RMS distance to the best line; summed and standard deviation of neighbouring
-returns' distances; the centroid's distance from the laser; how many of the two neighbours
-outside the cluster are nearer the laser (an occluded edge); how far the cluster bulges
-towards the laser from its end points' chord (a leg's front is round)."""
 
 
 @dataclass(frozen=True)
