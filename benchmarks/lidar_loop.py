@@ -26,15 +26,14 @@ from pathlib import Path
 import numpy as np
 
 from elevnav.bench import cpu_model
-from elevnav.evaluation import summarize
+from elevnav.evaluation import run_test_cases, summarize
 from elevnav.io import write_text_atomic
 from elevnav.perception.classifier import LegClassifier
 from elevnav.perception.detector import PeopleDetector, detector_preset
 from elevnav.robot import Navigator
 from elevnav.robot.senses import LidarSenses
 from elevnav.robot.sim import NavigatorPolicy
-from elevnav.rollout import run_episodes
-from elevnav.world.dynamics import World, WorldState
+from elevnav.world.dynamics import WorldState
 from elevnav.world.lidar import sensor_scale
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,12 +83,10 @@ def main() -> None:
     }
     for name, (model, n) in MODELS.items():
         nav = Navigator.load(ROOT / model)
-        world = World(nav.cfg)
         out[name] = {"humans": n}
         for way, senses in ways(nav).items():
             policy = NavigatorPolicy(nav, senses)
-            indices = range(n * 1_000_000, n * 1_000_000 + args.cases)
-            eps = run_episodes(world, policy, indices, 0, "test", (n, n), n, num_envs=1)
+            eps = run_test_cases(policy, nav.cfg, n, args.cases, 0, num_envs=1)
             r = summarize(n, eps, nav.cfg)
             row = {"success": r.success, "collision": r.collision, "timeout": r.timeout}
             out[name][way] = row | {

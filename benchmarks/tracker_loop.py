@@ -11,13 +11,11 @@ import argparse
 from pathlib import Path
 
 from elevnav.config import override
-from elevnav.evaluation import summarize
+from elevnav.evaluation import run_test_cases, summarize
 from elevnav.perception.tracker import PeopleTracker, tracker_preset
 from elevnav.robot import Navigator
 from elevnav.robot.senses import LidarSenses
 from elevnav.robot.sim import NavigatorPolicy
-from elevnav.rollout import run_episodes
-from elevnav.world.dynamics import World
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,16 +29,7 @@ def main() -> None:
     tracker = PeopleTracker(override(tracker_preset("metric"), args.set))
     policy = NavigatorPolicy(nav, LidarSenses(nav.cfg, nav.door, tracker=tracker))
     n = 4
-    eps = run_episodes(
-        World(nav.cfg),
-        policy,
-        range(n * 1_000_000, n * 1_000_000 + args.cases),
-        0,
-        "test",
-        (n, n),
-        n,
-        num_envs=1,
-    )
+    eps = run_test_cases(policy, nav.cfg, n, args.cases, 0, num_envs=1)
     r = summarize(n, eps, nav.cfg)
     print(
         f"{args.set or 'preset'}: success {r.success:.3f}, collision {r.collision:.3f}, "

@@ -136,29 +136,10 @@ def test_simulated_crowds_are_found():
     """Metric cabin, 4 people, the robot at its start: of the people the lidar sees with at
     least 5 beams, leg-sized clusters (known cabin removed) find nearly all, few phantoms.
     (The forest fitted on real legs finds fewer of the simulated ones: see the README.)"""
-    from elevnav.robot.frames import DoorPose
-    from elevnav.robot.senses import LidarSenses
-    from elevnav.rollout import episode_rng, episode_scenario
-    from elevnav.world.dynamics import World
-
-    world = World(METRIC)
     naive = PeopleDetector(classifier=LegClassifier.everything())
-    senses = LidarSenses(METRIC, DoorPose(0.0, 0.0, math.pi / 2), detector=naive)
-    seen = found = phantoms = 0
-    for k in range(60):
-        st = world.initial_state(
-            [episode_scenario(5, "validation", k, METRIC, 4)], 4, [episode_rng(5, "validation", k)]
-        )
-        senses.reset(np.random.default_rng(k))
-        senses.people(st, 0, 0.0)
-        visible = senses.seen(4) >= 5
-        d = np.linalg.norm(senses.detections[:, None, :2] - st.human_pos[0][None], axis=2)
-        hit = (d <= 0.25).any(0) if len(d) else np.zeros(4, bool)
-        seen += int(visible.sum())
-        found += int((hit & visible).sum())
-        phantoms += int((d > 0.25).all(1).sum()) if len(d) else 0
-    assert found / seen >= 0.95
-    assert phantoms / 60 < 0.2
+    seen = scoring.simulated_recall(naive, METRIC, 4, 60, seed=5)
+    assert seen["found"] >= 0.95
+    assert seen["phantoms"] < 0.2
 
 
 def test_tracker_keeps_ids_through_a_crossing_and_an_occlusion():

@@ -17,12 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from elevnav.evaluation import run_test_cases
 from elevnav.robot import Navigator
 from elevnav.robot.sim import NavigatorPolicy
 from elevnav.robot.voice import RATE, Voice
-from elevnav.rollout import run_episodes
 from elevnav.ros.core import NodeCore, Stop, VelocitySmoother
-from elevnav.world.dynamics import World
 
 ROOT = Path(__file__).resolve().parents[1]
 METRIC = str(ROOT / "models/metric/navformer-beep.zip")
@@ -92,16 +91,7 @@ def _stop(proc: subprocess.Popen) -> str:
 
 def _in_process(cases: int, humans: int) -> list[tuple[str, int, int]]:
     nav = Navigator.load(METRIC, door=tuple(float(d) for d in DOOR))
-    eps = run_episodes(
-        World(nav.cfg),
-        NavigatorPolicy(nav),
-        range(humans * 1_000_000, humans * 1_000_000 + cases),
-        0,
-        "test",
-        (humans, humans),
-        humans,
-        num_envs=1,
-    )
+    eps = run_test_cases(NavigatorPolicy(nav), nav.cfg, humans, cases, 0, num_envs=1)
     return [(e.event, e.steps, e.beeps) for e in eps]
 
 
@@ -173,16 +163,7 @@ def test_lidar_loop_through_ros_matches_sense_lidar(ros_env, tmp_path):
     data = json.loads(out.read_text())
     assert data["sense"] == "lidar" and data["latency_ms"]["steps"] > 0
     _, cfg, _ = load_policy_or_baseline(METRIC)
-    eps = run_episodes(
-        World(cfg),
-        sensed_policy(METRIC, cfg),
-        range(3_000_000, 3_000_012),
-        0,
-        "test",
-        (3, 3),
-        3,
-        num_envs=1,
-    )
+    eps = run_test_cases(sensed_policy(METRIC, cfg), cfg, 3, 12, 0, num_envs=1)
     got = [(c["event"], c["steps"], c["beeps"]) for c in data["cases"]]
     assert got == [(e.event, e.steps, e.beeps) for e in eps]
 

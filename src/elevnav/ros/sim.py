@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from elevnav.evaluation import case_indices
 from elevnav.io import json_text, write_text_atomic
 from elevnav.policies import load_policy_or_baseline
 from elevnav.robot.frames import DoorPose, rotate
@@ -163,8 +164,7 @@ def run_sim(args: Any) -> int:
 
     results = []
     latency: list[float] = []
-    for k in range(args.episodes):
-        index = args.humans * 1_000_000 + k
+    for k, index in enumerate(case_indices(args.humans, args.episodes)):
         name = f"case {index}"
         scenario = episode_scenario(args.seed, "test", index, cfg, args.humans)
         state = world.initial_state(
