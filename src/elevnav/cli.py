@@ -226,7 +226,7 @@ def _detect(args: argparse.Namespace) -> int:
 def _ros(args: argparse.Namespace) -> int:
     from elevnav.ros.node import run_node
 
-    return run_node(args)
+    return run_node(args, _voice(args, mute=args.mute))
 
 
 def _ros_sim(args: argparse.Namespace) -> int:
@@ -235,10 +235,21 @@ def _ros_sim(args: argparse.Namespace) -> int:
     return run_sim(args)
 
 
-def _say(args: argparse.Namespace) -> int:
+def _voice(args: argparse.Namespace, mute: bool = False):
+    """The clear-path voice of the voice options (`voice_args`)."""
     from elevnav.robot.voice import Voice
 
-    voice = Voice(phrase=args.phrase, language=args.language, volume=args.volume, tone_hz=args.tone)
+    return Voice(
+        phrase=args.phrase,
+        language=args.language,
+        volume=args.volume,
+        tone_hz=args.tone,
+        mute=mute,
+    )
+
+
+def _say(args: argparse.Namespace) -> int:
+    voice = _voice(args)
     if args.wav:
         print(f"wrote {voice.render(args.wav)}")
     else:

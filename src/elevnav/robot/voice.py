@@ -8,6 +8,7 @@ import shutil
 import subprocess
 import wave
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -77,15 +78,20 @@ class Voice:
         gap = np.zeros(int(0.05 * RATE), np.int16)
         return np.concatenate([self.tone(), gap, self.speech()])
 
-    def render(self, path: str | Path) -> Path:
-        """Write the beep as a mono 16-bit WAV (no sound device needed), atomically."""
+    @cached_property
+    def wav(self) -> bytes:
+        """The beep as a mono 16-bit WAV file's bytes, made once (espeak-ng runs once)."""
         buf = io.BytesIO()
         with wave.open(buf, "wb") as w:
             w.setnchannels(1)
             w.setsampwidth(2)
             w.setframerate(RATE)
             w.writeframes(self.samples().tobytes())
-        write_bytes_atomic(Path(path), buf.getvalue())
+        return buf.getvalue()
+
+    def render(self, path: str | Path) -> Path:
+        """Write the beep as a WAV file (no sound device needed), atomically."""
+        write_bytes_atomic(Path(path), self.wav)
         return Path(path)
 
     def say(self) -> None:
@@ -101,13 +107,7 @@ class Voice:
                 [player, "-q", "-"], stdin=subprocess.PIPE, stderr=subprocess.DEVNULL
             )
             assert proc.stdin is not None
-            buf = io.BytesIO()
-            with wave.open(buf, "wb") as w:
-                w.setnchannels(1)
-                w.setsampwidth(2)
-                w.setframerate(RATE)
-                w.writeframes(self.samples().tobytes())
-            proc.stdin.write(buf.getvalue())
+            proc.stdin.write(self.wav)
             proc.stdin.close()
         except (OSError, RuntimeError):
             return

@@ -77,8 +77,9 @@ def command_json(cmd: Command | Stop, stamp: float) -> str:
     return json.dumps({"stamp": stamp, **cmd._asdict()})
 
 
-def run_node(args: Any) -> int:
-    """Run the node until shutdown (args: the `elevnav ros` command line)."""
+def run_node(args: Any, voice: Voice) -> int:
+    """Run the node until shutdown (args: the `elevnav ros` command line; `voice` speaks each
+    beep)."""
     rospy = import_rospy()
     from geometry_msgs.msg import Pose, PoseArray, Twist
     from nav_msgs.msg import Odometry
@@ -94,13 +95,6 @@ def run_node(args: Any) -> int:
         tracker=PeopleTracker(tracker_preset(scale)) if args.people == "scan" else None,
         mount=tuple(args.mount),
         smoother=VelocitySmoother(args.linear_accel, args.angular_accel),
-    )
-    voice = Voice(
-        phrase=args.phrase,
-        language=args.language,
-        volume=args.volume,
-        tone_hz=args.tone,
-        mute=args.mute,
     )
     rospy.init_node("elevnav", anonymous=False, disable_signals=True)
     lock = threading.Lock()
