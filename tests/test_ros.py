@@ -89,43 +89,41 @@ def _stop(proc: subprocess.Popen) -> str:
     return out
 
 
-def _in_process(cases: int, humans: int) -> list[tuple[str, int, int]]:
-    nav = Navigator.load(METRIC, door=tuple(float(d) for d in DOOR))
-    eps = run_test_cases(NavigatorPolicy(nav), nav.cfg, humans, cases, 0, num_envs=1)
-    return [(e.event, e.steps, e.beeps) for e in eps]
+def _outcomes(episodes) -> list[tuple[str, int, int]]:
+    """(event, steps, beeps) of in-process episodes."""
+    return [(e.event, e.steps, e.beeps) for e in episodes]
 
 
-@needs_ros
-def test_closed_loop_through_ros_matches_in_process(ros_env, tmp_path):
-    node = _elevnav(
-        ros_env, "ros", METRIC, "--people", "cloud", "--lockstep", "--mute", "--door", *DOOR
-    )
+def _through_ros(env, tmp_path, node_args: list[str], sim_args: list[str]):
+    """The node (lockstep, muted) and ros-sim run against each other: ros-sim's JSON and its
+    cases' (event, steps, beeps)."""
+    node = _elevnav(env, "ros", METRIC, "--lockstep", "--mute", *node_args)
     out = tmp_path / "sim.json"
     sim = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "elevnav",
-            "ros-sim",
-            METRIC,
-            "--humans",
-            "4",
-            "--episodes",
-            "50",
-            "--door",
-            *DOOR,
-            "--out",
-            str(out),
-        ],
-        env=ros_env,
+        [sys.executable, "-m", "elevnav", "ros-sim", METRIC, "--out", str(out), *sim_args],
+        env=env,
         capture_output=True,
         text=True,
         timeout=600,
     )
     log = _stop(node)
     assert sim.returncode == 0, sim.stdout + sim.stderr + log
-    got = [(c["event"], c["steps"], c["beeps"]) for c in json.loads(out.read_text())["cases"]]
-    assert got == _in_process(50, 4)
+    data = json.loads(out.read_text())
+    return data, [(c["event"], c["steps"], c["beeps"]) for c in data["cases"]]
+
+
+@needs_ros
+def test_closed_loop_through_ros_matches_in_process(ros_env, tmp_path):
+    door = ["--door", *DOOR]
+    _, got = _through_ros(
+        ros_env,
+        tmp_path,
+        ["--people", "cloud", *door],
+        ["--humans", "4", "--episodes", "50", *door],
+    )
+    nav = Navigator.load(METRIC, door=tuple(float(d) for d in DOOR))
+    eps = run_test_cases(NavigatorPolicy(nav), nav.cfg, 4, 50, 0, num_envs=1)
+    assert got == _outcomes(eps)
 
 
 @needs_ros
@@ -135,37 +133,16 @@ def test_lidar_loop_through_ros_matches_sense_lidar(ros_env, tmp_path):
     from elevnav.policies import load_policy_or_baseline
     from elevnav.robot.sim import sensed_policy
 
-    node = _elevnav(ros_env, "ros", METRIC, "--people", "scan", "--lockstep", "--mute")
-    out = tmp_path / "sim.json"
-    sim = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "elevnav",
-            "ros-sim",
-            METRIC,
-            "--sense",
-            "lidar",
-            "--humans",
-            "3",
-            "--episodes",
-            "12",
-            "--out",
-            str(out),
-        ],
-        env=ros_env,
-        capture_output=True,
-        text=True,
-        timeout=600,
+    data, got = _through_ros(
+        ros_env,
+        tmp_path,
+        ["--people", "scan"],
+        ["--sense", "lidar", "--humans", "3", "--episodes", "12"],
     )
-    log = _stop(node)
-    assert sim.returncode == 0, sim.stdout + sim.stderr + log
-    data = json.loads(out.read_text())
     assert data["sense"] == "lidar" and data["latency_ms"]["steps"] > 0
     _, cfg, _ = load_policy_or_baseline(METRIC)
     eps = run_test_cases(sensed_policy(METRIC, cfg), cfg, 3, 12, 0, num_envs=1)
-    got = [(c["event"], c["steps"], c["beeps"]) for c in data["cases"]]
-    assert got == [(e.event, e.steps, e.beeps) for e in eps]
+    assert got == _outcomes(eps)
 
 
 @needs_ros
