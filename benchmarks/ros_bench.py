@@ -16,16 +16,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import socket
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from elevnav.bench import cpu_model
 from elevnav.io import write_text_atomic
+from elevnav.ros import roscore
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ("models/navformer-beep.zip", 8)
@@ -82,57 +80,32 @@ def main() -> None:
         "cases": args.cases,
         "command": f"python benchmarks/ros_bench.py --cases {args.cases}",
     }
-    with tempfile.TemporaryDirectory() as tmp:
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
-        env = dict(
-            os.environ,
-            ROS_HOME=tmp,
-            ROS_IP="127.0.0.1",
-            ROS_MASTER_URI=f"http://127.0.0.1:{port}",
-            OMP_NUM_THREADS="1",
-            NUMBA_NUM_THREADS="1",
-            MKL_NUM_THREADS="1",
-        )
-        core = subprocess.Popen(
-            ["roscore", "-p", str(port)],
-            env=env,
-            start_new_session=True,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-        try:
-            time.sleep(3)
-            out["latency"] = {}
-            for model, n in (PAPER, METRIC):
-                data = run(
-                    env, tmp, model, n, args.cases, ["--people", "scan"], ["--sense", "lidar"]
-                )
-                out["latency"][model] = {
-                    "humans": n,
-                    "latency_ms": data["latency_ms"],
-                    "success": data["success"],
-                }
-                print(
-                    f"latency {model} @ {n}: {data['latency_ms']}, success {data['success']:.3f}",
-                    flush=True,
-                )
-            out["smoothness"] = {"smoother": SMOOTHER}
-            model, n = METRIC
-            for name, extra in (("without", []), ("with", SMOOTHER)):
-                data = run(
-                    env, tmp, model, n, args.cases, ["--people", "cloud", *extra], ["--continuous"]
-                )
-                events = [c["event"] for c in data["cases"]]
-                row = data["smoothness"] | {
-                    e: events.count(e) / len(events) for e in ("success", "collision", "timeout")
-                }
-                out["smoothness"][name] = row
-                print(f"smoothness {name} the smoother: {row}", flush=True)
-        finally:
-            os.killpg(core.pid, 15)
-            core.wait(timeout=30)
+    with tempfile.TemporaryDirectory() as tmp, roscore(tmp) as ros:
+        env = ros | {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+        out["latency"] = {}
+        for model, n in (PAPER, METRIC):
+            data = run(env, tmp, model, n, args.cases, ["--people", "scan"], ["--sense", "lidar"])
+            out["latency"][model] = {
+                "humans": n,
+                "latency_ms": data["latency_ms"],
+                "success": data["success"],
+            }
+            print(
+                f"latency {model} @ {n}: {data['latency_ms']}, success {data['success']:.3f}",
+                flush=True,
+            )
+        out["smoothness"] = {"smoother": SMOOTHER}
+        model, n = METRIC
+        for name, extra in (("without", []), ("with", SMOOTHER)):
+            data = run(
+                env, tmp, model, n, args.cases, ["--people", "cloud", *extra], ["--continuous"]
+            )
+            events = [c["event"] for c in data["cases"]]
+            row = data["smoothness"] | {
+                e: events.count(e) / len(events) for e in ("success", "collision", "timeout")
+            }
+            out["smoothness"][name] = row
+            print(f"smoothness {name} the smoother: {row}", flush=True)
     write_text_atomic(ROOT / "docs/bench-ros.json", json.dumps(out, indent=1) + "\n")
     print("wrote docs/bench-ros.json")
 

@@ -7,10 +7,8 @@ import json
 import math
 import os
 import shutil
-import socket
 import subprocess
 import sys
-import time
 import wave
 from pathlib import Path
 
@@ -21,6 +19,7 @@ from elevnav.evaluation import run_test_cases
 from elevnav.robot import Navigator
 from elevnav.robot.sim import NavigatorPolicy
 from elevnav.robot.voice import RATE, Voice
+from elevnav.ros import free_port, roscore
 from elevnav.ros.core import NodeCore, Stop, VelocitySmoother
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,41 +30,11 @@ needs_ros = pytest.mark.skipif(
 )
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture
 def ros_env(tmp_path):
     """A real roscore on a free loopback port with its own ROS_HOME, stopped by its pid."""
-    port = _free_port()
-    env = dict(
-        os.environ,
-        ROS_HOME=str(tmp_path / "ros"),
-        ROS_IP="127.0.0.1",
-        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
-    )
-    core = subprocess.Popen(
-        ["roscore", "-p", str(port)],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    deadline = time.time() + 30
-    while time.time() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                break
-        time.sleep(0.2)
-    else:
-        core.kill()
-        pytest.fail("roscore did not start")
-    yield env
-    os.killpg(core.pid, 15)
-    core.wait(timeout=30)
+    with roscore(tmp_path / "ros") as env:
+        yield env
 
 
 def _elevnav(env, *args, **kw) -> subprocess.Popen:
@@ -149,7 +118,7 @@ def test_lidar_loop_through_ros_matches_sense_lidar(ros_env, tmp_path):
 def test_roslaunch_runs_the_node_and_the_simulator(tmp_path):
     from elevnav.ros import PACKAGE
 
-    port = _free_port()
+    port = free_port()
     out = tmp_path / "launch.json"
     env = dict(
         os.environ,
