@@ -186,7 +186,7 @@ def phase(name, seconds, *send):
         time.sleep(0.1)
 phase("nothing", 1.5)
 phase("nan odometry", 0.6, lambda: odom(x=float("nan")))
-phase("good", 1.5, odom, lambda: people([[0.2, 1.2, 0.0, 0.0, 0.25]]))
+phase("good", 4.0, odom, lambda: people([[0.2, 1.2, 0.0, 0.0, 0.25]]))
 phase("people lost", 1.5, odom)
 phase("back", 1.5, odom, lambda: people([]))
 phase("out of order", 0.6, lambda: odom(stamp=rospy.get_time() - 5.0))
