@@ -170,7 +170,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         raise ValueError("--beam prunes a deeper search: give --lookahead 2 or more with it")
     search = None if (args.lookahead, args.beam) == (1, None) else (args.lookahead, args.beam)
     results = evaluate(
-        args.policy if distributed or args.sense == "lidar" else policy,
+        args.policy if distributed or args.sense != "truth" else policy,
         cfg,
         humans,
         args.episodes,
@@ -497,11 +497,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--sense",
-        choices=["truth", "lidar"],
+        choices=["truth", "lidar", "noisy"],
         default="truth",
-        help="how a model knows the people: truth (the simulator's) or lidar (a simulated "
+        help="how a model knows the people: truth (the simulator's), lidar (a simulated "
         "lidar -> people detector -> tracker -> Navigator with the observed lookahead, one "
-        "robot at a time: elevnav.robot.senses)",
+        "robot at a time) or noisy (the true people seen with 0.05 m of position noise, "
+        "velocities from noisy differences: elevnav.robot.senses)",
     )
     ev.add_argument(
         "--workers",

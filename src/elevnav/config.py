@@ -109,6 +109,8 @@ def _coerce(raw: Any, kind: Any, label: str) -> Any:
             return raw
     elif origin is tuple:
         args = typing.get_args(kind)
+        if len(args) == 2 and args[1] is Ellipsis and isinstance(raw, (list, tuple)):
+            return tuple(_coerce(v, args[0], f"{label}[{i}]") for i, v in enumerate(raw))
         if isinstance(raw, (list, tuple)) and len(raw) == len(args):
             return tuple(_coerce(v, a, f"{label}[{i}]") for i, (v, a) in enumerate(zip(raw, args)))
     elif origin in (typing.Union, types.UnionType):

@@ -206,7 +206,9 @@ def evaluate(
     stream no experiment reads; `benchmarks/final.py` scores each shipped model on it once).
     `sense="lidar"` drives a model file through a Navigator that sees the people by the
     simulated lidar, detector and tracker (`elevnav.robot.senses`), one robot at a time,
-    with the observed lookahead (`truth`: given the simulator's people).
+    with the observed lookahead; `noisy` the same with the people's positions seen with
+    noise of 0.05 m and velocities from their differences (`truth`: given the simulator's
+    people).
     `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`);
     `lookahead_model` `observed` (or `standing`) makes it look ahead with only what a robot
     observes (`elevnav.policies.crowd_model`), in the world its model file records (a policy
@@ -252,19 +254,19 @@ def evaluate(
         raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
     if sense not in SENSES:
         raise ValueError(f"sense must be one of {list(SENSES)}, got {sense!r}")
-    if sense == "lidar":
+    if sense != "truth":
         if workers is not None or address is not None:
             raise ValueError(
-                "--sense lidar runs one robot at a time here: drop --workers/--address"
+                f"--sense {sense} runs one robot at a time here: drop --workers/--address"
             )
         if model_set:
             raise ValueError(
-                "--model-set is not for --sense lidar (its Navigator predicts "
+                f"--model-set is not for --sense {sense} (its Navigator predicts "
                 "the model file's world)"
             )
         if not isinstance(policy, str) or policy in BASELINES:
             raise ValueError(
-                "--sense lidar drives a model file (.zip or .onnx) through a "
+                f"--sense {sense} drives a model file (.zip or .onnx) through a "
                 "Navigator, not a baseline or a policy object"
             )
         from elevnav.robot.sim import sensed_policy
@@ -276,8 +278,9 @@ def evaluate(
             search,
             shield_margin,
             "observed" if lookahead_model == "exact" else lookahead_model,
+            sense,
         )
-        num_envs, decide = 1, Rule()
+        num_envs, decide, option = 1, Rule(), False  # the Navigator took the rule
     if option and (
         policy in BASELINES if isinstance(policy, str) else not isinstance(policy, ValuePolicy)
     ):
@@ -378,8 +381,9 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
 SPLITS = ("test", "final")
 """The case streams: `test` (development) and `final` (untouched: scored once per shipped
 model by benchmarks/final.py)."""
-SENSES = ("truth", "lidar")
-"""How an evaluated policy knows the people: the simulator's, or its lidar's (`--sense`)."""
+SENSES = ("truth", "lidar", "noisy")
+"""How an evaluated policy knows the people: the simulator's, its lidar's, or the
+simulator's with noise (`--sense`; elevnav.robot.senses)."""
 
 
 class Rule(NamedTuple):
@@ -455,13 +459,15 @@ def run_validation_cases(
     seed: int,
     num_envs: int = 32,
     n_max: int | None = None,
+    first: int = 0,
+    every: int = 1,
 ) -> list[Episode]:
-    """Validation cases 0..`episodes` - 1 with `humans` humans: a training run validates on
-    the first `val_episodes` of them."""
+    """Validation cases `first`, `first + every`, ... below `episodes`, with `humans` humans:
+    a training run validates on the first `val_episodes` of them."""
     return run_episodes(
         World(cfg),
         policy,
-        range(episodes),
+        range(first, episodes, every),
         seed,
         "validation",
         (humans, humans),

@@ -1,5 +1,6 @@
-"""The robot's lidar in the simulator: each step's scan -> `PeopleDetector` -> `PeopleTracker`,
-so a Navigator decides on the people it would see, not the simulator's.
+"""What a robot senses of the simulator's people, so a Navigator decides on the people it
+would see, not the simulator's: its lidar (each step's scan -> `PeopleDetector` ->
+`PeopleTracker`: `LidarSenses`) or a tracker's output as noise (`NoisySenses`).
 
 The laser sits on the robot (`LidarConfig.mount`); the detector removes the known cabin's
 returns (walls and door frame, from the door pose); detections go to the map frame by the
@@ -14,12 +15,21 @@ import numpy as np
 from elevnav.perception.detector import PeopleDetector, detector_preset
 from elevnav.perception.tracker import PeopleTracker, tracker_preset
 from elevnav.robot.frames import DoorPose, rotate
-from elevnav.world.config import WorldConfig
+from elevnav.world.config import WorldConfig, units_per_metre
 from elevnav.world.dynamics import WorldState
 from elevnav.world.geometry import robot_walls
 from elevnav.world.lidar import LidarConfig, Scan, lidar_for, scan_scenes, sensor_scale
 
-__all__ = ["LidarSenses", "to_laser", "from_laser", "watch_stamps", "WATCH", "SCAN_PERIOD"]
+__all__ = [
+    "LidarSenses",
+    "NoisySenses",
+    "NOISE",
+    "to_laser",
+    "from_laser",
+    "watch_stamps",
+    "WATCH",
+    "SCAN_PERIOD",
+]
 
 WATCH = 0.5
 """Seconds the robot watches the open door before its first decision."""
@@ -110,3 +120,50 @@ class LidarSenses:
         assert self.last is not None
         hit = self.last.hit[0]
         return np.bincount(hit[hit >= 0], minlength=slots)
+
+
+NOISE = 0.05
+"""`NoisySenses`' standard deviation of a position, in metres."""
+
+
+class NoisySenses:
+    """People as a tracker that knows who is who but not exactly where would give them: each
+    position with Gaussian noise of `sigma` metres (scaled to `cfg`'s units) per axis, each
+    velocity the difference of the last two noisy positions over the step (the first step's
+    from a noisy look one step before, when the robot watched them standing). The noise is
+    drawn from each episode's generator (None: none)."""
+
+    def __init__(self, cfg: WorldConfig, door: DoorPose, sigma: float = NOISE):
+        if not (np.isfinite(sigma) and sigma >= 0):
+            raise ValueError(f"sigma must be finite and >= 0 (metres), got {sigma!r}")
+        self.cfg, self.door = cfg, door
+        self.sigma = sigma * units_per_metre(cfg)
+        self.reset(None)
+
+    def reset(self, rng: np.random.Generator | None) -> None:
+        """A new episode: nothing seen yet; noise from `rng`."""
+        self.rng = rng
+        self.previous: np.ndarray | None = None
+
+    def _look(self, xy: np.ndarray) -> np.ndarray:
+        if self.rng is None or self.sigma == 0:
+            return xy.copy()
+        return xy + self.rng.normal(0.0, self.sigma, xy.shape)
+
+    def people(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
+        """(N, 5) x, y, vx, vy, radius in map of scene `b`'s people, as seen."""
+        m = state.mask[b]
+        true = state.human_pos[b]
+        seen = self._look(true)
+        if self.previous is None:
+            self.previous = self._look(true)
+        velocity = (seen - self.previous) / self.cfg.time_step
+        self.previous = seen
+        return np.concatenate(
+            [
+                self.door.points_to_map(seen[m]),
+                self.door.vectors_to_map(velocity[m]),
+                state.human_radius[b][m][:, None],
+            ],
+            axis=1,
+        )

@@ -10,7 +10,7 @@ import numpy as np
 from elevnav.policies.base import Decision
 from elevnav.robot.frames import DoorPose
 from elevnav.robot.navigator import Navigator
-from elevnav.robot.senses import LidarSenses
+from elevnav.robot.senses import LidarSenses, NoisySenses
 from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World, WorldState
 
@@ -42,11 +42,12 @@ class NavigatorPolicy:
     """A batched policy of one scene at a time (`num_envs = 1`) that decides through a
     Navigator: the simulator's scene becomes the robot's inputs in the map frame of the
     Navigator's door, and a new entry (step 0) resets it. With `senses` the people are
-    those its lidar, detector and tracker find (noise drawn from each episode's own seed)."""
+    those its senses give (`LidarSenses`, `NoisySenses`; noise drawn from each episode's
+    own seed)."""
 
     name = "navigator"
 
-    def __init__(self, navigator: Navigator, senses: LidarSenses | None = None):
+    def __init__(self, navigator: Navigator, senses: LidarSenses | NoisySenses | None = None):
         self.navigator = navigator
         self.senses = senses
 
@@ -77,9 +78,11 @@ def sensed_policy(
     search: tuple[int, int | None] | None = None,
     shield_margin: float = 0.0,
     crowd_model: str = "observed",
+    sense: str = "lidar",
 ) -> NavigatorPolicy:
-    """A NavigatorPolicy on model file `model` that sees the people of `cfg`'s scenes through
-    the lidar, detector and tracker of `cfg`'s units (`elevnav.robot.senses`)."""
+    """A NavigatorPolicy on model file `model` that senses the people of `cfg`'s scenes
+    (`elevnav.robot.senses`): through the lidar, detector and tracker of `cfg`'s units
+    (`lidar`) or with noise on their positions (`noisy`)."""
     depth, beam = search or (None, None)
     nav = Navigator.load(
         model,
@@ -89,4 +92,5 @@ def sensed_policy(
         beam=beam,
         shield_margin=shield_margin,
     )
-    return NavigatorPolicy(nav, LidarSenses(cfg, nav.door))
+    senses = LidarSenses if sense == "lidar" else NoisySenses
+    return NavigatorPolicy(nav, senses(cfg, nav.door))

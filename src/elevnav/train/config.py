@@ -100,6 +100,21 @@ class TrainConfig:
     state is not kept), unless the world has `observe_time`: then the timeout ends the
     episode, its reward the last target. Demonstrations keep their discounted returns to the
     limit (the timeout's reward included)."""
+    init_from: str = ""
+    """A model file whose network starts the run (fine-tuning; "": fresh weights). Its
+    network, inputs and action count must be this config's."""
+    lookahead_model: str = "exact"
+    """What the value policy's lookahead knows of the crowd while training and validating:
+    `exact` (the simulator's hidden state: the paper's) or `observed` (only what a robot sees,
+    predicted in the nominal world, as `elevnav.robot.Navigator` decides;
+    elevnav.policies.crowd_model)."""
+    randomise: tuple[str, ...] = ()
+    """Domain randomisation: crowds the run trains in beside the nominal world, each a variant
+    of `world` as `key=value` overrides joined by `;` (e.g. `compliance=0.5` or
+    `human_motion=social-force;robot_visible=true`). Each RL batch runs in one of the nominal
+    world and these, drawn uniformly from the run's seed and the batch's first episode;
+    validation case k runs in variant k mod (1 + len(randomise)). The model file keeps the
+    nominal world: the one its lookahead predicts."""
     validate_every: int = 1000
     """RL episodes between validations."""
     val_episodes: int = 500
@@ -178,6 +193,28 @@ class TrainConfig:
             raise bad("free_beep_price_from", f"must be below rl_episodes = {self.rl_episodes}")
         if not 0 <= self.val_humans <= self.humans_max:
             raise bad("val_humans", f"must be in [0, humans_max = {self.humans_max}]")
+        if self.lookahead_model not in ("exact", "observed"):
+            raise bad("lookahead_model", "must be 'exact' or 'observed'")
+        self.variants(0)  # each randomised crowd must be a valid world of the same robot
+
+    def variants(self, episode: int) -> list[WorldConfig]:
+        """The worlds RL episode `episode` may train in: the nominal (`world_at(episode)`),
+        then each of `randomise` applied to it."""
+        nominal = self.world_at(episode)
+        out = [nominal]
+        for k, entry in enumerate(self.randomise):
+            try:
+                variant = override(nominal, [a.strip() for a in entry.split(";") if a.strip()])
+            except ConfigError as err:
+                raise ConfigError(f"TrainConfig.randomise[{k}] = {entry!r}: {err}") from None
+            for name in ("kinematics", "observe_time", "unicycle_step", "time_step", "gamma"):
+                if getattr(variant, name) != getattr(nominal, name):
+                    raise ConfigError(
+                        f"TrainConfig.randomise[{k}] = {entry!r} changes world.{name}: a "
+                        f"randomised crowd must keep the robot, its inputs and its discount"
+                    )
+            out.append(variant)
+        return out
 
     @property
     def n_actions(self) -> int:

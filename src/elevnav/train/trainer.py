@@ -48,7 +48,6 @@ from elevnav.nets.fused import FusedSGD, native_bf16
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.train.config import TrainConfig
-from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World
 
 __all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer", "minutes_to_success"]
@@ -263,14 +262,16 @@ def minutes_to_success(history: list[dict[str, Any]], after: int = 0) -> dict[st
     }
 
 
-def _validate(
-    policy: ValuePolicy, cfg: TrainConfig, world: WorldConfig | None = None
-) -> dict[str, Any]:
-    """Success, collisions, reward, ... on the validation cases in `world` (the config's)."""
-    world = world or cfg.world
-    r = summarize(
-        cfg.val_humans,
-        run_validation_cases(
+def _validate(policy: ValuePolicy, cfg: TrainConfig, episode: int | None = None) -> dict[str, Any]:
+    """Success, collisions, reward, ... on the validation cases in the worlds of RL episode
+    `episode` (None: the last; `cfg.variants`: case k in variant k mod their number), the
+    lookahead as training's (`cfg.lookahead_model`, predicting the nominal world)."""
+    worlds = cfg.variants(cfg.rl_episodes if episode is None else episode)
+    _predict(policy, cfg, World(worlds[0]) if cfg.lookahead_model == "observed" else None)
+    episodes = [
+        ep
+        for k, world in enumerate(worlds)
+        for ep in run_validation_cases(
             policy,
             world,
             cfg.val_humans,
@@ -278,9 +279,11 @@ def _validate(
             cfg.val_seed,
             VAL_ENVS,
             cfg.humans_max,
-        ),
-        world,
-    )
+            first=k,
+            every=len(worlds),
+        )
+    ]
+    r = summarize(cfg.val_humans, sorted(episodes, key=lambda ep: ep.index), worlds[0])
     return {
         "success": r.success,
         "collision": r.collision,
@@ -289,6 +292,35 @@ def _validate(
         "beeps": r.beeps,
         "time": r.time if np.isfinite(r.time) else None,
     }
+
+
+def _predict(policy: ValuePolicy, cfg: TrainConfig, nominal: World | None) -> None:
+    """Make `policy` look ahead as the run's config says: the simulator's state (`exact`),
+    or what a robot observes in the `nominal` world."""
+    policy.predict(cfg.lookahead_model, nominal if cfg.lookahead_model == "observed" else None)
+
+
+def _batch_world(cfg: TrainConfig, first: int) -> int:
+    """Which of `cfg.variants(first)` the RL batch from episode `first` runs in."""
+    if not cfg.randomise:
+        return 0
+    rng = np.random.default_rng([cfg.seed, first, 0x5EED])
+    return int(rng.integers(len(cfg.randomise) + 1))
+
+
+def _initial_weights(cfg: TrainConfig, net: torch.nn.Module, net_kwargs: dict[str, Any]) -> None:
+    """Load `cfg.init_from`'s network into `net`, refusing a file of another kind."""
+    from elevnav.models import load_model
+
+    start, meta = load_model(cfg.init_from)
+    mine = (cfg.network, cfg.n_actions, net_kwargs)
+    theirs = (meta["network"], meta["n_actions"], meta.get("network_kwargs", {}))
+    if mine != theirs:
+        raise ValueError(
+            f"init_from = {cfg.init_from}: its network, actions and inputs {theirs} are not "
+            f"this run's {mine}"
+        )
+    net.load_state_dict(start.state_dict())
 
 
 def train(
@@ -387,14 +419,23 @@ def _train(
             stacklevel=3,
         )
     discount = cfg.world.discount
-    world = World(cfg.world)
-    unpriced = World(cfg.world_at(0)) if cfg.free_beep_price_from else world
-    robot_in = len(world.robot_features)
+    worlds: dict[tuple[bool, int], World] = {}
+
+    def world_for(episode: int, variant: int = 0) -> World:
+        """The compiled world of `cfg.variants(episode)[variant]` (kept once made)."""
+        key = (episode >= cfg.free_beep_price_from, variant)
+        if key not in worlds:
+            worlds[key] = World(cfg.variants(episode)[variant])
+        return worlds[key]
+
+    robot_in = len(world_for(cfg.rl_episodes).robot_features)
     # A holonomic robot's networks keep the default input (and their files stay as before).
     net_kwargs: dict[str, Any] = {} if robot_in == ROBOT_IN else {"robot_in": robot_in}
     torch.manual_seed(cfg.seed)
     net = make_network(cfg.network, **net_kwargs)
     target = make_network(cfg.network, **net_kwargs)
+    if cfg.init_from and not resume:
+        _initial_weights(cfg, net, net_kwargs)
     target.load_state_dict(net.state_dict())
     memory = ReplayMemory(cfg.capacity, cfg.humans_max, robot_in)
     gen = torch.Generator().manual_seed(cfg.seed)
@@ -458,7 +499,7 @@ def _train(
     if state["phase"] == "imitation":
         t0 = time.time()
         demos = run_episodes(
-            world,
+            world_for(0),
             OrcaPolicy(),
             range(cfg.il_episodes),
             cfg.seed,
@@ -522,8 +563,9 @@ def _train(
         t0 = time.time()
         net.eval()
         policy.epsilon = cfg.epsilon(first)
+        _predict(policy, cfg, world_for(first))
         eps = run_episodes(
-            world if first >= cfg.free_beep_price_from else unpriced,
+            world_for(first, _batch_world(cfg, first)),
             policy,
             range(first, last),
             cfg.seed,
@@ -577,7 +619,7 @@ def _train(
             target.load_state_dict(net.state_dict())
         if ep % cfg.validate_every == 0 or ep == cfg.rl_episodes:
             net.eval()
-            val = _validate(greedy, cfg, cfg.world_at(ep - 1))
+            val = _validate(greedy, cfg, ep - 1)
             minutes = (time.time() - t_start) / 60
             for key, value in val.items():
                 if value is not None:

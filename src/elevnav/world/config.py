@@ -18,6 +18,8 @@ __all__ = [
     "PRESETS",
     "KINEMATICS",
     "PLACEMENTS",
+    "HUMAN_MOTIONS",
+    "units_per_metre",
     "preset",
     "saved_world",
 ]
@@ -28,6 +30,8 @@ UNICYCLE_STEPS = ("turn-then-drive", "arc")
 """How a unicycle's move may carry it through a step (`WorldConfig.unicycle_step`)."""
 MAX_STEPS = 100_000
 """The most steps an episode may have (time_limit / time_step)."""
+HUMAN_MOTIONS = ("orca", "social-force")
+"""How humans may walk (`WorldConfig.human_motion`)."""
 PLACEMENTS = ("uniform", "door", "mixed")
 """The random crowds `WorldConfig.placement` names."""
 
@@ -45,7 +49,11 @@ class WorldConfig:
     human_radius: float = 1.0
     """Radius of every human."""
     human_max_speed: float = 1.0
-    """Humans' ORCA max speed."""
+    """Humans' max speed."""
+    human_motion: str = "orca"
+    """How humans walk: `orca` (RVO2, CrowdNav's and the paper's) or `social-force` (Helbing
+    and Molnar 1995 with their published parameters: elevnav.world.social_force), a crowd the
+    models were not trained in."""
     crowd: tuple[int, int] = (5, 8)
     """The crowd sizes (min, max) this world is made for: the defaults of training (n drawn
     from them), evaluation (each size), the env and the demo (the largest)."""
@@ -219,6 +227,12 @@ class WorldConfig:
         check_field(
             self, "response", self.response in RESPONSES, f"must be one of {list(RESPONSES)}"
         )
+        check_field(
+            self,
+            "human_motion",
+            self.human_motion in HUMAN_MOTIONS,
+            f"must be one of {list(HUMAN_MOTIONS)}",
+        )
         check_field(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
         check_field(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
         problem = robot_position_problem(self, self.robot_start)
@@ -311,6 +325,13 @@ def saved_world(data: dict[str, Any], where: str) -> WorldConfig:
     """The world a model file or an export recorded (`to_dict` of it), missing fields from
     SAVED_WORLD_BASE; a bad field raises ConfigError naming `where`."""
     return from_dict(WorldConfig, data, base=SAVED_WORLD_BASE, where=where)
+
+
+def units_per_metre(cfg: WorldConfig) -> float:
+    """The world's length unit in metres' terms: 4 in the paper world (people of radius 1
+    for shoulder-width people of 0.25 m), 1 in the metric world; what sensing, noise and the
+    social force's published parameters are scaled by."""
+    return 4.0 if cfg.human_radius > 0.5 else 1.0
 
 
 def preset(name: str, **overrides: Any) -> WorldConfig:

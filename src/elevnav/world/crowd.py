@@ -14,7 +14,8 @@ step and selected by their code (`response_code`); a new model is a new branch t
   where it was pushed.
 
 For every model, each human decides once per episode whether it heeds beeps (probability
-`compliance`) and responds `reaction_delay` seconds after the beep.
+`compliance`) and responds `reaction_delay` seconds after the beep; a beep heard while its
+response is still on the way does not restart it.
 """
 
 from __future__ import annotations

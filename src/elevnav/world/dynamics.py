@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from elevnav.world.config import WorldConfig
+from elevnav.world.config import WorldConfig, units_per_metre
 from elevnav.world.crowd import RADIAL, beep_response, response_code
 from elevnav.world.geometry import (
     MOVE_COLUMNS,
@@ -41,6 +41,7 @@ from elevnav.world.orca import (
 )
 from elevnav.world.reach import ways_blocked
 from elevnav.world.scenarios import Scenario
+from elevnav.world.social_force import social_force_scene
 
 __all__ = [
     "EVENTS",
@@ -132,6 +133,10 @@ class Params(NamedTuple):
     kinematics: int
     """HOLONOMIC, UNICYCLE or UNICYCLE_ARC."""
     observe_time: bool
+    social_force: bool
+    """Whether humans walk by the social force (elevnav.world.social_force), not ORCA."""
+    metre: float
+    """World units per metre (`units_per_metre`): the social force's scale."""
 
     @staticmethod
     def of(cfg: WorldConfig) -> Params:
@@ -173,6 +178,8 @@ class Params(NamedTuple):
                 else UNICYCLE
             ),
             observe_time=bool(cfg.observe_time),
+            social_force=cfg.human_motion == "social-force",
+            metre=float(units_per_metre(cfg)),
         )
 
 
@@ -272,6 +279,7 @@ class _Scratch(NamedTuple):
     bounds: np.ndarray
     orca_floats: np.ndarray
     orca_ints: np.ndarray
+    force_work: np.ndarray
 
 
 @nb.njit(**_KERNEL)
@@ -308,9 +316,12 @@ def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
         ux = vx / speed if moving else 0.0
         uy = vy / speed if moving else 1.0
         for i in range(n):
+            # A response already on its way is not restarted by a later beep (with
+            # reaction_delay > 0 a robot beeping every step would otherwise hold it off).
             if (
                 present[i]
                 and state.complies[b, i]
+                and not -np.inf < react_at[i] < np.inf
                 and beep_response(
                     p.response,
                     pos[i, 0],
@@ -368,21 +379,37 @@ def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
     s.agent_max_speed[n] = p.v_pref
     s.agent_present[n] = p.visible
     s.agent_yields[n] = False
-    solve_scene(
-        s.agent_pos,
-        s.agent_vel,
-        s.agent_pref,
-        s.agent_radius,
-        s.agent_max_speed,
-        s.agent_present,
-        s.agent_new_vel,
-        p.orca,
-        s.agent_yields,
-        p.yield_time_horizon_obst,
-        obstacles,
-        s.orca_floats,
-        s.orca_ints,
-    )
+    if p.social_force:
+        social_force_scene(
+            s.agent_pos,
+            s.agent_vel,
+            s.agent_pref,
+            s.agent_radius,
+            s.agent_max_speed,
+            s.agent_present,
+            n,
+            s.bounds,
+            dt,
+            p.metre,
+            s.force_work,
+            s.agent_new_vel,
+        )
+    else:
+        solve_scene(
+            s.agent_pos,
+            s.agent_vel,
+            s.agent_pref,
+            s.agent_radius,
+            s.agent_max_speed,
+            s.agent_present,
+            s.agent_new_vel,
+            p.orca,
+            s.agent_yields,
+            p.yield_time_horizon_obst,
+            obstacles,
+            s.orca_floats,
+            s.orca_ints,
+        )
     for i in range(n):
         if not present[i]:
             new_pos[i, 0] = pos[i, 0]
@@ -726,6 +753,7 @@ class World:
                 bounds=self.bounds.copy(),
                 orca_floats=floats,
                 orca_ints=ints,
+                force_work=np.zeros((n + 1, 6)),
             )
         return cache[n]
 
