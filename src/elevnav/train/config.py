@@ -19,8 +19,11 @@ VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
 """The paper's four runs."""
 METRIC = ("metric-navformer-beep", "metric-navformer")
 """The metric world's runs: NavFormer for the unicycle TurtleBot, with and without the beep."""
-CONFIGS = (*VARIANTS, "cadrl", *METRIC)
-"""Every shipped config: the paper's runs, the CADRL baseline and the metric world's runs."""
+ROBUST = ("navformer-beep-robust", "metric-navformer-beep-robust")
+"""The beep models fine-tuned in randomised crowds with the observed lookahead."""
+CONFIGS = (*VARIANTS, "cadrl", *METRIC, *ROBUST)
+"""Every shipped config: the paper's runs, the CADRL baseline, the metric world's runs and
+the robust fine-tunings."""
 
 
 SGD_KINDS = ("fused", "fused-fp32", "autograd")

@@ -25,6 +25,7 @@ import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,7 @@ from elevnav.nets.fused import FusedSGD, native_bf16
 from elevnav.policies import OrcaPolicy, ValuePolicy
 from elevnav.rollout import Episode, run_episodes
 from elevnav.train.config import TrainConfig
+from elevnav.world.config import saved_world
 from elevnav.world.dynamics import World
 
 __all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer", "minutes_to_success"]
@@ -308,17 +310,38 @@ def _batch_world(cfg: TrainConfig, first: int) -> int:
     return int(rng.integers(len(cfg.randomise) + 1))
 
 
+def init_path(cfg: TrainConfig) -> Path:
+    """`cfg.init_from` as a file: the path as given, else a shipped model of that name
+    (`elevnav.demo.models_dir`, e.g. `metric/navformer-beep.zip`)."""
+    from elevnav.demo import models_dir
+
+    path = Path(cfg.init_from)
+    if path.exists() or path.is_absolute():
+        return path
+    return models_dir() / path
+
+
 def _initial_weights(cfg: TrainConfig, net: torch.nn.Module, net_kwargs: dict[str, Any]) -> None:
     """Load `cfg.init_from`'s network into `net`, refusing a file of another kind."""
     from elevnav.models import load_model
 
-    start, meta = load_model(cfg.init_from)
+    start, meta = load_model(init_path(cfg))
     mine = (cfg.network, cfg.n_actions, net_kwargs)
     theirs = (meta["network"], meta["n_actions"], meta.get("network_kwargs", {}))
     if mine != theirs:
         raise ValueError(
             f"init_from = {cfg.init_from}: its network, actions and inputs {theirs} are not "
             f"this run's {mine}"
+        )
+    differ = [
+        f.name
+        for f in fields(cfg.world)
+        if getattr(saved_world(meta["world"], "init_from"), f.name) != getattr(cfg.world, f.name)
+    ]
+    if differ:
+        raise ValueError(
+            f"init_from = {cfg.init_from} was trained in another world (its {', '.join(differ)} "
+            f"differ from this run's)"
         )
     net.load_state_dict(start.state_dict())
 

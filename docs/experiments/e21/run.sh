@@ -1,0 +1,16 @@
+#!/bin/sh
+# E21: the robust beep models (docs/experiments.md): each shipped beep recipe's model
+# fine-tuned for 4000 RL episodes in randomised crowds with the observed lookahead, three
+# seeds per world, two runs at a time (one thread each). Paper world: seed S starts from its
+# recipe's seed-S model; metric world: every seed from the shipped model (the only one kept).
+# Then: python benchmarks/robust_models.py --ship (picks each world's best seed by validation).
+set -e
+RUNS=${RUNS:-runs/e21}
+paper() {
+    case $1 in 1) init=navformer-beep.zip ;; *) init=seeds/navformer-beep-seed$1.zip ;; esac
+    elevnav train navformer-beep-robust --set seed=$1 --set init_from=$init --runs "$RUNS" --quiet
+}
+metric() { elevnav train metric-navformer-beep-robust --set seed=$1 --runs "$RUNS" --quiet; }
+paper 0 & metric 0 & wait
+paper 1 & metric 1 & wait
+paper 2 & metric 2 & wait
