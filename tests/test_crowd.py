@@ -87,6 +87,16 @@ def test_reaction_delay(make_state):
     assert s3.human_pos[0, 0, 0] > 0.3
 
 
+def test_a_later_beep_does_not_restart_a_pending_response(make_state):
+    # Beeping every step with a 1 s delay: the first beep's response comes at t = 1 s.
+    world, state = make_state(humans=[[0.3, 1.6]], robot=[0.0, -1.0], reaction_delay=1.0)
+    s = _steps(world, state, STAY + BEEP, 4)
+    np.testing.assert_array_equal(s.human_pos[0, 0], [0.3, 1.6])
+    assert s.react_at[0, 0] == 1.0
+    s = _steps(world, s, STAY + BEEP, 1)  # the step from t = 1 s
+    assert s.human_pos[0, 0, 0] > 0.3 and s.react_at[0, 0] == -np.inf
+
+
 def test_response_models_are_the_three_the_kernel_knows():
     assert RESPONSES == ("none", "lateral", "radial")
     assert [response_code(n) for n in RESPONSES] == [0, 1, 2]

@@ -753,7 +753,7 @@ class World:
                 bounds=self.bounds.copy(),
                 orca_floats=floats,
                 orca_ints=ints,
-                force_work=np.zeros((n + 1, 6)),
+                force_work=np.zeros((n + 1, 8)),
             )
         return cache[n]
 

@@ -80,15 +80,16 @@ def social_force_scene(
 ):
     """One world step of social-force people: agents 0..n_people-1 are people (kept inside
     `bounds`, the box their centres may be in, whose sides are the walls), any further agent
-    (the robot) keeps its velocity. `work` is (n_agents, 6) scratch; writes each person's
-    mean velocity over the step into `new_vel`."""
+    (the robot) keeps its velocity. `work` is (n_agents, 8) scratch; writes each person's
+    mean velocity over the step into `new_vel`. Every substep computes all forces from the
+    same positions and velocities, then moves everyone."""
     n = pos.shape[0]
     h = dt / SUBSTEPS
     sigma = SIGMA * scale
     v0 = V0 * scale * scale
     u0 = U0 * scale * scale
     r_wall = R_WALL * scale
-    f = work[0, 4:6]
+    f = work[0, 6:8]
     for i in range(n):
         work[i, 0] = pos[i, 0]
         work[i, 1] = pos[i, 1]
@@ -131,9 +132,12 @@ def social_force_scene(
             if speed > max_speed[i]:
                 vx *= max_speed[i] / speed
                 vy *= max_speed[i] / speed
-            work[i, 2] = vx
-            work[i, 3] = vy
+            work[i, 4] = vx
+            work[i, 5] = vy
         for i in range(n):
+            if present[i] and i < n_people:
+                work[i, 2] = work[i, 4]
+                work[i, 3] = work[i, 5]
             if present[i]:
                 nx = work[i, 0] + h * work[i, 2]
                 ny = work[i, 1] + h * work[i, 3]
