@@ -3,6 +3,7 @@ the in-process policy, its refusals, and deciding from ONNX without PyTorch."""
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -230,3 +231,43 @@ def test_a_robot_that_cannot_know_who_heeds_a_beep_doubts_it():
     np.testing.assert_array_equal(doubted[:, :17], gap[:, :17])
     np.testing.assert_array_equal(doubted[0, 17:], np.arange(17))
     assert doubted[1, 17 + 3] == -1.0
+
+
+def test_noisy_senses_see_every_person_off_by_their_noise_and_velocities_by_differences():
+    from elevnav.robot.senses import NoisySenses
+    from elevnav.world.scenarios import Scenario
+
+    cfg = preset("paper")
+    world = World(cfg)
+    sc = Scenario(np.array([[0.0, 3.0], [2.0, 6.0]]), np.array([0.0, -3.0]))
+    state = world.initial_state([sc], 8, [np.random.default_rng(0)])
+    door = DoorPose(*DOOR)
+    truth = robot_inputs(state, 0, door, cfg.time_step)["people"]
+    senses = NoisySenses(cfg, door)
+    senses.reset(None)
+    np.testing.assert_array_equal(senses.people(state, 0, 0.0), truth)  # no generator: no noise
+    runs = []
+    for _ in range(2):
+        senses.reset(np.random.default_rng(5))
+        runs.append(np.stack([senses.people(state, 0, 0.25 * k) for k in range(400)]))
+    np.testing.assert_array_equal(runs[0], runs[1])  # the same generator, the same noise
+    seen = runs[0]
+    assert seen.shape == (400, 2, 5)
+    error = seen[:, :, :2] - truth[:, :2]
+    assert np.std(error) == pytest.approx(0.05 * 4, rel=0.05)  # 0.05 m in the paper's units
+    np.testing.assert_allclose(seen[1:, :, 2:4], np.diff(seen[:, :, :2], axis=0) / 0.25)
+    assert (seen[:, :, 4] == truth[:, 4]).all()
+    with pytest.raises(ValueError, match="sigma must be finite"):
+        NoisySenses(cfg, door, sigma=-1.0)
+
+
+def test_evaluate_with_noisy_senses_records_them(tmp_path):
+    from elevnav.cli import main
+
+    out = tmp_path / "r.json"
+    args = ["evaluate", str(METRIC), "--sense", "noisy", "--humans", "2", "--episodes", "3"]
+    assert main([*args, "--json", str(out), "--quiet"]) == 0
+    data = json.loads(out.read_text())
+    assert data["decision"]["sense"] == "noisy"
+    assert data["decision"]["lookahead_model"] == "observed"
+    assert main(["evaluate", "orca", "--sense", "noisy", "--episodes", "2", "--quiet"]) == 2

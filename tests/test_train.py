@@ -249,7 +249,7 @@ def test_train_each_config_end_to_end(tmp_path, variant):
         assert (run / name).is_file()
     assert any(p.name.startswith("events.out.tfevents") for p in run.iterdir())
     policy, world = load_policy(run / "final.zip")
-    assert policy.n_actions == (34 if variant.endswith("beep") else 17)
+    assert policy.n_actions == (34 if "beep" in variant else 17)
     summary = json.loads((run / "summary.json").read_text())
     assert summary["sgd_steps"] > 0 and len(summary["validation"]) == 2
 
@@ -357,3 +357,75 @@ def test_training_computes_subnormal_floats_as_zero_and_then_restores_ieee():
     with _flush_subnormals():
         assert (tiny * np.float32(0.01))[0] == 0
     assert (tiny * np.float32(0.01))[0] > 0
+
+
+ROBUST_TINY = [
+    "rl_episodes=16",
+    "sgd_steps_per_episode=3",
+    "validate_every=8",
+    "val_episodes=10",
+    "checkpoint_every=8",
+    "target_update=4",
+    "num_envs=4",
+    "batch_size=16",
+    "capacity=2000",
+]
+
+
+def test_a_fine_tuning_starts_from_its_model_and_randomised_crowds_resume_exactly(tmp_path):
+    from elevnav.train.trainer import _batch_world, init_path
+
+    start = train(
+        load_train_config("navformer-beep-robust", ["rl_episodes=0"]),
+        runs_root=tmp_path / "z",
+        progress=False,
+    )
+    shipped, _ = load_model(init_path(load_train_config("navformer-beep-robust")))
+    same, meta = load_model(start / "final.zip")
+    for va, vb in zip(shipped.state_dict().values(), same.state_dict().values()):
+        torch.testing.assert_close(va, vb, rtol=0, atol=0)
+    assert meta["train"]["config"]["randomise"][3] == "human_motion=social-force"
+    cfg = load_train_config("navformer-beep-robust", ROBUST_TINY)
+    assert len(cfg.variants(0)) == 5 and cfg.variants(0)[4].human_motion == "social-force"
+    assert {_batch_world(cfg, first) for first in range(0, 400, 4)} == set(range(5))
+    full = train(cfg, runs_root=tmp_path / "a", progress=False)
+    part = train(cfg, runs_root=tmp_path / "b", progress=False, stop_at=8)
+    resumed = train(cfg, resume=part, progress=False)
+    a, _ = load_model(full / "final.zip")
+    b, _ = load_model(resumed / "final.zip")
+    for va, vb in zip(a.state_dict().values(), b.state_dict().values()):
+        torch.testing.assert_close(va, vb, rtol=0, atol=0)
+
+
+def test_validation_cases_are_shared_out_among_the_randomised_crowds():
+    from elevnav.evaluation import run_validation_cases
+
+    policy, cfg = load_policy(Path(__file__).resolve().parents[1] / "models" / "navformer-beep.zip")
+    parts = [run_validation_cases(policy, cfg, 5, 10, 0, 4, 8, first=k, every=3) for k in range(3)]
+    assert sorted(ep.index for part in parts for ep in part) == list(range(10))
+    whole = run_validation_cases(policy, cfg, 5, 10, 0, 4, 8)
+    by_index = {ep.index: ep.rewards for part in parts for ep in part}
+    assert all(by_index[ep.index] == ep.rewards for ep in whole)
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (['randomise=["compliance=2"]'], r"randomise\[0\] = 'compliance=2'.*compliance"),
+        (['randomise=["x=1"]'], r"randomise\[0\] = 'x=1'.*unknown key 'x'"),
+        (['randomise=["kinematics=unicycle"]'], r"changes world.kinematics"),
+        (["lookahead_model=psychic"], "lookahead_model"),
+    ],
+)
+def test_bad_randomised_crowds_are_refused_naming_them(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_train_config("navformer-beep-robust", overrides)
+
+
+def test_a_fine_tuning_from_a_model_of_another_world_is_refused(tmp_path):
+    cfg = load_train_config("navformer-beep-robust", ["rl_episodes=0", "world.door_width=6"])
+    with pytest.raises(ValueError, match="another world .*door_width"):
+        train(cfg, runs_root=tmp_path, progress=False)
+    cfg = load_train_config("navformer-beep-robust", ["init_from=sarl.zip"])
+    with pytest.raises(ValueError, match="init_from = sarl.zip: its network"):
+        train(cfg, runs_root=tmp_path, progress=False)
