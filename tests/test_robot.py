@@ -271,3 +271,52 @@ def test_evaluate_with_noisy_senses_records_them(tmp_path):
     assert data["decision"]["sense"] == "noisy"
     assert data["decision"]["lookahead_model"] == "observed"
     assert main(["evaluate", "orca", "--sense", "noisy", "--episodes", "2", "--quiet"]) == 2
+
+
+def test_a_model_file_decides_by_its_own_rule_unless_told_otherwise(tmp_path):
+    from elevnav.deploy.onnx_model import export_onnx
+    from elevnav.evaluation import decision_rule, evaluate
+    from elevnav.models import ModelFileError, load_policy, set_decision
+
+    own = tmp_path / "own.zip"
+    set_decision(METRIC, own, {"lookahead_model": "observed", "shield_margin": 0.01})
+    policy, world = load_policy(own)
+    assert (policy.crowd_model, policy.shield_margin) == ("observed", 0.01)
+    assert policy.model_world is not None and policy.model_world.cfg == world
+    base, _ = load_policy(METRIC)
+    assert (base.crowd_model, base.shield_margin) == ("exact", 0.0)  # no rule: the paper's
+    assert decision_rule(policy, True)["lookahead_model"] == "observed"
+    # evaluate takes the file's rule, as if told it; told otherwise, it obeys.
+    told = evaluate(
+        str(METRIC),
+        world,
+        [3],
+        20,
+        0,
+        progress=False,
+        lookahead_model="observed",
+        shield_margin=0.01,
+    )
+    assert evaluate(str(own), world, [3], 20, 0, progress=False) == told
+    exact = evaluate(str(METRIC), world, [3], 20, 0, progress=False)
+    assert (
+        evaluate(
+            str(own), world, [3], 20, 0, progress=False, lookahead_model="exact", shield_margin=0.0
+        )
+        == exact
+    )
+    nav = Navigator.load(own)
+    assert (nav.policy.crowd_model, nav.policy.shield_margin) == ("observed", 0.01)
+    assert Navigator.load(own, shield_margin=0.0).policy.shield_margin == 0.0
+    onnx = tmp_path / "own.onnx"
+    export_onnx(own, onnx)
+    nav = Navigator.load(onnx)
+    assert (nav.policy.crowd_model, nav.policy.shield_margin) == ("observed", 0.01)
+    for rule, message in (
+        ({"lookahead_model": "psychic"}, "lookahead_model = 'psychic'"),
+        ({"shield_margin": "0.1"}, "shield_margin = '0.1'"),
+        ({"shield_margin": float("nan")}, "shield_margin = nan"),
+        ({"depth": 2}, "unknown key 'depth'"),
+    ):
+        with pytest.raises(ModelFileError, match=message):
+            set_decision(METRIC, tmp_path / "bad.zip", rule)

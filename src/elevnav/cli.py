@@ -473,16 +473,16 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--shield-margin",
         type=number(float, 0),
-        default=0.0,
         metavar="M",
         help="the shield keeps a value model's predicted gap to every person and wall at "
-        "least M where any action does (the world's units: metres in the metric world)",
+        "least M where any action does (the world's units: metres in the metric world; "
+        "default: the model file's rule, 0 where it has none)",
     )
     ev.add_argument(
         "--lookahead-model",
         choices=["exact", "observed", "standing"],
-        default="exact",
-        help="what a value model's lookahead knows of the crowd: exact (the simulator's hidden "
+        help="what a value model's lookahead knows of the crowd (default: the model file's "
+        "rule, exact where it has none): exact (the simulator's hidden "
         "goals and beep responses, as trained) or observed (only what a robot sees: positions, "
         "velocities, radii; people predicted at their velocity for a step; standing: where "
         "they stand), in the model's own world while --set changes only the simulator",
@@ -598,7 +598,11 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument(
         "--angular-accel", type=number(float, 0), default=0.0, help="smoother limit (0: off)"
     )
-    ro.add_argument("--shield-margin", type=number(float, 0), default=0.0)
+    ro.add_argument(
+        "--shield-margin",
+        type=number(float, 0),
+        help="the shield's margin (m; default: the model file's rule, 0 where it has none)",
+    )
     voice_args(ro)
     ro.add_argument("--mute", action="store_true", help="no tone or phrase on a beep")
     ro.set_defaults(run=_ros)

@@ -195,8 +195,8 @@ def evaluate(
     address: str | None = None,
     shield: bool = True,
     search: tuple[int, int | None] | None = None,
-    lookahead_model: str = "exact",
-    shield_margin: float = 0.0,
+    lookahead_model: str | None = None,
+    shield_margin: float | None = None,
     model_set: tuple[str, ...] = (),
     sense: str = "truth",
     split: str = "test",
@@ -241,14 +241,9 @@ def evaluate(
 
     option = (
         (search is not None and "a deeper search (--lookahead/--beam)")
-        or (lookahead_model != "exact" and "--lookahead-model")
-        or (shield_margin != 0.0 and "--shield-margin")
+        or (lookahead_model not in (None, "exact") and "--lookahead-model")
+        or (shield_margin not in (None, 0.0) and "--shield-margin")
     )
-    if model_set and lookahead_model == "exact":
-        raise ValueError(
-            "--model-set changes the world an observed lookahead predicts: give "
-            "--lookahead-model observed (the exact one steps the simulator's)"
-        )
     decide = Rule(search, lookahead_model, shield_margin, tuple(model_set))
     if split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
@@ -277,7 +272,7 @@ def evaluate(
             shield,
             search,
             shield_margin,
-            "observed" if lookahead_model == "exact" else lookahead_model,
+            None if lookahead_model == "exact" else lookahead_model,
             sense,
         )
         num_envs, decide, option = 1, Rule(), False  # the Navigator took the rule
@@ -387,13 +382,14 @@ simulator's with noise (`--sense`; elevnav.robot.senses)."""
 
 
 class Rule(NamedTuple):
-    """How a value model decides in an evaluation, beyond its file's own rule: a deeper search
-    (depth, beam), what its lookahead knows of the crowd, the shield's margin, and changes
-    (`key=value`) to the world an observed lookahead predicts."""
+    """How a value model decides in an evaluation where it is told otherwise than its file's
+    own rule (None: the file's): a deeper search (depth, beam), what its lookahead knows of
+    the crowd, the shield's margin, and changes (`key=value`) to the world an observed
+    lookahead predicts."""
 
     search: tuple[int, int | None] | None = None
-    lookahead_model: str = "exact"
-    shield_margin: float = 0.0
+    lookahead_model: str | None = None
+    shield_margin: float | None = None
     model_set: tuple[str, ...] = ()
 
 
@@ -404,10 +400,16 @@ def _rule(policy: Policy, rule: Rule, cfg: WorldConfig) -> None:
         return
     if rule.search is not None:
         policy.search(*rule.search)
-    if rule.lookahead_model != "exact":
+    model = rule.lookahead_model or policy.crowd_model
+    if rule.model_set and model == "exact":
+        raise ValueError(
+            "--model-set changes the world an observed lookahead predicts: give "
+            "--lookahead-model observed (the exact one steps the simulator's)"
+        )
+    if rule.lookahead_model is not None or rule.model_set:
         own = override(policy.trained_world or cfg, list(rule.model_set))
-        policy.predict(rule.lookahead_model, World(own))
-    if rule.shield_margin != 0.0:
+        policy.predict(model, World(own) if model != "exact" else None)
+    if rule.shield_margin is not None:
         policy.shield_margin = rule.shield_margin
 
 

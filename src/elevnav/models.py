@@ -25,7 +25,16 @@ from elevnav.world.geometry import N_MOVES
 if TYPE_CHECKING:  # PyTorch only to save and load networks: ModelFileError needs none
     import torch
 
-__all__ = ["ModelFileError", "save_model", "load_model", "load_policy", "FORMAT"]
+__all__ = [
+    "ModelFileError",
+    "save_model",
+    "load_model",
+    "load_policy",
+    "decision_of",
+    "apply_decision",
+    "set_decision",
+    "FORMAT",
+]
 
 FORMAT = "elevnav-model"
 VERSION = 1
@@ -161,7 +170,61 @@ def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, Wor
     gate = trained_gate(meta)
     policy = ValuePolicy(net, int(meta["n_actions"]), world.discount, shield=shield, beep_gate=gate)
     policy.trained_world = world
+    apply_decision(policy, world, decision_of(meta, str(path)))
     return policy, world
+
+
+DECISION = {"lookahead_model": "exact", "shield_margin": 0.0}
+"""A model's own decision rule (`decision` in its metadata) and what a file without one means:
+the paper's (the simulator's lookahead, no margin). The beep gate is its training's."""
+
+
+def decision_of(meta: dict, where: str) -> dict[str, Any]:
+    """The decision rule a model file's (or export's) metadata records, checked."""
+    from elevnav.policies.crowd_model import CROWD_MODELS
+
+    rule = meta.get("decision", {})
+    if not isinstance(rule, dict):
+        raise ModelFileError(f"{where}: metadata decision is not an object")
+    unknown = sorted(set(rule) - set(DECISION))
+    if unknown:
+        raise ModelFileError(f"{where}: metadata decision has unknown key {unknown[0]!r}")
+    out = {**DECISION, **rule}
+    if out["lookahead_model"] not in CROWD_MODELS:
+        raise ModelFileError(
+            f"{where}: metadata decision.lookahead_model = {out['lookahead_model']!r} is not "
+            f"one of {list(CROWD_MODELS)}"
+        )
+    margin = out["shield_margin"]
+    if isinstance(margin, bool) or not isinstance(margin, int | float) or not 0 <= margin < 1e3:
+        raise ModelFileError(
+            f"{where}: metadata decision.shield_margin = {margin!r} is not a number >= 0"
+        )
+    out["shield_margin"] = float(margin)
+    return out
+
+
+def set_decision(source: str | Path, target: str | Path, rule: dict[str, Any]) -> None:
+    """Write model file `source` to `target` (atomically; the same network, world and
+    training record) with `rule` as its own decision rule (checked as `decision_of`)."""
+    net, meta = load_model(source)
+    checked = decision_of({"decision": rule}, "decision")
+    world = saved_world(meta["world"], f"{Path(source).name} world")
+    own = {"format", "version", "network", "network_kwargs", "n_actions", "world", "versions"}
+    extra = {k: v for k, v in meta.items() if k not in own and k != "weights_sha256"}
+    kwargs = meta.get("network_kwargs", {})
+    extra["decision"] = checked
+    save_model(target, net, meta["network"], kwargs, int(meta["n_actions"]), world, extra)
+
+
+def apply_decision(policy: ValuePolicy, world: WorldConfig, rule: dict[str, Any]) -> None:
+    """Make `policy` decide by a model's rule (`decision_of`): an observed lookahead
+    predicts the model's own `world`."""
+    from elevnav.world.dynamics import World
+
+    policy.shield_margin = rule["shield_margin"]
+    model = World(world) if rule["lookahead_model"] != "exact" else None
+    policy.predict(rule["lookahead_model"], model)
 
 
 def trained_gate(meta: dict) -> bool:

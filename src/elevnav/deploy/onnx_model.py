@@ -23,7 +23,13 @@ from typing import Any
 import numpy as np
 
 from elevnav.io import write_bytes_atomic
-from elevnav.models import ModelFileError, load_model, trained_gate
+from elevnav.models import (
+    ModelFileError,
+    apply_decision,
+    decision_of,
+    load_model,
+    trained_gate,
+)
 from elevnav.policies.value import ValuePolicy
 from elevnav.world.config import WorldConfig, saved_world
 from elevnav.world.dynamics import HUMAN_FEATURES, robot_features
@@ -116,6 +122,7 @@ def export_onnx(model: str | Path, out: str | Path) -> dict[str, Any]:
         "network_kwargs": meta.get("network_kwargs", {}),
         "n_actions": int(meta["n_actions"]),
         "beep_gate": trained_gate(meta),
+        "decision": decision_of(meta, str(model)),
         "discount": world.discount,
         "world": meta["world"],
         "kinematics": world.kinematics,
@@ -222,4 +229,5 @@ def load_onnx_policy(
         None, info["n_actions"], world.discount, shield=shield, value=value, beep_gate=gate
     )
     policy.trained_world = world
+    apply_decision(policy, world, decision_of(info, str(path)))
     return policy, world

@@ -90,10 +90,10 @@ class Navigator:
         cabin: tuple[float, float] | None = None,
         door_width: float | None = None,
         shield: bool = True,
-        crowd_model: str = "observed",
+        crowd_model: str | None = None,
         lookahead: int | None = None,
         beam: int | None = None,
-        shield_margin: float = 0.0,
+        shield_margin: float | None = None,
         unicycle_step: str | None = None,
     ) -> Navigator:
         """A Navigator on model file `model` (.zip or .onnx) for the door at `door` (x, y,
@@ -101,15 +101,19 @@ class Navigator:
         model's world's unless given; `lookahead` and `beam` search deeper
         (`ValuePolicy.search`); `crowd_model` is `observed` or `standing`; the shield keeps
         `shield_margin` (m) from people and walls where it can; `unicycle_step="arc"` predicts
-        the robot's own moves as a differential drive's arcs (the model's world's otherwise)."""
+        the robot's own moves as a differential drive's arcs (the model's world's otherwise).
+        `crowd_model` and `shield_margin` are the model file's decision rule unless given
+        (`observed` where the file's lookahead is the simulator's, which no robot has)."""
         path = str(model)
         if not path.endswith((".zip", ".onnx")):
             raise ValueError(f"a Navigator loads a model file (.zip or .onnx), got {path!r}")
-        if crowd_model == "exact" or crowd_model not in CROWD_MODELS:
+        if crowd_model is not None and (crowd_model == "exact" or crowd_model not in CROWD_MODELS):
             choices = [m for m in CROWD_MODELS if m != "exact"]
             raise ValueError(f"crowd_model must be one of {choices}, got {crowd_model!r}")
         policy, world, name = load_policy_or_baseline(path, shield=shield)
         assert isinstance(policy, ValuePolicy)
+        if crowd_model is None:
+            crowd_model = "observed" if policy.crowd_model == "exact" else policy.crowd_model
         changes: dict[str, float | str] = {}
         if cabin is not None:
             width, depth = _finite_vector("cabin", cabin, 2)
@@ -123,7 +127,8 @@ class Navigator:
         if lookahead is not None or beam is not None:
             policy.search(lookahead or policy.depth, beam)
         policy.predict(crowd_model)
-        policy.shield_margin = shield_margin
+        if shield_margin is not None:
+            policy.shield_margin = shield_margin
         return cls(policy, world, door, name)
 
     def reset(self, door: DoorPose | tuple[float, float, float] | None = None) -> None:

@@ -76,8 +76,8 @@ def sensed_policy(
     cfg: WorldConfig,
     shield: bool = True,
     search: tuple[int, int | None] | None = None,
-    shield_margin: float = 0.0,
-    crowd_model: str = "observed",
+    shield_margin: float | None = None,
+    crowd_model: str | None = None,
     sense: str = "lidar",
 ) -> NavigatorPolicy:
     """A NavigatorPolicy on model file `model` that senses the people of `cfg`'s scenes
