@@ -6,7 +6,11 @@ models were not trained in (simulator `--set`s the robot's model of the world do
 
 - `visible`: people see the robot and make way for it (`robot_visible = true`);
 - `compliance-0.5`: each person heeds a beep with probability 0.5;
-- `delay-1s`: people respond to a beep 1 s late;
+- `delay-1s`: people respond to a beep 1 s late (a later beep does not restart the wait);
+- `social-force`: people move by Helbing and Molnar's social force with its published
+  parameters (elevnav.world.social_force) and see the robot as they see each other;
+- `noisy`: the robot sees positions with 0.05 m of noise and velocities from their
+  differences (`--sense noisy`; observed rules only: the simulator's lookahead is not noisy);
 - `arc` (unicycle models): the robot drives the arcs of a real differential drive while the
   model predicts CrowdNav's turn-then-drive step (or, `+arc` rules, predicts the arcs too).
 
@@ -48,8 +52,12 @@ CONDITIONS = {
     "visible": ["robot_visible=true"],
     "compliance-0.5": ["compliance=0.5"],
     "delay-1s": ["reaction_delay=1.0"],
+    "social-force": ["human_motion=social-force", "robot_visible=true"],
+    "noisy": [],
     "arc": ["unicycle_step=arc"],
 }
+SENSE = {"noisy": "noisy"}
+"""Conditions of what the robot senses, not of the simulator (`evaluate --sense`)."""
 SEEDS = {  # a shipped model -> the files of its recipe's other training seeds
     "models/navformer-beep.zip": (
         "models/seeds/navformer-beep-seed0.zip",
@@ -72,7 +80,7 @@ def run_row(
     margin = margin if rule.endswith("margin") else 0.0
     start = time.perf_counter()
     results = evaluate(
-        policy,
+        str(ROOT / model) if condition in SENSE else policy,
         test,
         humans,
         cases,
@@ -81,6 +89,7 @@ def run_row(
         lookahead_model="exact" if rule == "exact" else "observed",
         shield_margin=margin,
         model_set=("unicycle_step=arc",) if "+arc" in rule else (),
+        sense=SENSE.get(condition, "truth"),
     )
     return {
         "model": model,
@@ -140,7 +149,9 @@ def main() -> None:
             for m in models
             for c in CONDITIONS
             for r in RULES
-            if not (c == "arc" and "metric" not in m) and ("+arc" not in r or c == "arc")
+            if not (c == "arc" and "metric" not in m)
+            and ("+arc" not in r or c == "arc")
+            and not (c in SENSE and r == "exact")
         ]
     for k, (model, condition, rule) in enumerate(jobs, 1):
         key = (model_sha256(ROOT / model), condition, rule, args.cases, args.seed)

@@ -13,7 +13,7 @@ from elevnav.errors import NonFiniteError
 from elevnav.policies.base import Decision
 from elevnav.policies.crowd_model import CROWD_MODELS, observed_state
 from elevnav.world.config import WorldConfig
-from elevnav.world.dynamics import RUNNING, Lookahead, World, WorldState
+from elevnav.world.dynamics import RUNNING, Lookahead, World, WorldState, robot_features
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.reach import ways_blocked
 
@@ -240,6 +240,7 @@ class ValuePolicy:
         given: a uniformly random allowed action with probability epsilon), looked ahead
         with the policy's crowd model in its model world."""
         model = self.model_world or world
+        self._check_world(model)
         seen = observed_state(state, self.crowd_model, model.cfg.time_step, model.cfg.compliance)
         gate = self.gate(model, seen)
         q, gap = self.search_values(model, seen, self.depth, gate)
@@ -254,6 +255,21 @@ class ValuePolicy:
                     choices = np.flatnonzero(allowed[i])
                     actions[i] = choices[rng.integers(len(choices))]
         return Choice(actions, q[np.arange(len(actions)), actions], overridden)
+
+    def _check_world(self, world: World) -> None:
+        """Refuse a world whose robot the network's inputs do not describe (a model of the
+        other drive, or of the time left, asked to act there)."""
+        trained = self.trained_world
+        if trained is None or world.cfg is trained:
+            return
+        mine = robot_features(trained)
+        if world.robot_features != mine:
+            raise ValueError(
+                f"this model was trained for a {trained.kinematics} robot whose inputs are "
+                f"{len(mine)} features ({', '.join(mine)}); the world it is asked to act in "
+                f"has a {world.cfg.kinematics} robot with {len(world.robot_features)} "
+                f"({', '.join(world.robot_features)}): load it with its own world"
+            )
 
     def act(
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
