@@ -8,8 +8,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 SARL = str(Path(__file__).resolve().parents[1] / "models" / "sarl.zip")
+METRIC = str(Path(__file__).resolve().parents[1] / "models" / "metric" / "navformer-beep.zip")
 
 
 @pytest.mark.slow
@@ -90,12 +93,71 @@ def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
         (["train", "--resume", "nowhere", "--set", "seed=1"], "drop CONFIG and --set"),
         (["sweep", "sarl", "--seeds", "0,x"], "--seeds must be integers"),
         (["sweep", "sarl", "--seeds", "0", "--set", "seed=1,2"], "give seeds with --seeds"),
+        (["render", "orca", METRIC], "trained for a unicycle robot whose inputs are 9"),
+        (["evaluate", METRIC, "--set", "kinematics=holonomic"], "a holonomic robot with 7"),
+        (["evaluate", "orca", "--set", "robot_v_pref=1e300"], "robot_v_pref = 1e+300 must not"),
+        (["evaluate", "orca", "--sense", "noisy"], "--sense noisy drives a model file"),
     ],
 )
 def test_bad_input_is_a_named_error(args, message, tmp_path):
     proc = _cli(*args, cwd=tmp_path)
     assert proc.returncode == 2 and message in proc.stderr, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr
+
+
+def test_bad_files_are_named(tmp_path):
+    from elevnav.cli import main
+
+    (tmp_path / "latin1.json").write_bytes(b"\xff\xfe{")
+    (tmp_path / "deep.json").write_text("[" * 100_000 + "]" * 100_000)
+    (tmp_path / "latin1.toml").write_bytes(b'name = "\xff"')
+    (tmp_path / "deep.toml").write_text("a = " + "[" * 100_000 + "]" * 100_000)
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "config.json").write_bytes(b"\xff")
+    (tmp_path / "two.json").write_text(json.dumps({"humans": [[0, 3]], "robot": [0, -3]}))
+    cases = [
+        (["evaluate", "orca", "--scenarios", "latin1.json"], "latin1.json is not UTF-8 text"),
+        (["evaluate", "orca", "--scenarios", "deep.json"], "deep.json nests its JSON too deeply"),
+        (["train", "latin1.toml"], "latin1.toml is not UTF-8 text"),
+        (["train", "deep.toml"], "deep.toml nests its TOML too deeply"),
+        (["train", "--resume", "run"], "run/config.json is not UTF-8 text"),
+        (["evaluate", "orca", "--scenarios", "two.json", "--episodes", "3"], "drop --humans"),
+    ]
+    for args, message in cases:
+        proc = _cli(*args, cwd=tmp_path)
+        assert proc.returncode == 2 and message in proc.stderr, (args, proc.stderr[-2000:])
+        assert "Traceback" not in proc.stderr
+    assert main(["evaluate", "orca", "--scenarios", str(tmp_path / "two.json"), "--quiet"]) == 0
+
+
+OPTIONS = [
+    "--seed",
+    "--episodes",
+    "--humans",
+    "--num-envs",
+    "--lookahead",
+    "--beam",
+    "--shield-margin",
+    "--set",
+    "--split",
+    "--sense",
+    "--lookahead-model",
+    "--preset",
+]
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(option=st.sampled_from(OPTIONS), garbage=st.text(min_size=0, max_size=12))
+def test_garbage_in_any_option_is_an_error_or_an_answer_never_a_traceback(option, garbage):
+    from elevnav.cli import main
+
+    # The fixed options come last, so a garbage value that parses still runs one short case.
+    argv = ["evaluate", "orca", option, garbage, "--episodes", "1", "--humans", "1", "--quiet"]
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argparse's refusal
+        code = stop.code
+    assert code in (0, 2)
 
 
 @pytest.mark.slow

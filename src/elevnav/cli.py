@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import warnings
@@ -84,6 +83,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from elevnav.config import from_dict, override
+    from elevnav.io import read_json
     from elevnav.train import TrainConfig, load_train_config, train
 
     if args.resume:
@@ -94,10 +94,9 @@ def _train(args: argparse.Namespace) -> int:
                 "--set rl_episodes=N may extend a run)"
             )
         run = Path(args.resume)
-        try:
-            data = json.loads((run / "config.json").read_text())
-        except OSError:
-            raise ValueError(f"{run} is not a run folder (no config.json)") from None
+        if not (run / "config.json").is_file():
+            raise ValueError(f"{run} is not a run folder (no config.json)")
+        data = read_json(run / "config.json", "run config")
         cfg = from_dict(TrainConfig, data, where="config.json")  # it holds every field
         cfg = override(cfg, args.set)
     elif args.config is None:
@@ -161,6 +160,12 @@ def _evaluate(args: argparse.Namespace) -> int:
     cfg = override(cfg, args.set)
     humans = args.humans or list(range(cfg.crowd[0], cfg.crowd[1] + 1))
     scenarios = load_scenarios(args.scenarios, cfg) if args.scenarios else None
+    if scenarios is not None and (args.humans is not None or args.episodes is not None):
+        raise ValueError(
+            "--scenarios evaluates the file's cases: drop --humans and --episodes (they "
+            "choose the random test cases)"
+        )
+    episodes = 1000 if args.episodes is None else args.episodes
     if args.humans is not None and len(set(args.humans)) != len(args.humans):
         raise ValueError(f"--humans {args.humans} names a crowd size twice")
     if args.json and args.csv and Path(args.json).resolve() == Path(args.csv).resolve():
@@ -173,7 +178,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.policy if distributed or args.sense != "truth" else policy,
         cfg,
         humans,
-        args.episodes,
+        episodes,
         args.seed,
         args.num_envs,
         scenarios,
@@ -425,7 +430,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="crowd sizes (default: each of the world's crowd, 5 6 7 8 in the paper's)",
     )
     ev.add_argument(
-        "--episodes", type=number(int, 1, 10**7), default=1000, help="test cases per crowd size"
+        "--episodes",
+        type=number(int, 1, 10**7),
+        help="test cases per crowd size (default: 1000)",
     )
     ev.add_argument(
         "--preset", choices=["paper", "metric"], help="a baseline's world (default: paper)"

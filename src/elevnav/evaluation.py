@@ -312,7 +312,9 @@ def evaluate(
     by_row: dict[int, list[Episode]] = {}
     for job, eps in zip(jobs, runs):
         by_row.setdefault(job.humans, []).extend(eps)
-    return [summarize(n, eps, cfg) for n, eps in by_row.items()]
+    # A scenario file's row is named by its largest crowd.
+    crowd = max([len(s.humans) for s in scenarios or []], default=-1)
+    return [summarize(crowd if n == -1 else n, eps, cfg) for n, eps in by_row.items()]
 
 
 def _run_on_ray(

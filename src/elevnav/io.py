@@ -1,4 +1,5 @@
-"""Atomic file writes: a killed process never leaves a half-written file behind."""
+"""Reading the files a user gives (text, JSON) with errors that name them, and atomic file
+writes: a killed process never leaves a half-written file behind."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from typing import Any
 import numpy as np
 
 __all__ = [
+    "read_text",
+    "read_json",
     "json_text",
     "write_bytes_atomic",
     "write_text_atomic",
@@ -27,6 +30,31 @@ __all__ = [
 ]
 
 _SEAL = b"elevnav-sha256:"
+
+
+def read_text(path: str | Path, what: str = "file") -> str:
+    """The UTF-8 text of a user's file, or a ValueError naming it (missing, unreadable, not
+    UTF-8)."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as err:
+        raise ValueError(f"cannot read {what} {path}: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ValueError(
+            f"{what} {path} is not UTF-8 text (byte {err.start}: {err.reason})"
+        ) from None
+
+
+def read_json(path: str | Path, what: str = "file") -> Any:
+    """The JSON in a user's file (`read_text`), or a ValueError naming it (invalid, or nested
+    too deeply to read)."""
+    text = read_text(path, what)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{what} {path} is not valid JSON: {err}") from None
+    except RecursionError:
+        raise ValueError(f"{what} {path} nests its JSON too deeply to read") from None
 
 
 class DamagedFileError(ValueError):

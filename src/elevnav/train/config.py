@@ -9,6 +9,7 @@ from importlib import resources
 from pathlib import Path
 
 from elevnav.config import ConfigError, from_dict, override, parse_value
+from elevnav.io import read_text
 from elevnav.nets import FUSED, NETWORKS
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.geometry import N_MOVES
@@ -253,11 +254,13 @@ def load_train_config(name_or_path: str, overrides: list[str] | None = None) -> 
     overrides; the `world` table overrides the named preset."""
     path = _config_path(name_or_path)
     try:
-        data = tomllib.loads(path.read_text())
-    except OSError as err:
-        raise ConfigError(f"cannot read config {path}: {err.strerror}") from None
+        data = tomllib.loads(read_text(path, "config"))
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path} is not valid TOML: {err}") from None
+    except ValueError as err:  # unreadable, or not UTF-8
+        raise ConfigError(str(err)) from None
+    except RecursionError:
+        raise ConfigError(f"{path} nests its TOML too deeply to read") from None
     world = data.pop("world", {})
     # A `preset=` override picks the preset the world table (and world.* overrides) apply to.
     for item in overrides or []:

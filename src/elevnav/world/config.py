@@ -206,6 +206,7 @@ class WorldConfig:
             "must be (min, max) with 0 <= min <= max",
         )
         check_field(self, "placement_tries", self.placement_tries >= 1, "must be >= 1")
+
         check_field(
             self, "placement", self.placement in PLACEMENTS, f"must be one of {list(PLACEMENTS)}"
         )
@@ -250,6 +251,14 @@ class WorldConfig:
             1 <= steps <= MAX_STEPS,
             f"must be 1 to {MAX_STEPS} time steps ({self.time_step} s each)",
         )
+        for name in ("robot_v_pref", "human_max_speed"):
+            check_field(
+                self,
+                name,
+                getattr(self, name) * self.time_step <= self.cabin_depth,
+                f"must not carry anyone further than the cabin's depth ({self.cabin_depth}) "
+                f"in one step of {self.time_step} s",
+            )
 
     @property
     def goal_y(self) -> float:

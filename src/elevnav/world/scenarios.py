@@ -12,7 +12,6 @@ bad entry is named in the error.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from elevnav.io import read_json
 from elevnav.world.config import WorldConfig
 from elevnav.world.geometry import human_bounds, robot_position_problem
 
@@ -50,6 +50,22 @@ class Scenario:
     humans: np.ndarray
     robot: np.ndarray
     preset: str | None = None
+
+    def __post_init__(self) -> None:
+        for name, shape in (("humans", (-1, 2)), ("robot", (2,))):
+            value = getattr(self, name)
+            try:
+                array = np.asarray(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ScenarioError(f"Scenario.{name} must be numbers, got {value!r}") from None
+            if array.size == 0 and name == "humans":
+                array = array.reshape(0, 2)
+            if array.ndim != len(shape) or array.shape[-1] != shape[-1]:
+                want = "(n, 2) x, y rows" if name == "humans" else "(2,) x, y"
+                raise ScenarioError(f"Scenario.{name} must be {want}, got shape {array.shape}")
+            if not np.isfinite(array).all():
+                raise ScenarioError(f"Scenario.{name} must be finite, got {array.tolist()}")
+            object.__setattr__(self, name, array)
 
     def to_json(self) -> dict[str, Any]:
         """The scenario in its JSON form."""
@@ -212,11 +228,9 @@ def load_scenarios(path: str | Path, cfg: WorldConfig, preset: str | None = None
     """Every scenario in a JSON file holding one scenario or a list of them."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except OSError as err:
-        raise ScenarioError(f"cannot read scenario file {path}: {err.strerror}") from None
-    except json.JSONDecodeError as err:
-        raise ScenarioError(f"{path} is not valid JSON: {err}") from None
+        data = read_json(path, "scenario file")
+    except ValueError as err:
+        raise ScenarioError(str(err)) from None
     items = data if isinstance(data, list) else [data]
     if not items:
         raise ScenarioError(f"{path} holds no scenario (an empty list)")
