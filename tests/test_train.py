@@ -384,7 +384,7 @@ def test_a_fine_tuning_starts_from_its_model_and_randomised_crowds_resume_exactl
     same, meta = load_model(start / "final.zip")
     for va, vb in zip(shipped.state_dict().values(), same.state_dict().values()):
         torch.testing.assert_close(va, vb, rtol=0, atol=0)
-    assert meta["train"]["config"]["randomise"][3] == "human_motion=social-force"
+    assert meta["train"]["config"]["randomise"][3] == "human_motion=social-force;robot_visible=true"
     cfg = load_train_config("navformer-beep-robust", ROBUST_TINY)
     assert len(cfg.variants(0)) == 5 and cfg.variants(0)[4].human_motion == "social-force"
     assert {_batch_world(cfg, first) for first in range(0, 400, 4)} == set(range(5))

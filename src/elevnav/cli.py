@@ -504,7 +504,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--sense",
-        choices=["truth", "lidar", "noisy"],
+        choices=["truth", "lidar", "noisy", "noisy-tracked"],
         default="truth",
         help="how a model knows the people: truth (the simulator's), lidar (a simulated "
         "lidar -> people detector -> tracker -> Navigator with the observed lookahead, one "

@@ -378,7 +378,7 @@ def _remote_job(shared: tuple, job: _Job) -> list[Episode]:
 SPLITS = ("test", "final")
 """The case streams: `test` (development) and `final` (untouched: scored once per shipped
 model by benchmarks/final.py)."""
-SENSES = ("truth", "lidar", "noisy")
+SENSES = ("truth", "lidar", "noisy", "noisy-tracked")
 """How an evaluated policy knows the people: the simulator's, its lidar's, or the
 simulator's with noise (`--sense`; elevnav.robot.senses)."""
 

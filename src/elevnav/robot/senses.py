@@ -127,23 +127,49 @@ NOISE = 0.05
 
 
 class NoisySenses:
-    """People as a tracker that knows who is who but not exactly where would give them: each
-    position with Gaussian noise of `sigma` metres (scaled to `cfg`'s units) per axis, each
-    velocity the difference of the last two noisy positions over the step (the first step's
-    from a noisy look one step before, when the robot watched them standing). The noise is
-    drawn from each episode's generator (None: none)."""
+    """People seen with Gaussian noise of `sigma` metres (scaled to `cfg`'s units) on each
+    position, per axis. Without a tracker, as a sensor that knows who is who but not exactly
+    where: each velocity is the difference of the last two noisy positions over the step
+    (the first step's from a noisy look one step before, when the robot watched them
+    standing). With `tracker` (a `PeopleTracker`), as a robot would run one: the noisy
+    positions are its detections, watched for `watch` s at 10 Hz before the first decision
+    like the lidar's, and its confirmed tracks are the people. The noise is drawn from each
+    episode's generator (None: none)."""
 
-    def __init__(self, cfg: WorldConfig, door: DoorPose, sigma: float = NOISE):
+    def __init__(
+        self,
+        cfg: WorldConfig,
+        door: DoorPose,
+        sigma: float = NOISE,
+        tracker: PeopleTracker | None = None,
+        watch: float = WATCH,
+    ):
         if not (np.isfinite(sigma) and sigma >= 0):
             raise ValueError(f"sigma must be finite and >= 0 (metres), got {sigma!r}")
         self.cfg, self.door = cfg, door
         self.sigma = sigma * units_per_metre(cfg)
+        self.tracker, self.watch = tracker, watch
         self.reset(None)
 
     def reset(self, rng: np.random.Generator | None) -> None:
         """A new episode: nothing seen yet; noise from `rng`."""
         self.rng = rng
         self.previous: np.ndarray | None = None
+        if self.tracker is not None:
+            self.tracker.reset()
+
+    def _tracked(
+        self, tracker: PeopleTracker, state: WorldState, b: int, stamp: float
+    ) -> np.ndarray:
+        m = state.mask[b]
+        first = tracker.stamp is None
+        looks = [*watch_stamps(stamp, self.watch), stamp] if first else [stamp]
+        for when in looks:
+            seen = self.door.points_to_map(self._look(state.human_pos[b][m]))
+            tracks = tracker.update(
+                np.concatenate([seen, state.human_radius[b][m][:, None]], axis=1), when
+            )
+        return tracks[:, 1:6]
 
     def _look(self, xy: np.ndarray) -> np.ndarray:
         if self.rng is None or self.sigma == 0:
@@ -152,6 +178,8 @@ class NoisySenses:
 
     def people(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
         """(N, 5) x, y, vx, vy, radius in map of scene `b`'s people, as seen."""
+        if self.tracker is not None:
+            return self._tracked(self.tracker, state, b, stamp)
         m = state.mask[b]
         true = state.human_pos[b]
         seen = self._look(true)

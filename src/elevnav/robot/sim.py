@@ -7,12 +7,14 @@ from typing import Any
 
 import numpy as np
 
+from elevnav.perception.tracker import PeopleTracker, tracker_preset
 from elevnav.policies.base import Decision
 from elevnav.robot.frames import DoorPose
 from elevnav.robot.navigator import Navigator
 from elevnav.robot.senses import LidarSenses, NoisySenses
 from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World, WorldState
+from elevnav.world.lidar import sensor_scale
 
 __all__ = ["robot_inputs", "NavigatorPolicy", "sensed_policy"]
 
@@ -92,5 +94,7 @@ def sensed_policy(
         beam=beam,
         shield_margin=shield_margin,
     )
-    senses = LidarSenses if sense == "lidar" else NoisySenses
-    return NavigatorPolicy(nav, senses(cfg, nav.door))
+    if sense == "lidar":
+        return NavigatorPolicy(nav, LidarSenses(cfg, nav.door))
+    tracker = PeopleTracker(tracker_preset(sensor_scale(cfg))) if sense == "noisy-tracked" else None
+    return NavigatorPolicy(nav, NoisySenses(cfg, nav.door, tracker=tracker))
