@@ -11,6 +11,6 @@ paper() {
     elevnav train navformer-beep-robust --set seed=$1 --set init_from=$init --runs "$RUNS" --quiet
 }
 metric() { elevnav train metric-navformer-beep-robust --set seed=$1 --runs "$RUNS" --quiet; }
-paper 0 & metric 0 & wait
-paper 1 & metric 1 & wait
-paper 2 & metric 2 & wait
+metric 0 & metric 1 & wait
+metric 2 & paper 1 & wait
+paper 0 & paper 2 & wait
