@@ -11,6 +11,8 @@ models were not trained in (simulator `--set`s the robot's model of the world do
   parameters (elevnav.world.social_force) and see the robot as they see each other;
 - `noisy`: the robot sees positions with 0.05 m of noise and velocities from their
   differences (`--sense noisy`; observed rules only: the simulator's lookahead is not noisy);
+- `noisy-tracked`: the same noisy positions through the PeopleTracker a robot would run
+  (`--sense noisy-tracked`);
 - `arc` (unicycle models): the robot drives the arcs of a real differential drive while the
   model predicts CrowdNav's turn-then-drive step (or, `+arc` rules, predicts the arcs too).
 
@@ -54,9 +56,10 @@ CONDITIONS = {
     "delay-1s": ["reaction_delay=1.0"],
     "social-force": ["human_motion=social-force", "robot_visible=true"],
     "noisy": [],
+    "noisy-tracked": [],
     "arc": ["unicycle_step=arc"],
 }
-SENSE = {"noisy": "noisy"}
+SENSE = {"noisy": "noisy", "noisy-tracked": "noisy-tracked"}
 """Conditions of what the robot senses, not of the simulator (`evaluate --sense`)."""
 SEEDS = {  # a shipped model -> the files of its recipe's other training seeds
     "models/navformer-beep.zip": (

@@ -183,17 +183,17 @@ def test_malicious_model_file_is_refused(tmp_path):
         def __reduce__(self):
             return (print, ("this ran",))
 
+    import hashlib
+
     path = tmp_path / "evil.zip"
-    with zipfile.ZipFile(path, "w") as zf:
-        zf.writestr(
-            "meta.json",
-            json.dumps(
-                {"format": "elevnav-model", "version": 1, "network": "sarl", "n_actions": 17}
-            ),
-        )
-        zf.writestr("weights.pt", pickle.dumps(Evil()))
-    with pytest.raises(ModelFileError, match="refused"):
-        load_model(path)
+    evil = pickle.dumps(Evil())
+    meta = {"format": "elevnav-model", "version": 1, "network": "sarl", "n_actions": 17}
+    for digest, message in ((hashlib.sha256(evil).hexdigest(), "refused"), (None, "no weights")):
+        with zipfile.ZipFile(path, "w") as zf:
+            zf.writestr("meta.json", json.dumps({**meta, "weights_sha256": digest}))
+            zf.writestr("weights.pt", evil)
+        with pytest.raises(ModelFileError, match=message):
+            load_model(path)
     (tmp_path / "junk.zip").write_bytes(b"not a zip")
     with pytest.raises(ModelFileError, match="not a zip"):
         load_model(tmp_path / "junk.zip")

@@ -9,6 +9,7 @@ refuse unknown keys and values of the wrong type with an error that names the fi
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import types
@@ -63,6 +64,23 @@ def to_dict(cfg: Any) -> dict[str, Any]:
             value = list(value)
         out[f.name] = value
     return out
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def check_types(cfg: Any) -> None:
+    """Refuse a config field whose value is not of its annotated type, with a ConfigError
+    naming it (an int given for a float becomes that float); nested configs check their own."""
+    hints = _hints(type(cfg))
+    for f in dataclasses.fields(cfg):
+        kind = hints[f.name]
+        if isinstance(kind, type) and dataclasses.is_dataclass(kind):
+            continue
+        value = _coerce(getattr(cfg, f.name), kind, f"{type(cfg).__name__}.{f.name}")
+        object.__setattr__(cfg, f.name, value)
 
 
 def from_dict(cls: type[T], data: dict[str, Any], base: T | None = None, where: str = "") -> T:

@@ -81,6 +81,21 @@ def save_model(
     write_bytes_atomic(Path(path), buf.getvalue())
 
 
+LEGACY = frozenset(
+    {  # models/full/*, and docs/experiments' e5 and e8 seed-0 files
+        "24f2a7123d722f2838db253578748328442237d9b4658ed9ab06bc9475a09585",
+        "aafa0e871b44532f9d5e7992497c77b81eb59a90371d60b891d365d02421bbd2",
+        "cc3161145b6f571256b90efbc884a8909af27ba8b099f1f9284915025610d4a2",
+        "14af1a33da6808170f017c184a487ad88b7bd66ac9503ad40da910796700ba09",
+        "150dde6d03d187e31f0884305640980709ff0b776a9945fd6d62963996972233",
+        "0e478c7f3c846c26f326232fffb8c19569be975c771926af3cea58b0c569df99",
+        "beddbfab428646183fa0662bbd3c137ad0cfaa6f101add805558d48ed4ae1f1e",
+        "96b6dac6f8a025c1e1a19fc2263a52191cb75efafeeccd97ddd9e84a08efddf3",
+    }
+)
+"""The SHA-256 of the whole file of each model this project shipped before model files
+recorded their weights' SHA-256 (`weights_sha256`): the only files loaded without one (their
+SHA-256 is what their results cite, so they are kept as they are)."""
 MEMBER_LIMITS = {"meta.json": 1 << 20, "weights.pt": 1 << 28}
 """The most bytes a model file's members may unpack to (checked before any is read)."""
 
@@ -94,8 +109,9 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
     path = Path(path)
     if not path.is_file():
         raise ModelFileError(f"model file {path} does not exist")
+    data = path.read_bytes()
     try:
-        with zipfile.ZipFile(path) as zf:
+        with zipfile.ZipFile(io.BytesIO(data)) as zf:
             names = set(zf.namelist())
             if not {"meta.json", "weights.pt"} <= names:
                 raise ModelFileError(
@@ -122,7 +138,12 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
         raise ModelFileError(f"{path}: meta.json format is {meta.get('format')!r}, not {FORMAT!r}")
     if meta.get("version") != VERSION:
         raise ModelFileError(f"{path}: model format version {meta.get('version')} is unsupported")
-    digest = meta.get("weights_sha256")  # files from before it was written have none
+    digest = meta.get("weights_sha256")
+    if digest is None and hashlib.sha256(data).hexdigest() not in LEGACY:
+        raise ModelFileError(
+            f"{path}: meta.json has no weights_sha256, so its weights cannot be checked "
+            f"(only the models shipped before it was recorded load without one)"
+        )
     if digest is not None and digest != hashlib.sha256(raw).hexdigest():
         raise ModelFileError(f"{path} is damaged: weights.pt does not match its SHA-256")
     try:

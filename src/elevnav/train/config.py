@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
-from elevnav.config import ConfigError, from_dict, override, parse_value
+from elevnav.config import ConfigError, check_types, from_dict, override, parse_value
 from elevnav.io import read_text
 from elevnav.nets import FUSED, NETWORKS
 from elevnav.world.config import WorldConfig, preset
@@ -141,6 +141,10 @@ class TrainConfig:
         def bad(name: str, why: str) -> ConfigError:
             return ConfigError(f"TrainConfig.{name} = {getattr(self, name)!r} {why}")
 
+        check_types(self)
+        for name in ("seed", "val_seed"):
+            if not 0 <= getattr(self, name) < 2**63:
+                raise bad(name, "must be in [0, 2**63)")
         if self.network not in NETWORKS:
             raise bad("network", f"must be one of {', '.join(sorted(NETWORKS))}")
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", self.name):

@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from elevnav.config import ConfigError, check_field, from_dict, named_preset
+from elevnav.config import ConfigError, check_field, check_types, from_dict, named_preset
 from elevnav.world.crowd import RESPONSES
 from elevnav.world.geometry import robot_position_problem
 from elevnav.world.orca import OrcaParams
@@ -154,6 +154,7 @@ class WorldConfig:
             value = getattr(self, f.name)
             if isinstance(value, float) and not math.isfinite(value):
                 check_field(self, f.name, False, "must be finite")
+        check_types(self)
         positive = (
             "cabin_width",
             "cabin_depth",
