@@ -9,7 +9,6 @@ refuse unknown keys and values of the wrong type with an error that names the fi
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
 import types
@@ -66,15 +65,17 @@ def to_dict(cfg: Any) -> dict[str, Any]:
     return out
 
 
-@functools.cache
-def _hints(cls: type) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
+_HINTS: dict[type, dict[str, Any]] = {}
+"""Each config class's resolved field types (`typing.get_type_hints` is slow)."""
 
 
 def check_types(cfg: Any) -> None:
     """Refuse a config field whose value is not of its annotated type, with a ConfigError
     naming it (an int given for a float becomes that float); nested configs check their own."""
-    hints = _hints(type(cfg))
+    cls = type(cfg)
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    hints = _HINTS[cls]
     for f in dataclasses.fields(cfg):
         kind = hints[f.name]
         if isinstance(kind, type) and dataclasses.is_dataclass(kind):
