@@ -48,6 +48,8 @@ MODELS = {  # model file -> crowd sizes, margin of the `observed+margin` rule (w
     "models/metric/navformer-beep.zip": ([1, 2, 3, 4], 0.01),
     "models/metric/navformer.zip": ([1, 2, 3, 4], 0.01),
     "models/navformer-beep.zip": ([8], 0.05),
+    "models/metric/navformer-beep-robust.zip": ([1, 2, 3, 4], 0.01),
+    "models/navformer-beep-robust.zip": ([8], 0.05),
 }
 CONDITIONS = {
     "nominal": [],
@@ -66,9 +68,18 @@ SEEDS = {  # a shipped model -> the files of its recipe's other training seeds
         "models/seeds/navformer-beep-seed0.zip",
         "models/seeds/navformer-beep-seed2.zip",
     ),
+    "models/metric/navformer-beep-robust.zip": tuple(
+        f"models/seeds/metric-navformer-beep-robust-seed{k}.zip" for k in (0, 1, 2)
+    ),
+    "models/navformer-beep-robust.zip": tuple(
+        f"models/seeds/navformer-beep-robust-seed{k}.zip" for k in (0, 1, 2)
+    ),
 }
-"""The seeds run with `--seeds` (nominal crowd, the first three rules); the metric models'
-other seeds are not kept in the repository, so their rows are one model's."""
+"""The seeds run with `--seeds`: the paper beep model's in the nominal crowd under the first
+three rules, the robust models' (E21: every seed file that exists; the shipped one is among
+them under its own name) in every condition under their own rule (`observed+margin`, written
+in their files). The metric models' other seeds are not kept in the repository, so their rows
+are one model's."""
 RULES = ("exact", "observed", "observed+margin", "observed+arc", "observed+arc+margin")
 """`+arc`: the observed lookahead predicts the robot's own arcs (`--model-set
 unicycle_step=arc`; for the `arc` condition only); `+margin`: the shield's margin."""
@@ -143,9 +154,21 @@ def main() -> None:
     done = {
         (r["model_sha256"], r["condition"], r["rule"], r["cases"], r["seed"]) for r in doc["rows"]
     }
-    models = args.models.split(",") if args.models else list(MODELS)
+    # The robust models are measured over their seeds, under their own rule (--seeds).
+    models = args.models.split(",") if args.models else [m for m in MODELS if "robust" not in m]
     if args.seeds:
-        jobs = [(m, "nominal", r) for s in SEEDS for m in (s, *SEEDS[s]) for r in RULES[:3]]
+        jobs = [
+            (m, c, r)
+            for s in SEEDS
+            for m in (s, *SEEDS[s])
+            if (ROOT / m).is_file()
+            for c, r in (
+                [(c, "observed+margin") for c in CONDITIONS]
+                if "robust" in s
+                else [("nominal", r) for r in RULES[:3]]
+            )
+            if not (c == "arc" and "metric" not in m)
+        ]
     else:
         jobs = [
             (m, c, r)
@@ -178,28 +201,33 @@ def main() -> None:
 
 
 def over_seeds(rows: list[dict], args: argparse.Namespace) -> str:
-    """Each seeded model's nominal rows as the mean and 95 % interval over its seeds."""
+    """Each seeded model's rows as the mean and 95 % interval over its seeds, per condition
+    and rule."""
     out = [
-        "| model | rule | humans | seeds | success | collision | < 0.01 |",
-        "|---|---|---:|---:|---|---|---|",
+        "| model | condition | rule | humans | seeds | success | collision | < 0.01 |",
+        "|---|---|---|---:|---:|---|---|---|",
     ]
     for shipped, others in SEEDS.items():
-        for rule in RULES[:3]:
+        for condition, rule in dict.fromkeys(
+            (r["condition"], r["rule"]) for r in rows if r["model"] in (shipped, *others)
+        ):
             picked = [
                 r
                 for r in rows
                 if r["model"] in (shipped, *others)
-                and r["condition"] == "nominal"
+                and r["condition"] == condition
                 and r["rule"] == rule
                 and (r["cases"], r["seed"]) == (args.cases, args.seed)
             ]
+            if not picked:
+                continue
             for k, size in enumerate(picked[0]["results"]):
                 cells = []
                 for metric in ("success", "collision", "close_001"):
                     mean, (lo, hi) = metric_ci95(metric, [r["results"][k][metric] for r in picked])
                     cells.append(f"{mean:.3f} [{lo:.3f}, {hi:.3f}]")
                 out.append(
-                    f"| {shipped} | {rule} | {size['humans']} | {len(picked)} | "
+                    f"| {shipped} | {condition} | {rule} | {size['humans']} | {len(picked)} | "
                     + " | ".join(cells)
                     + " |"
                 )

@@ -333,10 +333,11 @@ def _initial_weights(cfg: TrainConfig, net: torch.nn.Module, net_kwargs: dict[st
             f"init_from = {cfg.init_from}: its network, actions and inputs {theirs} are not "
             f"this run's {mine}"
         )
+    theirs_world = saved_world(meta["world"], f"init_from = {cfg.init_from}: its world")
     differ = [
         f.name
         for f in fields(cfg.world)
-        if getattr(saved_world(meta["world"], "init_from"), f.name) != getattr(cfg.world, f.name)
+        if getattr(theirs_world, f.name) != getattr(cfg.world, f.name)
     ]
     if differ:
         raise ValueError(
