@@ -9,6 +9,8 @@ models were not trained in (simulator `--set`s the robot's model of the world do
 - `delay-1s`: people respond to a beep 1 s late (a later beep does not restart the wait);
 - `social-force`: people move by Helbing and Molnar's social force with its published
   parameters (elevnav.world.social_force) and see the robot as they see each other;
+- `door-turn`: each person, with probability 0.5, turns to the door when the robot arrives
+  and walks to the door line in front of them (as if to get out; `door_turn = 0.5`);
 - `noisy`: the robot sees positions with 0.05 m of noise and velocities from their
   differences (`--sense noisy`; observed rules only: the simulator's lookahead is not noisy);
 - `noisy-tracked`: the same noisy positions through the PeopleTracker a robot would run
@@ -57,6 +59,7 @@ CONDITIONS = {
     "compliance-0.5": ["compliance=0.5"],
     "delay-1s": ["reaction_delay=1.0"],
     "social-force": ["human_motion=social-force", "robot_visible=true"],
+    "door-turn": ["door_turn=0.5"],
     "noisy": [],
     "noisy-tracked": [],
     "arc": ["unicycle_step=arc"],

@@ -115,3 +115,21 @@ def test_a_yielding_human_steps_aside_without_creeping():
     assert paper == 5.75  # the paper's 5 s wall horizon: it creeps toward the side wall
     assert quick == 2.0 and arrived == 2.25  # (r_i + r) / v_max: as fast as it can walk
     assert xs[:4] == pytest.approx([0.25, 0.5, 0.75, 1.0])
+
+
+def test_door_turners_walk_to_the_door_when_the_robot_arrives(make_state):
+    # Everyone turns (door_turn = 1): nothing moves until the robot's front reaches the door.
+    world, state = make_state(
+        humans=[[2.0, 6.0], [-2.5, 9.0]], robot=[0.0, -3.0], door_turn=1.0, door_width=6.0
+    )
+    np.testing.assert_array_equal(state.pending[0, :2], [[2.0, 1.0], [-2.0, 1.0]])
+    assert np.isnan(state.react_at[0, :2]).all()
+    s = _steps(world, state, UP, 8)  # 0.25 a step: the robot's front reaches y = 0
+    np.testing.assert_array_equal(s.human_pos[0, :2], [[2.0, 6.0], [-2.5, 9.0]])
+    s = _steps(world, s, STAY, 1)  # arrived (y + r >= 0) at the start of this step
+    np.testing.assert_array_equal(s.human_goal[0, :2], [[2.0, 1.0], [-2.0, 1.0]])
+    assert s.human_pos[0, 0, 1] < 6.0 and s.react_at[0, 0] == np.inf
+    # A beep asks a door-turner aside like anyone: its turn is forgotten.
+    world, state = make_state(humans=[[0.3, 1.6]], robot=[0.0, -1.0], door_turn=1.0)
+    s = _steps(world, state, UP + BEEP, 1)
+    assert s.react_at[0, 0] == -np.inf and s.human_goal[0, 0, 0] > 1.0

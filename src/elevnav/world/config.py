@@ -124,6 +124,11 @@ class WorldConfig:
     """Probability that a human heeds beeps (drawn once per human per episode)."""
     reaction_delay: float = 0.0
     """Seconds between a beep and the human's response."""
+    door_turn: float = 0.0
+    """Probability that a person (drawn once per person per episode) turns to the door when
+    the robot arrives (its front reaches the door line) and walks to the door line in front
+    of them, as someone meaning to get out would; a beep heard later asks them aside as it
+    asks anyone. 0 (default): nobody does (a held-out crowd otherwise)."""
     reward_collision: float = -0.25
     """Reward when the robot collides (with a human or a wall)."""
     reward_timeout: float = -2.0
@@ -236,6 +241,7 @@ class WorldConfig:
             f"must be one of {list(HUMAN_MOTIONS)}",
         )
         check_field(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
+        check_field(self, "door_turn", 0.0 <= self.door_turn <= 1.0, "must be in [0, 1]")
         check_field(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
         problem = robot_position_problem(self, self.robot_start)
         check_field(self, "robot_start", problem is None, f"is invalid: {problem}")

@@ -198,7 +198,8 @@ class WorldState(NamedTuple):
     mask: np.ndarray  # (B, N) bool
     pending: np.ndarray  # (B, N, 2) a heard beep's goal or push, active from react_at
     react_at: np.ndarray  # (B, N) when a pending response starts (inf: none; -inf: none,
-    # and it has responded to a beep, so it yields: ORCA's yield_time_horizon_obst)
+    # and it has responded to a beep, so it yields: ORCA's yield_time_horizon_obst; NaN: it
+    # will turn to the door, to `pending`, when the robot arrives: WorldConfig.door_turn)
     complies: np.ndarray  # (B, N) bool: heeds beeps this episode
 
     def take(self, index: np.ndarray | slice) -> WorldState:
@@ -308,6 +309,12 @@ def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
         react_at[i] = state.react_at[b, i]
         push[i, 0] = 0.0
         push[i, 1] = 0.0
+    if robot[1] + p.robot_radius >= 0.0:  # the robot has arrived: door-turners set off
+        for i in range(n):
+            if present[i] and np.isnan(react_at[i]):
+                goal[i, 0] = pending[i, 0]
+                goal[i, 1] = pending[i, 1]
+                react_at[i] = np.inf
     if beep:
         # The heading of the robot's velocity; a robot that (nearly) stands still faces the
         # door (+y), so a creeping ORCA robot does not beep along a random direction.
@@ -731,6 +738,15 @@ class World:
             state.human_goal[i, :n] = sc.humans
             state.mask[i, :n] = True
             state.complies[i, :n] = rng.random(n) < self.cfg.compliance
+            if self.cfg.door_turn > 0:  # (drawn only then: other worlds' cases stay as they were)
+                turns = rng.random(n) < self.cfg.door_turn
+                x0, x1, y0, _ = self.bounds
+                half = self.cfg.door_width / 2 - self.cfg.human_radius
+                door = np.stack(
+                    [np.clip(sc.humans[:, 0], max(x0, -half), min(x1, half)), np.full(n, y0)], 1
+                )
+                state.pending[i, :n][turns] = door[turns]
+                state.react_at[i, :n][turns] = np.nan
         return state
 
     def _scratch(self, n: int) -> _Scratch:
