@@ -144,7 +144,11 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", default=str(ROOT / "docs" / "robot-conditions.json"))
-    parser.add_argument("--models", help="comma-separated model files (default: all three)")
+    parser.add_argument(
+        "--models",
+        help="comma-separated model files (default: every one; with --seeds, the shipped "
+        "models whose seeds to run)",
+    )
     parser.add_argument(
         "--seeds",
         action="store_true",
@@ -163,6 +167,7 @@ def main() -> None:
         jobs = [
             (m, c, r)
             for s in SEEDS
+            if not args.models or s in args.models.split(",")
             for m in (s, *SEEDS[s])
             if (ROOT / m).is_file()
             for c, r in (
