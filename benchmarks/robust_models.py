@@ -8,6 +8,9 @@ units; chosen on test seed 1 for the shipped models, benchmarks/robot_conditions
 
 Run: sh docs/experiments/e21/run.sh   (the runs, into runs/e21)
      python benchmarks/robust_models.py [--runs runs/e21]
+     python benchmarks/robot_conditions.py --seeds --models FILE --json docs/robot-robust-W.json
+     python benchmarks/robust_models.py --table   # each condition: the model it started from
+                                                  # against its fine-tunings, one rule
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from pathlib import Path
 
 from elevnav.io import write_text_atomic
 from elevnav.models import set_decision
+from elevnav.stats import metric_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {  # config name -> (shipped file, seed files' stem, the shield's margin)
@@ -30,10 +34,59 @@ CONFIGS = {  # config name -> (shipped file, seed files' stem, the shield's marg
 }
 
 
+TABLES = {  # fine-tuned file -> (the file it started from, its rows, the started-from rows)
+    "models/metric/navformer-beep-robust.zip": (
+        "models/metric/navformer-beep.zip",
+        "docs/robot-robust-metric.json",
+    ),
+    "models/navformer-beep-robust.zip": (
+        "models/navformer-beep.zip",
+        "docs/robot-robust-paper.json",
+    ),
+}
+RULE = "observed+margin"
+
+
+def table() -> str:
+    """Per world and condition (largest crowd): success / collision of the model each run
+    started from and of the fine-tunings (mean and 95 % interval over their seeds), under
+    the rule the fine-tunings decide by."""
+    base_rows = json.loads((ROOT / "docs" / "robot-conditions.json").read_text())["rows"]
+    out = [
+        "| world | condition | started from: success / collision | fine-tuned: seeds "
+        "| success | collision |",
+        "|---|---|---|---:|---|---|",
+    ]
+    for tuned, (start, rows_file) in TABLES.items():
+        path = ROOT / rows_file
+        if not path.is_file():
+            continue
+        rows = [r for r in json.loads(path.read_text())["rows"] if r["rule"] == RULE]
+        for condition in dict.fromkeys(r["condition"] for r in rows):
+            mine = [r["results"][-1] for r in rows if r["condition"] == condition]
+            base = [
+                r["results"][-1]
+                for r in base_rows
+                if r["model"] == start and r["condition"] == condition and r["rule"] == RULE
+            ]
+            cells = []
+            for metric in ("success", "collision"):
+                mean, (lo, hi) = metric_ci95(metric, [r[metric] for r in mine])
+                cells.append(f"{mean:.3f} [{lo:.3f}, {hi:.3f}]" if len(mine) > 1 else f"{mean:.3f}")
+            was = f"{base[0]['success']:.3f} / {base[0]['collision']:.3f}" if base else "-"
+            world = "metric, 4" if "metric" in tuned else "paper, 8"
+            out.append(f"| {world} | {condition} | {was} | {len(mine)} | {' | '.join(cells)} |")
+    return "\n".join(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default=str(ROOT / "runs" / "e21"))
+    parser.add_argument("--table", action="store_true", help="print the comparison instead")
     args = parser.parse_args()
+    if args.table:
+        print(table())
+        return
     for config, (shipped, stem, margin) in CONFIGS.items():
         runs = sorted(
             run
