@@ -50,8 +50,8 @@ MODELS = {  # model file -> crowd sizes, margin of the `observed+margin` rule (w
     "models/metric/navformer-beep.zip": ([1, 2, 3, 4], 0.01),
     "models/metric/navformer.zip": ([1, 2, 3, 4], 0.01),
     "models/navformer-beep.zip": ([8], 0.05),
-    "models/metric/navformer-beep-robust.zip": ([1, 2, 3, 4], 0.01),
-    "models/navformer-beep-robust.zip": ([8], 0.05),
+    "docs/experiments/e21/metric-navformer-beep-robust.zip": ([1, 2, 3, 4], 0.01),
+    "docs/experiments/e21/navformer-beep-robust.zip": ([8], 0.05),
 }
 CONDITIONS = {
     "nominal": [],
@@ -71,17 +71,17 @@ SEEDS = {  # a shipped model -> the files of its recipe's other training seeds
         "models/seeds/navformer-beep-seed0.zip",
         "models/seeds/navformer-beep-seed2.zip",
     ),
-    "models/metric/navformer-beep-robust.zip": tuple(
-        f"models/seeds/metric-navformer-beep-robust-seed{k}.zip" for k in (0, 1, 2)
+    "docs/experiments/e21/metric-navformer-beep-robust.zip": tuple(
+        f"docs/experiments/e21/seeds/metric-navformer-beep-robust-seed{k}.zip" for k in (0, 1, 2)
     ),
-    "models/navformer-beep-robust.zip": tuple(
-        f"models/seeds/navformer-beep-robust-seed{k}.zip" for k in (0, 1, 2)
+    "docs/experiments/e21/navformer-beep-robust.zip": tuple(
+        f"docs/experiments/e21/seeds/navformer-beep-robust-seed{k}.zip" for k in (0, 1, 2)
     ),
 }
 """The seeds run with `--seeds`: the paper beep model's in the nominal crowd under the first
-three rules, the robust models' (E21: every seed file that exists; the shipped one is among
-them under its own name) in every condition under their own rule (`observed+margin`, written
-in their files). The metric models' other seeds are not kept in the repository, so their rows
+three rules, E21's fine-tuned models' (every seed file that exists; the best is among them
+under its own name) in every condition under their own rule (`observed+margin`, written in
+their files). The metric models' other seeds are not kept in the repository, so their rows
 are one model's."""
 RULES = ("exact", "observed", "observed+margin", "observed+arc", "observed+arc+margin")
 """`+arc`: the observed lookahead predicts the robot's own arcs (`--model-set
@@ -139,6 +139,40 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+NAMES = {
+    "models/metric/navformer-beep.zip": "metric navformer-beep, 4 people",
+    "models/metric/navformer.zip": "metric navformer, 4 people",
+    "models/navformer-beep.zip": "paper navformer-beep, 8 people",
+}
+
+
+def readme_table(rows: list[dict]) -> str:
+    """The README's table: per model and condition (largest crowd) each rule's success /
+    collision / share within 0.01."""
+    out = [
+        "| model | condition | " + " | ".join(RULES) + " |",
+        "|---|---|" + "---:|" * len(RULES),
+    ]
+    for model, name in NAMES.items():
+        for condition in CONDITIONS:
+            cells = []
+            for rule in RULES:
+                hit = [
+                    r
+                    for r in rows
+                    if (r["model"], r["condition"], r["rule"]) == (model, condition, rule)
+                ]
+                last = hit[-1]["results"][-1] if hit else None
+                cells.append(
+                    f"{last['success']:.3f} / {last['collision']:.3f} / {last['close_001']:.3f}"
+                    if last
+                    else "-"
+                )
+            if any(c != "-" for c in cells):
+                out.append(f"| {name} | {condition} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cases", type=int, default=1000)
@@ -155,8 +189,12 @@ def main() -> None:
         help="instead, the shipped models' three training seeds in the nominal crowd (SEEDS), "
         "with the mean and 95 %% interval over them",
     )
+    parser.add_argument("--readme", action="store_true", help="print the README's table only")
     args = parser.parse_args()
     path = Path(args.json)
+    if args.readme:
+        print(readme_table(json.loads(path.read_text())["rows"]))
+        return
     doc = json.loads(path.read_text()) if path.exists() else {"rows": []}
     done = {
         (r["model_sha256"], r["condition"], r["rule"], r["cases"], r["seed"]) for r in doc["rows"]

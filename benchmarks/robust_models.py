@@ -1,14 +1,17 @@
-"""Ship E21's robust beep models (docs/experiments.md): for each world, the fine-tuning run
-whose best validation (500 fixed cases shared among the randomised crowds) is highest ships
-as `models/navformer-beep-robust.zip` (paper world) or `models/metric/navformer-beep-robust.zip`,
-the others as `models/seeds/...-robust-seedK.zip`, each with its summary and with its own
-decision rule written into the file (`elevnav.models.set_decision`): the observed lookahead
-(what a robot sees) and the shield's margin (0.01 m in the metric world, 0.05 in the paper's
-units; chosen on test seed 1 for the shipped models, benchmarks/robot_conditions.py).
+"""E21's fine-tuned beep models (docs/experiments.md): for each world, the fine-tuning run
+whose best validation (500 fixed cases shared among the randomised crowds) is highest becomes
+`docs/experiments/e21/navformer-beep-robust.zip` (paper world) or
+`docs/experiments/e21/metric-navformer-beep-robust.zip`, the others
+`docs/experiments/e21/seeds/...-seedK.zip`, each with its summary and with its own decision
+rule written into the file (`elevnav.models.set_decision`): the observed lookahead (what a
+robot sees) and the shield's margin (0.01 m in the metric world, 0.05 in the paper's units;
+chosen on test seed 1 for the shipped models, benchmarks/robot_conditions.py). They are not
+shipped: on the held-out tests they are no better than the models they started from.
 
 Run: sh docs/experiments/e21/run.sh   (the runs, into runs/e21)
      python benchmarks/robust_models.py [--runs runs/e21]
-     python benchmarks/robot_conditions.py --seeds --models FILE --json docs/robot-robust-W.json
+     python benchmarks/robot_conditions.py --seeds --models FILE \
+         --json docs/experiments/e21/robot-conditions-W.json   # W = metric, paper
      python benchmarks/robust_models.py --table   # each condition: the model it started from
                                                   # against its fine-tunings, one rule
 """
@@ -24,10 +27,11 @@ from elevnav.models import set_decision
 from elevnav.stats import metric_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
+E21 = "docs/experiments/e21"
 CONFIGS = {  # config name -> (shipped file, seed files' stem, the shield's margin)
-    "navformer-beep-robust": ("models/navformer-beep-robust.zip", "navformer-beep-robust", 0.05),
+    "navformer-beep-robust": (f"{E21}/navformer-beep-robust.zip", "navformer-beep-robust", 0.05),
     "metric-navformer-beep-robust": (
-        "models/metric/navformer-beep-robust.zip",
+        f"{E21}/metric-navformer-beep-robust.zip",
         "metric-navformer-beep-robust",
         0.01,
     ),
@@ -101,7 +105,7 @@ def main() -> None:
         rule = {"lookahead_model": "observed", "shield_margin": margin}
         for run in runs:
             seed = summaries[run]["seed"]
-            out = ROOT / (shipped if run == best else f"models/seeds/{stem}-seed{seed}.zip")
+            out = ROOT / (shipped if run == best else f"{E21}/seeds/{stem}-seed{seed}.zip")
             set_decision(run / "best.zip", out, rule)
             text = json.dumps(summaries[run] | {"run": run.name}, indent=2) + "\n"
             write_text_atomic(out.with_suffix(".summary.json"), text)

@@ -194,8 +194,6 @@ def test_the_wheel_carries_the_shipped_models(tmp_path):
     for variant in ("navformer", "navformer-beep"):
         assert f"elevnav/shipped/metric/{variant}.zip" in names
     assert "elevnav/shipped/navformer-beep-need.zip" in names
-    assert "elevnav/shipped/navformer-beep-robust.zip" in names
-    assert "elevnav/shipped/metric/navformer-beep-robust.zip" in names
     assert "elevnav/configs/metric-navformer-beep-robust.toml" in names
 
 
