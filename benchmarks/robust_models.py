@@ -38,14 +38,14 @@ CONFIGS = {  # config name -> (shipped file, seed files' stem, the shield's marg
 }
 
 
-TABLES = {  # fine-tuned file -> (the file it started from, its rows, the started-from rows)
-    "models/metric/navformer-beep-robust.zip": (
+TABLES = {  # fine-tuned file -> (the file it started from, the fine-tunings' rows)
+    f"{E21}/metric-navformer-beep-robust.zip": (
         "models/metric/navformer-beep.zip",
-        "docs/robot-robust-metric.json",
+        f"{E21}/robot-conditions-metric.json",
     ),
-    "models/navformer-beep-robust.zip": (
+    f"{E21}/navformer-beep-robust.zip": (
         "models/navformer-beep.zip",
-        "docs/robot-robust-paper.json",
+        f"{E21}/robot-conditions-paper.json",
     ),
 }
 RULE = "observed+margin"
