@@ -182,3 +182,20 @@ def test_a_zip_bomb_is_refused_before_it_is_read(tmp_path):
     assert bomb.stat().st_size < 2 << 20
     with pytest.raises(ModelFileError, match="would unpack to"):
         load_model(bomb)
+
+
+def test_an_edited_meta_is_refused_naming_what_was_edited(tmp_path):
+    from pathlib import Path
+
+    source = Path(__file__).resolve().parents[1] / "models" / "navformer-beep.zip"
+    with zipfile.ZipFile(source) as zf:
+        meta, weights = json.loads(zf.read("meta.json")), zf.read("weights.pt")
+    for change, message in (
+        ({"n_actions": 17}, "n_actions = 17 but its training had beep = true"),
+        ({"version": "1"}, "version '1' is unsupported"),
+    ):
+        with zipfile.ZipFile(tmp_path / "x.zip", "w") as zf:
+            zf.writestr("meta.json", json.dumps({**meta, **change}))
+            zf.writestr("weights.pt", weights)
+        with pytest.raises(ModelFileError, match=message):
+            load_model(tmp_path / "x.zip")

@@ -308,6 +308,15 @@ def test_damaged_checkpoints_and_models_are_refused(tmp_path):
         ckpt.write_bytes(damaged)
         with pytest.raises(DamagedFileError, match=why):
             train(cfg, resume=run, progress=False)
+    # Sealed as ours but with a training state that lacks its counters.
+    from elevnav.io import seal, unseal
+
+    content = torch.load(io.BytesIO(unseal(good, ckpt)), weights_only=True)
+    buf = io.BytesIO()
+    torch.save({**content, "state": json.dumps({"phase": "rl"})}, buf)
+    ckpt.write_bytes(seal(buf.getvalue()))
+    with pytest.raises(DamagedFileError, match="training state lacks best, elapsed, episode"):
+        train(cfg, resume=run, progress=False)
     model = run / "best.zip"
     raw = bytearray(model.read_bytes())
     raw[len(raw) // 2] ^= 0x10

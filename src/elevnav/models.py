@@ -137,7 +137,10 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
     if meta.get("format") != FORMAT:
         raise ModelFileError(f"{path}: meta.json format is {meta.get('format')!r}, not {FORMAT!r}")
     if meta.get("version") != VERSION:
-        raise ModelFileError(f"{path}: model format version {meta.get('version')} is unsupported")
+        raise ModelFileError(
+            f"{path}: model format version {meta.get('version')!r} is unsupported "
+            f"(this elevnav reads version {VERSION!r})"
+        )
     digest = meta.get("weights_sha256")
     if digest is None and hashlib.sha256(data).hexdigest() not in LEGACY:
         raise ModelFileError(
@@ -161,6 +164,14 @@ def load_model(path: str | Path) -> tuple[torch.nn.Module, dict[str, Any]]:
     if meta["n_actions"] not in (N_MOVES, 2 * N_MOVES):
         raise ModelFileError(
             f"{path}: meta.json n_actions = {meta['n_actions']!r}, not {N_MOVES} or {2 * N_MOVES}"
+        )
+    train = meta.get("train")
+    config = train.get("config") if isinstance(train, dict) else None
+    beep = config.get("beep") if isinstance(config, dict) else None
+    if isinstance(beep, bool) and meta["n_actions"] != (2 * N_MOVES if beep else N_MOVES):
+        raise ModelFileError(
+            f"{path}: meta.json n_actions = {meta['n_actions']} but its training had "
+            f"beep = {str(beep).lower()}: the file was edited"
         )
     kwargs = meta.get("network_kwargs", {})
     if not isinstance(kwargs, dict):

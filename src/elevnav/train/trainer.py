@@ -476,6 +476,12 @@ def _train(
     if resume:
         ckpt = _load_checkpoint(run_dir / "checkpoint.pt")
         state = json.loads(ckpt["state"])
+        lacking = {"phase", "episode", "sgd_steps", "best", "history", "elapsed", "timings"}
+        if not isinstance(state, dict) or lacking - set(state):
+            raise DamagedFileError(
+                f"{run_dir / 'checkpoint.pt'}: its training state lacks "
+                f"{', '.join(sorted(lacking - set(state if isinstance(state, dict) else ())))}"
+            )
         _extend(json.loads(ckpt["config"]), cfg, state, run_dir)
         net.load_state_dict(ckpt["net"])
         target.load_state_dict(ckpt["target"])
