@@ -30,10 +30,10 @@ from elevnav.evaluation import run_test_cases, summarize
 from elevnav.io import write_text_atomic
 from elevnav.perception.classifier import LegClassifier
 from elevnav.perception.detector import PeopleDetector, detector_preset
+from elevnav.perception.tracker import PeopleTracker, tracker_preset
 from elevnav.robot import Navigator
-from elevnav.robot.senses import LidarSenses
+from elevnav.robot.senses import LidarSenses, NoisySenses
 from elevnav.robot.sim import NavigatorPolicy
-from elevnav.world.dynamics import WorldState
 from elevnav.world.lidar import sensor_scale
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,16 +43,6 @@ MODELS = {
 }
 
 
-class TrackedTruth(LidarSenses):
-    """The tracker fed every person's true centre and radius (no lidar, no detector)."""
-
-    def _scan(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
-        m = state.mask[b]
-        xy = self.door.points_to_map(state.human_pos[b][m])
-        self.detections = np.concatenate([xy, state.human_radius[b][m][:, None]], 1)
-        return self.tracker.update(self.detections, stamp)[:, 1:6]
-
-
 def wilson(p: float, n: int, z: float = 1.96) -> list[float]:
     """The 95 % Wilson interval of a rate p over n cases."""
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
@@ -60,12 +50,15 @@ def wilson(p: float, n: int, z: float = 1.96) -> list[float]:
     return [float(centre - half), float(centre + half)]
 
 
-def ways(nav: Navigator) -> dict[str, LidarSenses | None]:
+def ways(nav: Navigator) -> dict[str, LidarSenses | NoisySenses | None]:
     scale = sensor_scale(nav.cfg)
     naive = PeopleDetector(detector_preset(scale), LegClassifier.everything())
     return {
         "truth": None,
-        "tracked truth": TrackedTruth(nav.cfg, nav.door),
+        # The tracker fed every person's true centre and radius (no lidar, no detector).
+        "tracked truth": NoisySenses(
+            nav.cfg, nav.door, sigma=0.0, tracker=PeopleTracker(tracker_preset(scale))
+        ),
         "lidar, leg clusters": LidarSenses(nav.cfg, nav.door, detector=naive),
         "lidar": LidarSenses(nav.cfg, nav.door),
     }
