@@ -207,8 +207,8 @@ def evaluate(
     `sense="lidar"` drives a model file through a Navigator that sees the people by the
     simulated lidar, detector and tracker (`elevnav.robot.senses`), one robot at a time,
     with the observed lookahead; `noisy` the same with the people's positions seen with
-    noise of 0.05 m and velocities from their differences (`truth`: given the simulator's
-    people).
+    noise of 0.05 m and velocities from their differences, `noisy-tracked` those positions
+    through the PeopleTracker (`truth`: given the simulator's people).
     `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`);
     `lookahead_model` `observed` (or `standing`) makes it look ahead with only what a robot
     observes (`elevnav.policies.crowd_model`), in the world its model file records (a policy
