@@ -186,13 +186,18 @@ def fitted(inputs, bag_ids, bags, rooms, about: dict) -> tuple[LegClassifier, di
 
 
 def _simulated(clf: LegClassifier) -> dict:
-    """The forest on simulated people: the metric world at 4, the paper world at 8."""
+    """The forest on simulated people (it judges every cluster, in the cabin too): the metric
+    world at 4, the paper world at 8."""
     from elevnav.perception.detector import detector_preset
     from elevnav.world.config import preset
 
     return {
         name: scoring.simulated_recall(
-            PeopleDetector(detector_preset(name), clf), preset(name), n, SIM_SCENES
+            PeopleDetector(detector_preset(name), clf),
+            preset(name),
+            n,
+            SIM_SCENES,
+            trust_cabin=False,
         )
         for name, n in (("metric", 4), ("paper", 8))
     }

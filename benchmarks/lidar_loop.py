@@ -7,12 +7,15 @@ a Navigator (observed lookahead, door at the identity pose) on CASES test cases 
 - `truth`: the simulator's people (elevnav.robot.sim.robot_inputs), no sensing at all;
 - `tracked truth`: every person's true centre and radius as a detection, through the tracker
   (what tracking alone costs: confirmation delay, velocity lag);
-- `lidar, leg clusters`: the simulated lidar and the detector with every leg-sized cluster a
-  leg (no clutter in the simulator to reject);
-- `lidar` (`elevnav evaluate --sense lidar`): the shipped detector and its forest.
+- `lidar, forest everywhere`: the simulated lidar and the shipped detector with its forest
+  judging every cluster, those inside the known cabin too;
+- `lidar` (`elevnav evaluate --sense lidar`): the shipped detector as a robot runs it, every
+  leg-sized cluster inside the known cabin a leg.
 
-Prints success / collision / timeout per way with 95 % intervals (Wilson) and writes
-docs/lidar-loop.json.
+Prints success / collision / timeout per way with 95 % intervals (Wilson), and first the
+detector's share of simulated people found (`scoring.simulated_recall`, SCENES validation
+scenes, the robot at its start: seed 0, on which `pair_dist` was chosen, and seed 1, on which
+nothing was), and the forest everywhere; writes docs/lidar-loop.json.
 
 Run: python benchmarks/lidar_loop.py [--cases 300]
 """
@@ -28,8 +31,8 @@ import numpy as np
 from elevnav.bench import cpu_model
 from elevnav.evaluation import run_test_cases, summarize
 from elevnav.io import write_text_atomic
-from elevnav.perception.classifier import LegClassifier
 from elevnav.perception.detector import PeopleDetector, detector_preset
+from elevnav.perception.scoring import simulated_recall
 from elevnav.perception.tracker import PeopleTracker, tracker_preset
 from elevnav.robot import Navigator
 from elevnav.robot.senses import LidarSenses, NoisySenses
@@ -50,16 +53,18 @@ def wilson(p: float, n: int, z: float = 1.96) -> list[float]:
     return [float(centre - half), float(centre + half)]
 
 
+SCENES = 200
+
+
 def ways(nav: Navigator) -> dict[str, LidarSenses | NoisySenses | None]:
     scale = sensor_scale(nav.cfg)
-    naive = PeopleDetector(detector_preset(scale), LegClassifier.everything())
     return {
         "truth": None,
         # The tracker fed every person's true centre and radius (no lidar, no detector).
         "tracked truth": NoisySenses(
             nav.cfg, nav.door, sigma=0.0, tracker=PeopleTracker(tracker_preset(scale))
         ),
-        "lidar, leg clusters": LidarSenses(nav.cfg, nav.door, detector=naive),
+        "lidar, forest everywhere": LidarSenses(nav.cfg, nav.door, trust_cabin=False),
         "lidar": LidarSenses(nav.cfg, nav.door),
     }
 
@@ -77,6 +82,12 @@ def main() -> None:
     for name, (model, n) in MODELS.items():
         nav = Navigator.load(ROOT / model)
         out[name] = {"humans": n}
+        det = PeopleDetector(detector_preset(sensor_scale(nav.cfg)))
+        for seed, trust in ((0, True), (1, True), (0, False)):
+            key = f"simulated people, seed {seed}" + ("" if trust else ", forest everywhere")
+            r = simulated_recall(det, nav.cfg, n, SCENES, seed=seed, trust_cabin=trust)
+            out[name][key] = r | {"scenes": SCENES}
+            print(f"{name} @ {n}, {key}: {r}", flush=True)
         for way, senses in ways(nav).items():
             policy = NavigatorPolicy(nav, senses)
             eps = run_test_cases(policy, nav.cfg, n, args.cases, 0, num_envs=1)

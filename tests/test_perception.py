@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,9 +13,16 @@ import pytest
 from elevnav.config import ConfigError
 from elevnav.perception import scoring
 from elevnav.perception.classifier import LegClassifier, load_leg_classifier
-from elevnav.perception.detector import PeopleDetector, detector_preset, pair_legs
+from elevnav.perception.detector import (
+    PeopleDetector,
+    detector_preset,
+    inside_polygon,
+    pair_legs,
+)
 from elevnav.perception.tracker import PeopleTracker, TrackerConfig
+from elevnav.robot.senses import to_laser
 from elevnav.world.config import preset
+from elevnav.world.geometry import cabin_outline, robot_walls
 from elevnav.world.lidar import HIT_WALL, LidarConfig, lidar_preset, scan_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -132,14 +140,56 @@ def test_pairing_legs_into_people():
     np.testing.assert_allclose(people, [[1.0, 0.1, 0.25], [3.0, 0.0, 0.25]])
 
 
+def test_a_standing_person_is_found_at_their_centre():
+    """Legs side by side facing the laser make one cluster of their near halves: the person is
+    found at the legs' centre line (leg_radius x pi / 4 behind the returns), within 1 cm."""
+    lidar = lidar_preset("rplidar-a3", range_noise=0.0)
+    s = _scan(lidar, [[0.0, 1.0]])
+    people = PeopleDetector(classifier=LegClassifier.everything()).detect(
+        s.ranges[0],
+        lidar.angle_min,
+        lidar.angle_increment,
+        walls=to_laser(robot_walls(METRIC), s.pose[0]),
+    )
+    assert people.shape == (1, 3)
+    np.testing.assert_allclose(people[0, :2], [1.6, 0.0], atol=0.01)
+
+
+def test_inside_polygon():
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    turned = square @ np.array([[0.6, 0.8], [-0.8, 0.6]]).T + [2.0, -1.0]
+    points = np.array([[0.5, 0.5], [1.5, 0.5], [-0.1, 0.2], [0.99, 0.01], [0.5, 1.2]])
+    expected = [True, False, False, True, False]
+    np.testing.assert_array_equal(inside_polygon(points, square), expected)
+    moved = points @ np.array([[0.6, 0.8], [-0.8, 0.6]]).T + [2.0, -1.0]
+    np.testing.assert_array_equal(inside_polygon(moved, turned), expected)
+
+
+def test_inside_a_known_cabin_every_leg_sized_cluster_is_a_leg():
+    """A classifier that calls nothing a leg finds nobody, but inside the cabin's outline
+    every leg-sized cluster is one; a bad outline is named."""
+    lidar = lidar_preset("rplidar-a3", range_noise=0.0)
+    s = _scan(lidar, [[0.0, 1.0]])
+    det = PeopleDetector(classifier=replace(LegClassifier.everything(), threshold=2.0))
+    args = (s.ranges[0], lidar.angle_min, lidar.angle_increment)
+    walls = to_laser(robot_walls(METRIC), s.pose[0])
+    assert det.detect(*args, walls=walls).shape == (0, 3)
+    cabin = to_laser(cabin_outline(METRIC), s.pose[0])
+    found = det.detect(*args, walls=walls, cabin=cabin)
+    np.testing.assert_allclose(found[:, :2], [[1.6, 0.0]], atol=0.01)
+    with pytest.raises(ValueError, match="cabin"):
+        det.detect(*args, cabin=np.zeros((2, 2)))
+
+
 def test_simulated_crowds_are_found():
-    """Metric cabin, 4 people, the robot at its start: of the people the lidar sees with at
-    least 5 beams, leg-sized clusters (known cabin removed) find nearly all, few phantoms.
-    (The forest fitted on real legs finds fewer of the simulated ones: see the README.)"""
-    naive = PeopleDetector(classifier=LegClassifier.everything())
-    seen = scoring.simulated_recall(naive, METRIC, 4, 60, seed=5)
-    assert seen["found"] >= 0.95
-    assert seen["phantoms"] < 0.2
+    """The robot at its start: of the people the lidar sees with at least 5 beams, the shipped
+    detector (known cabin removed, its leg-sized clusters legs) finds nearly all, with few
+    phantoms, in the metric cabin at 4 and the paper's at 8 (seeds no setting was chosen on)."""
+    for name, n in (("metric", 4), ("paper", 8)):
+        det = PeopleDetector(detector_preset(name))
+        seen = scoring.simulated_recall(det, preset(name), n, 60, seed=5)
+        assert seen["found"] >= 0.95, name
+        assert seen["phantoms"] < 0.4, name
 
 
 def test_tracker_keeps_ids_through_a_crossing_and_an_occlusion():

@@ -17,6 +17,14 @@ What it does, in order, and why:
    cluster is a leg if its width is at most `leg_width` and its score at least the
    classifier's threshold. Walls, table legs and door edges are mostly straight or too wide:
    the classifier is what separates a leg from clutter, which a size test alone does not.
+   Inside a known cabin (`cabin=`, its outline in the laser frame), every leg-sized cluster
+   is a leg, whatever its score: with the walls removed, what is left there is people or
+   things the robot must not drive into either, and the forest, fitted to reject a room's
+   clutter, misses legs that every size test finds (README: simulated people found).
+   A leg's centre lies `leg_radius` x pi / 4 behind its returns' centroid: the returns lie
+   on the near half of the leg, whose mean depth seen from afar is pi / 4 of its radius in
+   front of its centre (two legs side by side in one cluster alike: both centres lie on the
+   person's centre line).
 5. **People from legs**: legs within `pair_dist` of each other are paired, nearest pairs
    first, into a person at their midpoint whose radius covers both legs (at least
    `person_radius`); an unpaired leg (the other hidden) is a person at that leg.
@@ -40,6 +48,7 @@ __all__ = [
     "PeopleDetector",
     "Clusters",
     "scan_points",
+    "inside_polygon",
     "segment",
     "cluster_features",
     "FEATURES",
@@ -57,10 +66,15 @@ class DetectorConfig:
     leg_width: float = 0.5
     """A leg's cluster is at most this wide (first to last return; two legs side by side
     often make one cluster, which real labels call a leg)."""
-    pair_dist: float = 0.45
-    """Two legs whose centres are at most this far apart are one person."""
+    pair_dist: float = 0.35
+    """Two legs whose centres are at most this far apart are one person (the largest of
+    0.45, 0.40, 0.35 m whose detector finds >= 0.97 of the simulated people it sees at 8 in
+    the paper world, 200 validation scenes of seed 0: farther, legs of two people side by
+    side pair into one between them)."""
     person_radius: float = 0.25
     """The least radius of a detected person."""
+    leg_radius: float = 0.06
+    """A leg's radius: a leg's centre lies pi / 4 of it behind its returns' centroid."""
     wall_margin: float = 0.05
     """Returns within this of a known wall are the wall's."""
     min_range: float = 0.05
@@ -69,7 +83,7 @@ class DetectorConfig:
     """Returns farther than this are ignored."""
 
     def __post_init__(self) -> None:
-        for name in ("cluster_dist", "leg_width", "pair_dist", "person_radius"):
+        for name in ("cluster_dist", "leg_width", "pair_dist", "person_radius", "leg_radius"):
             v = getattr(self, name)
             check_field(self, name, math.isfinite(v) and v > 0, "must be finite and > 0")
         check_field(self, "min_points", self.min_points >= 3, "must be >= 3 (a circle fit)")
@@ -89,8 +103,9 @@ DETECTOR_PRESETS: dict[str, DetectorConfig] = {
     "paper": DetectorConfig(
         cluster_dist=0.52,
         leg_width=2.0,
-        pair_dist=1.8,
+        pair_dist=1.4,
         person_radius=1.0,
+        leg_radius=0.24,
         wall_margin=0.2,
         min_range=0.2,
     ),
@@ -299,20 +314,24 @@ class PeopleDetector:
         feats = cluster_features(points, start, stop, before, after)
         return Clusters(points, start, stop, feats, float(angle_increment))
 
-    def legs(self, clusters: Clusters) -> np.ndarray:
-        """(L, 3) x, y, radius of the clusters that are legs (step 4)."""
+    def legs(self, clusters: Clusters, cabin: np.ndarray | None = None) -> np.ndarray:
+        """(L, 3) x, y, radius of the clusters that are legs (step 4); `cabin` (V, 2), a known
+        cabin's outline in the laser frame, inside which every leg-sized cluster is a leg."""
         f = clusters.features
         leg = f[:, 1] <= self.config.leg_width if len(f) else np.zeros(0, bool)
         if not leg.any():
             return np.zeros((0, 3))
-        score = self.classifier.score(f[leg], self.scale, clusters.resolution)
-        leg[leg] = score >= self.classifier.threshold
-        centre = clusters.centroids()[leg]
-        # The returns' centroid lies in front of the leg's centre (a visible half circle's
-        # centroid is 2 r / pi in front of it): push it back by about half the radius.
+        centre = clusters.centroids()
+        judged = leg.copy()
+        if cabin is not None:
+            judged &= ~inside_polygon(centre, _polygon(cabin))
+        if judged.any():
+            score = self.classifier.score(f[judged], self.scale, clusters.resolution)
+            leg[judged] = score >= self.classifier.threshold
+        centre = centre[leg]
         radius = np.clip(f[leg, 1] / 2, 0.2 * self.config.person_radius, None)
         dist = np.maximum(np.hypot(centre[:, 0], centre[:, 1]), 1e-9)
-        centre = centre * ((dist + radius / 2) / dist)[:, None]
+        centre = centre * ((dist + self.config.leg_radius * math.pi / 4) / dist)[:, None]
         return np.concatenate([centre, radius[:, None]], 1)
 
     def detect(
@@ -321,11 +340,33 @@ class PeopleDetector:
         angle_min: float,
         angle_increment: float,
         walls: np.ndarray | None = None,
+        cabin: np.ndarray | None = None,
     ) -> np.ndarray:
         """(K, 3) x, y, radius of the people in one scan, in the laser frame. `walls`
-        (M, 2, 2), in the laser frame, are known walls whose returns are not people."""
+        (M, 2, 2), in the laser frame, are known walls whose returns are not people; `cabin`
+        (V, 2), a known cabin's outline in the laser frame, inside which every leg-sized
+        cluster is a leg (the module's doc, step 4)."""
         clusters = self.clusters(ranges, angle_min, angle_increment, walls)
-        return pair_legs(self.legs(clusters), self.config.pair_dist, self.config.person_radius)
+        legs = self.legs(clusters, cabin)
+        return pair_legs(legs, self.config.pair_dist, self.config.person_radius)
+
+
+def _polygon(outline: np.ndarray) -> np.ndarray:
+    p = np.asarray(outline, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 3 or not np.isfinite(p).all():
+        raise ValueError(f"cabin must be a finite (V, 2) outline with V >= 3, got shape {p.shape}")
+    return p
+
+
+def inside_polygon(points: np.ndarray, outline: np.ndarray) -> np.ndarray:
+    """(P,) whether each of (P, 2) points lies inside the polygon of (V, 2) vertices (even-odd
+    rule: a ray to +x crosses its edges an odd number of times)."""
+    a, b = outline, np.roll(outline, -1, axis=0)
+    x, y = points[:, None, 0], points[:, None, 1]
+    spans = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return (spans & (x < cross)).sum(1) % 2 == 1
 
 
 def pair_legs(legs: np.ndarray, pair_dist: float, person_radius: float) -> np.ndarray:

@@ -123,19 +123,22 @@ def simulated_recall(
     scenes: int,
     seed: int = 0,
     min_beams: int = 5,
+    trust_cabin: bool = True,
 ) -> dict[str, float]:
     """The detector on simulated scans of `scenes` validation scenes of `cfg` with `humans`
     people, the robot at its start (the lidar preset of cfg's units, noise seeded per scene,
-    the known cabin removed): the share of people hit by fewer than `min_beams` beams
-    (`hidden`), the share of the others found (a detection within a person's radius of
-    them: `found`), and detections near nobody per scan (`phantoms`)."""
+    the known cabin removed and, with `trust_cabin`, every leg-sized cluster in it a leg;
+    without it the detector's classifier judges them): the share of people hit by fewer
+    than `min_beams` beams (`hidden`), the share of the others found (a detection within a
+    person's radius of them: `found`), and detections near nobody per scan (`phantoms`)."""
     from elevnav.robot.frames import DoorPose
     from elevnav.robot.senses import LidarSenses
     from elevnav.rollout import episode_rng, episode_scenario
     from elevnav.world.dynamics import World
 
     world = World(cfg)
-    senses = LidarSenses(cfg, DoorPose(0.0, 0.0, math.pi / 2), detector=detector)
+    door = DoorPose(0.0, 0.0, math.pi / 2)
+    senses = LidarSenses(cfg, door, detector=detector, trust_cabin=trust_cabin)
     seen = found = phantoms = 0
     for k in range(scenes):
         scenario = episode_scenario(seed, "validation", k, cfg, humans)

@@ -3,9 +3,9 @@ would see, not the simulator's: its lidar (each step's scan -> `PeopleDetector` 
 `PeopleTracker`: `LidarSenses`) or a tracker's output as noise (`NoisySenses`).
 
 The laser sits on the robot (`LidarConfig.mount`); the detector removes the known cabin's
-returns (walls and door frame, from the door pose); detections go to the map frame by the
-robot's pose (odometry: exact here) and are tracked there; the confirmed tracks are the
-Navigator's `people`.
+returns (walls and door frame, from the door pose) and takes every leg-sized cluster inside
+it for a leg; detections go to the map frame by the robot's pose (odometry: exact here) and
+are tracked there; the confirmed tracks are the Navigator's `people`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from elevnav.perception.tracker import PeopleTracker, tracker_preset
 from elevnav.robot.frames import DoorPose, rotate
 from elevnav.world.config import WorldConfig, units_per_metre
 from elevnav.world.dynamics import WorldState
-from elevnav.world.geometry import robot_walls
+from elevnav.world.geometry import cabin_outline, robot_walls
 from elevnav.world.lidar import LidarConfig, Scan, lidar_for, scan_scenes, sensor_scale
 
 __all__ = [
@@ -57,7 +57,9 @@ class LidarSenses:
     unless given); `people` returns the tracked people in the map frame of `door`. Before
     an episode's first decision the robot watches the open door for `watch` seconds (scans
     at 10 Hz of the scene as it starts), so people standing still are tracked when it sets
-    off, as a robot waiting at the landing would have them."""
+    off, as a robot waiting at the landing would have them. With `trust_cabin` every
+    leg-sized cluster inside the cabin is a leg (`PeopleDetector.detect`'s `cabin`); without
+    it the detector's classifier judges those too."""
 
     def __init__(
         self,
@@ -67,6 +69,7 @@ class LidarSenses:
         detector: PeopleDetector | None = None,
         tracker: PeopleTracker | None = None,
         watch: float = WATCH,
+        trust_cabin: bool = True,
     ):
         scale = sensor_scale(cfg)
         self.cfg, self.door = cfg, door
@@ -74,6 +77,7 @@ class LidarSenses:
         self.detector = detector or PeopleDetector(detector_preset(scale))
         self.tracker = tracker or PeopleTracker(tracker_preset(scale))
         self.walls = robot_walls(cfg)
+        self.cabin = cabin_outline(cfg) if trust_cabin else None
         self.watch = watch
         self.reset(None)
 
@@ -106,9 +110,12 @@ class LidarSenses:
         )
         self.last = scan
         pose = scan.pose[0]
-        walls = to_laser(self.walls, pose)
         found = self.detector.detect(
-            scan.ranges[0], self.lidar.angle_min, self.lidar.angle_increment, walls=walls
+            scan.ranges[0],
+            self.lidar.angle_min,
+            self.lidar.angle_increment,
+            walls=to_laser(self.walls, pose),
+            cabin=None if self.cabin is None else to_laser(self.cabin, pose),
         )
         cabin = from_laser(found[:, :2], pose)
         self.detections = np.concatenate([self.door.points_to_map(cabin), found[:, 2:]], 1)

@@ -1,7 +1,8 @@
 """What the ROS node does, free of ROS: checked inputs in, a command (or a stop and its cause)
 out. `elevnav.ros.node` only turns messages into these calls and the results into messages.
 A scan's people are found with the known cabin's returns removed (the walls and door frame,
-placed by the door pose), as `elevnav.robot.senses` does in the simulator.
+placed by the door pose) and every leg-sized cluster inside the cabin taken for a leg, as
+`elevnav.robot.senses` does in the simulator.
 
 Inputs: odometry (pose x, y, yaw and velocity vx, vy, both in the odom/map frame the door pose
 is given in) and people, either as the Navigator's (N, 5) rows or as laser scans (detected and
@@ -23,7 +24,7 @@ from elevnav.perception.tracker import PeopleTracker
 from elevnav.robot.frames import rotate
 from elevnav.robot.navigator import Command, Navigator
 from elevnav.robot.senses import from_laser, to_laser
-from elevnav.world.geometry import robot_walls
+from elevnav.world.geometry import cabin_outline, robot_walls
 
 __all__ = ["NodeCore", "Stop", "VelocitySmoother", "MAX_PENDING"]
 
@@ -84,11 +85,13 @@ class NodeCore:
     pending: list[tuple[np.ndarray, float, float, float]] = field(default_factory=list)
     """Scans newer than the latest odometry, placed when odometry catches up."""
     known_cabin: bool = True
-    """Remove the returns of the cabin's walls and door frame (from the door pose)."""
+    """Remove the returns of the cabin's walls and door frame (from the door pose) and take
+    every leg-sized cluster inside the cabin for a leg."""
 
     def __post_init__(self) -> None:
         nav = self.navigator
         self.walls = nav.door.points_to_map(robot_walls(nav.cfg))
+        self.cabin = nav.door.points_to_map(cabin_outline(nav.cfg))
 
     def reset(self) -> None:
         """A new entry: the Navigator's clock, the tracks and the smoother start again."""
@@ -183,8 +186,12 @@ class NodeCore:
         x, y, yaw = self.pose_at(stamp)
         mx, my, myaw = self.mount
         laser = np.array([*(np.array([x, y]) + rotate(np.array([mx, my]), yaw)), yaw + myaw])
-        walls = to_laser(self.walls, laser) if self.known_cabin else None
-        found = self.detector.detect(r, angle_min, angle_increment, walls=walls)
+        walls, cabin = (
+            (to_laser(self.walls, laser), to_laser(self.cabin, laser))
+            if self.known_cabin
+            else (None, None)
+        )
+        found = self.detector.detect(r, angle_min, angle_increment, walls=walls, cabin=cabin)
         xy = from_laser(found[:, :2], laser)
         tracks = self.tracker.update(np.concatenate([xy, found[:, 2:]], 1), stamp)
         self.people = (tracks[:, 1:6], float(stamp))

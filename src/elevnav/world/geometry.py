@@ -100,6 +100,12 @@ def human_walls(cfg: WorldConfig) -> np.ndarray:
     )
 
 
+def cabin_outline(cfg: WorldConfig) -> np.ndarray:
+    """(4, 2) the cabin's corners: the door line's ends, then the back wall's."""
+    hx, depth, _ = _corners(cfg)
+    return np.array([[-hx, 0.0], [hx, 0.0], [hx, depth], [-hx, depth]])
+
+
 def robot_walls(cfg: WorldConfig) -> np.ndarray:
     """(M, 2, 2) wall segments the robot collides with: side and back walls, and the front wall
     beside the door (absent when the door spans the whole front)."""
