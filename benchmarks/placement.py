@@ -11,9 +11,9 @@ summary.md.
 
 Run: python benchmarks/placement.py [--episodes 1000] [--workers 2] [--only GROUP]
 The groups come from (docs/experiments.md, E3):
-  elevnav sweep navformer-beep --seeds 0,1,2 --set world.placement=mixed \
+  elevnav sweep paper-navformer-beep --seeds 0,1,2 --set world.placement=mixed \
       --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-mixed
-  elevnav sweep navformer-beep --seeds 1,2 \
+  elevnav sweep paper-navformer-beep --seeds 1,2 \
       --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-uniform
 and the then shipped navformer-beep model (now docs/experiments/e8/paper/navformer-beep-seed0.zip)
 as the uniform group's seed 0 (the same recipe, trained with sgd = "autograd" before the fused

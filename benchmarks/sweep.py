@@ -58,7 +58,7 @@ def _machine() -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", default="/tmp/bench-sweep")
-    parser.add_argument("--config", default="sarl")
+    parser.add_argument("--config", default="paper-sarl")
     parser.add_argument("--json", default=str(ROOT / "docs" / "bench-sweep.json"))
     args = parser.parse_args()
     out = Path(args.out)

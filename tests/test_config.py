@@ -133,3 +133,34 @@ def test_train_config_preset_override_builds_that_world():
     with pytest.raises(ConfigError, match="beep_gate = True needs beep = true"):
         load_train_config("sarl", ["beep_gate=true"])
     assert load_train_config("sarl-beep", ["beep_gate=true"]).beep_gate
+
+
+# Each shipped model file and the config whose recipe made it.
+SHIPPED_RECIPES = {
+    "models/sarl.zip": "sarl",
+    "models/sarl-beep.zip": "sarl-beep",
+    "models/navformer.zip": "navformer",
+    "models/navformer-beep.zip": "navformer-beep",
+    "models/navformer-beep-need.zip": "navformer-beep-need",
+    "models/metric/navformer.zip": "metric-navformer",
+    "models/metric/navformer-beep.zip": "metric-navformer-beep",
+}
+
+
+@pytest.mark.parametrize("path", sorted(SHIPPED_RECIPES))
+def test_every_shipped_model_was_trained_by_its_config(path):
+    """`elevnav train NAME` trains with the recorded recipe of the shipped file, its seed
+    and world included (only the run's name may differ)."""
+    import dataclasses
+    from pathlib import Path
+
+    from elevnav.models import load_model
+    from elevnav.train.config import TrainConfig, load_train_config
+    from elevnav.world.config import saved_world
+
+    _, meta = load_model(Path(__file__).resolve().parents[1] / path)
+    stored = dict(meta["train"]["config"])
+    world = saved_world(stored.pop("world"), path)
+    recorded = dataclasses.replace(from_dict(TrainConfig, stored), world=world)
+    config = load_train_config(SHIPPED_RECIPES[path])
+    assert {**to_dict(recorded), "name": None} == {**to_dict(config), "name": None}

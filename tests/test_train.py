@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import pickle
+import shlex
 import subprocess
 import sys
 import zipfile
@@ -130,7 +131,10 @@ def test_a_finished_run_extended_equals_a_longer_run(tmp_path):
     proc = subprocess.run([*more, "--set", "rl_episodes=24"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
     a, _ = load_model(full / "final.zip")
-    b, _ = load_model(short / "final.zip")
+    b, meta = load_model(short / "final.zip")
+    # The file records the command lines of its run (none given to `train` itself).
+    resumed = ["elevnav", "train", "--resume", str(short), "--set", "rl_episodes=24"]
+    assert meta["train"]["commands"] == [shlex.join(resumed)]
     for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
         assert ka == kb
         torch.testing.assert_close(va, vb, rtol=0, atol=0)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shlex
 import sys
 import warnings
 from collections.abc import Callable
@@ -103,7 +104,11 @@ def _train(args: argparse.Namespace) -> int:
         raise ValueError("give a CONFIG (a .toml file or a variant name) or --resume RUN")
     else:
         cfg = load_train_config(args.config, args.set)
-    run_dir = train(cfg, runs_root=args.runs, resume=args.resume, progress=not args.quiet)
+    given = [args.config] if args.config else ["--resume", args.resume]
+    command = shlex.join(["elevnav", "train", *given, *(x for s in args.set for x in ("--set", s))])
+    run_dir = train(
+        cfg, runs_root=args.runs, resume=args.resume, progress=not args.quiet, command=command
+    )
     print(f"run folder: {run_dir}")
     print((run_dir / "summary.json").read_text())
     return 0

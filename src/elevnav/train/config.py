@@ -14,17 +14,19 @@ from elevnav.nets import FUSED, NETWORKS
 from elevnav.world.config import WorldConfig, preset
 from elevnav.world.geometry import N_MOVES
 
-__all__ = ["TrainConfig", "load_train_config", "VARIANTS", "CONFIGS"]
+__all__ = ["TrainConfig", "load_train_config", "VARIANTS", "PAPER", "CONFIGS"]
 
 VARIANTS = ("sarl", "sarl-beep", "navformer", "navformer-beep")
-"""The paper's four runs."""
+"""The paper's four variants, each config the recipe of its shipped model (models/*.zip)."""
+PAPER = tuple(f"paper-{v}" for v in VARIANTS)
+"""The paper's schedule of each variant (100 SGD batches per RL episode, its exploration)."""
 METRIC = ("metric-navformer-beep", "metric-navformer")
 """The metric world's runs: NavFormer for the unicycle TurtleBot, with and without the beep."""
 ROBUST = ("navformer-beep-robust", "metric-navformer-beep-robust")
 """The beep models fine-tuned in randomised crowds with the observed lookahead."""
-CONFIGS = (*VARIANTS, "cadrl", *METRIC, *ROBUST)
-"""Every shipped config: the paper's runs, the CADRL baseline, the metric world's runs and
-the robust fine-tunings."""
+CONFIGS = (*VARIANTS, "navformer-beep-need", *PAPER, "cadrl", *METRIC, *ROBUST)
+"""Every shipped config: the shipped models' recipes, the paper's schedules, the CADRL
+baseline, the metric world's runs and the robust fine-tunings."""
 
 
 SGD_KINDS = ("fused", "fused-fp32", "autograd")

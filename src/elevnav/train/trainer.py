@@ -354,12 +354,15 @@ def train(
     progress: bool = True,
     stop_at: int | None = None,
     run_dir: str | Path | None = None,
+    command: str | None = None,
 ) -> Path:
     """Run (or resume) the whole schedule; returns the run folder: a new one under
     `runs_root`, exactly `run_dir` when given (it must not hold a run yet), or `resume`.
     With `stop_at`, stop at the first checkpoint at or after that RL episode, as an
     interrupted run would, to be continued with `resume`. The folder is locked while the
-    run is in it: a second process training in it fails at once."""
+    run is in it: a second process training in it fails at once. `command`, the command
+    line that started or resumed the run, is kept with the run's earlier ones and recorded
+    in every model file it writes (`train.commands`)."""
     if resume is not None:
         folder = Path(resume)
         if not (folder / "checkpoint.pt").is_file():
@@ -375,7 +378,7 @@ def train(
         folder = _new_run_dir(cfg, Path(runs_root))
     folder.mkdir(parents=True, exist_ok=True)
     with lock_folder(folder), _flush_subnormals():
-        return _train(cfg, folder, resume is not None, progress, stop_at)
+        return _train(cfg, folder, resume is not None, progress, stop_at, command)
 
 
 @contextmanager
@@ -431,7 +434,12 @@ def _load_checkpoint(path: Path) -> dict[str, Any]:
 
 
 def _train(
-    cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, stop_at: int | None
+    cfg: TrainConfig,
+    run_dir: Path,
+    resume: bool,
+    progress: bool,
+    stop_at: int | None,
+    command: str | None,
 ) -> Path:
     from torch.utils.tensorboard import SummaryWriter
 
@@ -489,6 +497,8 @@ def _train(
         gen.set_state(ckpt["generator"])
     else:
         write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
+    if command is not None:
+        state["commands"] = [*state.get("commands", []), command]
     lr = cfg.il_lr if state["phase"] == "imitation" else cfg.rl_lr
     opt = make_optimizer(cfg.sgd, net, lr, cfg.momentum, cfg.threads)
     if "optimizer" in ckpt:
@@ -522,7 +532,7 @@ def _train(
             net_kwargs,
             cfg.n_actions,
             cfg.world,
-            {"train": {"config": to_dict(cfg), **extra}},
+            {"train": {"config": to_dict(cfg), "commands": state.get("commands", []), **extra}},
         )
 
     # 1. Imitation learning from ORCA.
