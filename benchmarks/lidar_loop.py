@@ -17,7 +17,10 @@ detector's share of simulated people found (`scoring.simulated_recall`, SCENES v
 scenes, the robot at its start: seed 0, on which `pair_dist` was chosen, and seed 1, on which
 nothing was), and the forest everywhere; writes docs/lidar-loop.json.
 
-Run: python benchmarks/lidar_loop.py [--cases 300]
+`--pair-dists 0.45,0.40,0.35` instead compares the detector's `pair_dist` on simulated people
+(docs/lidar-pairing.json): how the shipped value was chosen.
+
+Run: python benchmarks/lidar_loop.py [--cases 300 | --pair-dists D,D,...]
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from elevnav.perception.tracker import PeopleTracker, tracker_preset
 from elevnav.robot import Navigator
 from elevnav.robot.senses import LidarSenses, NoisySenses
 from elevnav.robot.sim import NavigatorPolicy
+from elevnav.world.config import units_per_metre
 from elevnav.world.lidar import sensor_scale
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -69,10 +73,36 @@ def ways(nav: Navigator) -> dict[str, LidarSenses | NoisySenses | None]:
     }
 
 
+def pairing(dists: list[float]) -> None:
+    """The shipped detector with each `pair_dist` (metres, scaled to each world's units) on
+    SCENES validation scenes of seed 0: simulated people found; writes
+    docs/lidar-pairing.json."""
+    out: dict = {
+        "scenes": SCENES,
+        "seed": 0,
+        "command": f"python benchmarks/lidar_loop.py --pair-dists {','.join(map(str, dists))}",
+    }
+    for name, (model, n) in MODELS.items():
+        cfg = Navigator.load(ROOT / model).cfg
+        scale = sensor_scale(cfg)
+        out[name] = {}
+        for d in dists:
+            det = PeopleDetector(detector_preset(scale, pair_dist=d * units_per_metre(cfg)))
+            r = simulated_recall(det, cfg, n, SCENES)
+            out[name][str(d)] = r
+            print(f"{name} @ {n}, pair_dist {d} m: {r}", flush=True)
+    write_text_atomic(ROOT / "docs/lidar-pairing.json", json.dumps(out, indent=1) + "\n")
+    print("wrote docs/lidar-pairing.json")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cases", type=int, default=300)
+    ap.add_argument("--pair-dists", help="only compare these pair_dist values (m), comma-separated")
     args = ap.parse_args()
+    if args.pair_dists:
+        pairing([float(d) for d in args.pair_dists.split(",")])
+        return
     out: dict = {
         "cpu": cpu_model(),
         "cases": args.cases,
