@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 import torch
 
-from elevnav.config import ConfigError
+from elevnav.config import ConfigError, to_dict
 from elevnav.evaluation import evaluate
 from elevnav.models import ModelFileError, load_model, load_policy
 from elevnav.rollout import Episode
 from elevnav.train import load_train_config, train
-from elevnav.train.config import CONFIGS, VARIANTS
+from elevnav.train.config import CONFIGS, PAPER, VARIANTS
 from elevnav.train.trainer import _rl_targets, _stack, _validate, minutes_to_success
 from elevnav.world.config import preset
 from elevnav.world.scenarios import Scenario
@@ -227,8 +227,18 @@ def test_a_model_file_keeps_the_world_it_was_trained_in():
     assert load_policy(models / "navformer-beep-need.zip")[1].reward_beep_free == -1.0
 
 
+def test_the_paper_configs_differ_from_the_recipes_in_the_schedule_only():
+    """paper-VARIANT runs what VARIANT runs but for the paper's schedule (so the end-to-end
+    run below covers it through VARIANT)."""
+    schedule = {"sgd", "sgd_steps_per_episode", "threads", "epsilon_switch", "seed", "name"}
+    for variant, paper in zip(VARIANTS, PAPER, strict=True):
+        a, b = to_dict(load_train_config(variant)), to_dict(load_train_config(paper))
+        assert {k for k in a if a[k] != b[k]} <= schedule, variant
+        assert (b["sgd_steps_per_episode"], b["epsilon_switch"]) == (100, 5000)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", CONFIGS)
+@pytest.mark.parametrize("variant", [c for c in CONFIGS if c not in PAPER])
 def test_train_each_config_end_to_end(tmp_path, variant):
     args = [a for kv in TINY for a in ("--set", kv)]
     proc = subprocess.run(
