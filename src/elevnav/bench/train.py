@@ -4,8 +4,11 @@ For each network: RL episodes per second (the epsilon-greedy value policy, `num_
 episodes at a time, lookahead and network included), SGD steps per second at batch 100 with
 8 humans for each step kind (fused bfloat16, fused float32, autograd) and their GFLOP/s
 (matrix FLOPs counted by PyTorch's FlopCounterMode, forward and backward), one greedy
-decision's latency (34 actions, 8 humans, one scene, one thread), and the projected
-wall-clock of the paper's RL schedule with the fused step.
+decision's latency (34 actions, 8 humans, one scene, one thread), the projected
+wall-clock of the paper's RL schedule with the fused step, and the shipped recipe's RL
+episodes per minute (one episode and RECIPE_SGD_STEPS float32 fused SGD steps; validation
+and imitation not included): with a run's episodes to a validation success, its time to
+that quality on this machine.
 """
 
 from __future__ import annotations
@@ -27,7 +30,10 @@ from elevnav.world.dynamics import World
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.scenarios import random_scenario
 
-__all__ = ["run_train_bench", "format_train_bench", "decision_ms"]
+__all__ = ["run_train_bench", "format_train_bench", "decision_ms", "RECIPE_SGD_STEPS"]
+
+RECIPE_SGD_STEPS = 10
+"""SGD batches per RL episode of the shipped recipes (the paper's: 100)."""
 
 
 def _sgd(name: str, threads: int, steps: int, seed: int) -> dict[str, float]:
@@ -107,6 +113,8 @@ def run_train_bench(
         sgd = _sgd(name, threads, sgd_steps, seed)
         decision = decision_ms(ValuePolicy(net.eval(), 2 * N_MOVES, world.cfg.discount), world)
         schedule_min = (10000 * 100 / sgd["sgd_steps_per_s[fused]"] + 10000 / ep_rate) / 60
+        # The shipped recipe: 10 float32 fused SGD steps after each RL episode.
+        recipe = 60 / (RECIPE_SGD_STEPS / sgd["sgd_steps_per_s[fused-fp32]"] + 1 / ep_rate)
         results.append(
             {
                 "network": name,
@@ -115,6 +123,7 @@ def run_train_bench(
                 **sgd,
                 "decision_ms": decision,
                 "projected_rl_minutes": schedule_min,
+                "recipe_rl_episodes_per_min": recipe,
             }
         )
     return {"threads": threads, "num_envs": num_envs, "seed": seed, "results": results}
@@ -126,13 +135,13 @@ def format_train_bench(report: dict[str, Any]) -> str:
         f"threads {report['threads']}, {report['num_envs']} parallel episodes, 34 "
         f"actions, 5-8 humans (SGD: all 8), batch 100, seed {report['seed']}",
         f"{'network':10s} {'RL eps/s':>9s} {'RL steps/s':>10s} {'decision ms':>11s} "
-        f"{'RL schedule min':>15s}",
+        f"{'RL schedule min':>15s} {'recipe eps/min':>14s}",
     ]
     for r in report["results"]:
         lines.append(
             f"{r['network']:10s} {r['rl_episodes_per_s']:9.1f} "
             f"{r['rl_steps_per_s']:10.0f} {r['decision_ms']:11.3f} "
-            f"{r['projected_rl_minutes']:15.1f}"
+            f"{r['projected_rl_minutes']:15.1f} {r['recipe_rl_episodes_per_min']:14.0f}"
         )
     lines.append(
         f"{'SGD step':20s} {'GFLOP/step':>10s} {'steps/s':>8s} {'ms/step':>8s} {'GFLOP/s':>8s}"
