@@ -28,13 +28,9 @@ from elevnav.stats import metric_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
 E21 = "docs/experiments/e21"
-CONFIGS = {  # config name -> (shipped file, seed files' stem, the shield's margin)
-    "navformer-beep-robust": (f"{E21}/navformer-beep-robust.zip", "navformer-beep-robust", 0.05),
-    "metric-navformer-beep-robust": (
-        f"{E21}/metric-navformer-beep-robust.zip",
-        "metric-navformer-beep-robust",
-        0.01,
-    ),
+CONFIGS = {  # config name (the seed files' stem) -> (the best run's file, the shield's margin)
+    "navformer-beep-robust": (f"{E21}/navformer-beep-robust.zip", 0.05),
+    "metric-navformer-beep-robust": (f"{E21}/metric-navformer-beep-robust.zip", 0.01),
 }
 
 
@@ -91,7 +87,7 @@ def main() -> None:
     if args.table:
         print(table())
         return
-    for config, (shipped, stem, margin) in CONFIGS.items():
+    for config, (shipped, margin) in CONFIGS.items():
         runs = sorted(
             run
             for run in Path(args.runs).glob(f"*__{config}__*")
@@ -105,7 +101,7 @@ def main() -> None:
         rule = {"lookahead_model": "observed", "shield_margin": margin}
         for run in runs:
             seed = summaries[run]["seed"]
-            out = ROOT / (shipped if run == best else f"{E21}/seeds/{stem}-seed{seed}.zip")
+            out = ROOT / (shipped if run == best else f"{E21}/seeds/{config}-seed{seed}.zip")
             set_decision(run / "best.zip", out, rule)
             text = json.dumps(summaries[run] | {"run": run.name}, indent=2) + "\n"
             write_text_atomic(out.with_suffix(".summary.json"), text)

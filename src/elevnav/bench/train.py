@@ -6,9 +6,9 @@ episodes at a time, lookahead and network included), SGD steps per second at bat
 (matrix FLOPs counted by PyTorch's FlopCounterMode, forward and backward), one greedy
 decision's latency (34 actions, 8 humans, one scene, one thread), the projected
 wall-clock of the paper's RL schedule with the fused step, and the shipped recipe's RL
-episodes per minute (one episode and RECIPE_SGD_STEPS float32 fused SGD steps; validation
-and imitation not included): with a run's episodes to a validation success, its time to
-that quality on this machine.
+episodes per minute (one episode and the SGD steps after it, as the network's shipped beep
+config trains: 10 fused float32 steps; validation and imitation not included): with a
+run's episodes to a validation success, its time to that quality on this machine.
 """
 
 from __future__ import annotations
@@ -23,17 +23,14 @@ from torch.utils.flop_counter import FlopCounterMode
 from elevnav.nets import make_network
 from elevnav.policies import ValuePolicy
 from elevnav.rollout import run_episodes
-from elevnav.train.config import SGD_KINDS
+from elevnav.train.config import SGD_KINDS, load_train_config
 from elevnav.train.trainer import ReplayMemory, fit_batches, make_optimizer
 from elevnav.world.config import preset
 from elevnav.world.dynamics import World
 from elevnav.world.geometry import N_MOVES
 from elevnav.world.scenarios import random_scenario
 
-__all__ = ["run_train_bench", "format_train_bench", "decision_ms", "RECIPE_SGD_STEPS"]
-
-RECIPE_SGD_STEPS = 10
-"""SGD batches per RL episode of the shipped recipes (the paper's: 100)."""
+__all__ = ["run_train_bench", "format_train_bench", "decision_ms"]
 
 
 def _sgd(name: str, threads: int, steps: int, seed: int) -> dict[str, float]:
@@ -113,8 +110,10 @@ def run_train_bench(
         sgd = _sgd(name, threads, sgd_steps, seed)
         decision = decision_ms(ValuePolicy(net.eval(), 2 * N_MOVES, world.cfg.discount), world)
         schedule_min = (10000 * 100 / sgd["sgd_steps_per_s[fused]"] + 10000 / ep_rate) / 60
-        # The shipped recipe: 10 float32 fused SGD steps after each RL episode.
-        recipe = 60 / (RECIPE_SGD_STEPS / sgd["sgd_steps_per_s[fused-fp32]"] + 1 / ep_rate)
+        # The shipped recipe's SGD steps (their kind and number) after each RL episode.
+        shipped = load_train_config(f"{name}-beep")
+        sgd_rate = sgd[f"sgd_steps_per_s[{shipped.sgd}]"]
+        recipe = 60 / (shipped.sgd_steps_per_episode / sgd_rate + 1 / ep_rate)
         results.append(
             {
                 "network": name,

@@ -484,11 +484,12 @@ def _train(
     if resume:
         ckpt = _load_checkpoint(run_dir / "checkpoint.pt")
         state = json.loads(ckpt["state"])
-        lacking = {"phase", "episode", "sgd_steps", "best", "history", "elapsed", "timings"}
-        if not isinstance(state, dict) or lacking - set(state):
+        counters = {"phase", "episode", "sgd_steps", "best", "history", "elapsed", "timings"}
+        lacking = counters - set(state) if isinstance(state, dict) else counters
+        if lacking:
             raise DamagedFileError(
                 f"{run_dir / 'checkpoint.pt'}: its training state lacks "
-                f"{', '.join(sorted(lacking - set(state if isinstance(state, dict) else ())))}"
+                f"{', '.join(sorted(lacking))}"
             )
         _extend(json.loads(ckpt["config"]), cfg, state, run_dir)
         net.load_state_dict(ckpt["net"])
