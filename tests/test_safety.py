@@ -16,6 +16,7 @@ from elevnav.evaluation import summarize
 from elevnav.models import ModelFileError, load_model, load_policy, save_model
 from elevnav.nets import NonFiniteError, make_network
 from elevnav.policies import ValuePolicy
+from elevnav.policies.base import Decision
 from elevnav.rollout import run_episodes
 from elevnav.train import load_train_config, train
 from elevnav.world.dynamics import COLLISION, COLLISION_CAUSES
@@ -80,6 +81,29 @@ def test_collision_causes(make_state):
     _, out = world.step_velocity(state, np.zeros((1, 2)), np.zeros(1, bool))
     assert out.event[0] == COLLISION
     assert world.collision_cause(state, 0, np.zeros(2)) == "human"
+
+
+class _Stay:
+    """Stands still wherever it is."""
+
+    name = "stay"
+
+    def act(self, world, state, rngs=None):
+        b = len(state.step)
+        return Decision(np.zeros((b, 2)), np.zeros(b, bool), np.full(b, -1))
+
+
+def test_an_episode_names_the_cause_of_the_step_it_collided_in():
+    """A person walks to the door line where the robot stands: theirs, in a rollout whose every
+    slot is live (the step's start, not its end, decides)."""
+    from elevnav.world.config import preset
+    from elevnav.world.dynamics import World
+    from elevnav.world.scenarios import Scenario
+
+    world = World(preset("paper", door_turn=1.0))
+    sc = Scenario(np.array([[0.0, 3.0]]), np.array([0.0, 0.0]))
+    (ep,) = run_episodes(world, _Stay(), range(1), 0, "test", (1, 1), 1, 1, scenarios=[sc])
+    assert (ep.event, ep.cause, len(ep.rewards)) == ("collision", "human", 15)
 
 
 def test_causes_partition_the_collisions():

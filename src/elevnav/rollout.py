@@ -150,11 +150,11 @@ def run_episodes(
             ep.beeps += int(out.beeped[j])
             ep.min_gap = min(ep.min_gap, float(out.d_t[j]))
             ep.path_length += float(np.hypot(*(nxt.robot_pos[j] - sub.robot_pos[j])))
+            if out.event[j] == COLLISION:  # before the put: `sub` may be `state` itself
+                ep.cause = world.collision_cause(sub, j, decision.velocity[j])
             state.put(i, nxt, j)
             if out.event[j] != RUNNING:
                 ep.event = EVENTS[int(out.event[j])]
-                if out.event[j] == COLLISION:
-                    ep.cause = world.collision_cause(sub, j, decision.velocity[j])
                 m = nxt.mask[j]
                 ep.human_displacement = float(
                     np.linalg.norm(nxt.human_pos[j][m] - ep.scenario.humans, axis=1).sum()
