@@ -10,8 +10,9 @@ leg_tracker's labelled bags (`../shared/data/lidar-legs`; see elevnav.perception
      at least 5, classes balanced, seed 0: fixed, not tuned) fitted on the rest scores them.
   3. Decision rule: the highest threshold (of 0.05, 0.10, ..., 0.95) whose pooled
      cross-validated recall is at least 0.90 (the recall target: a missed person can be hit).
-  4. The tracker's confirm_hits: the least of 2-6 whose confirmed tracks per empty-room scan
-     (development half) are at most 0.1, with the new classifier.
+  4. The tracker's confirmation (confirm_hits 1-6, confirm_score 0-0.9 by 0.05), by the same
+     folds: each fold's forest at the chosen threshold detects its held-out bag and block
+     (with leg scores), the tracker follows them; TRACKER_RULE picks the setting.
   5. The forest refitted on the whole development split is written to
      src/elevnav/perception/legs.npz with the CV table and the choices.
 
@@ -19,7 +20,8 @@ leg_tracker's labelled bags (`../shared/data/lidar-legs`; see elevnav.perception
 people (a second lidar's shapes), and the set chosen by SET_RULE
 (docs/lidar-legs-features.json); --fit --inputs NAME then fits that set.
 
-Without --fit: recall, phantoms (people detected and confirmed tracks per scan within 2.5 m)
+Without --fit: recall (of detections, and of confirmed tracks: what a robot acts on), phantoms
+(people detected and confirmed tracks per scan within 2.5 m)
 and detector + tracker time per scan (one thread) on the development split, beside the
 naive leg-sized-cluster detector; --final adds the final split (run once per shipped
 classifier). Writes docs/lidar-legs.json.
@@ -45,13 +47,19 @@ from elevnav.io import write_text_atomic
 from elevnav.perception import scoring
 from elevnav.perception.classifier import INPUTS, SHIPPED, LegClassifier, load_leg_classifier
 from elevnav.perception.detector import PeopleDetector
-from elevnav.perception.tracker import PeopleTracker, TrackerConfig
+from elevnav.perception.tracker import PeopleTracker, TrackerConfig, scan_tracker
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs/lidar-legs.json"
 THRESHOLDS = np.round(np.arange(0.05, 0.96, 0.05), 2)
 RECALL_TARGET = 0.90
-TRACKS_TARGET = 0.1
+HITS = (1, 2, 3, 4, 5, 6)
+SCORES = np.round(np.arange(0.0, 0.91, 0.05), 2)
+TRACKER_RULE = (
+    f"the fewest CV confirmed tracks per empty-room scan among the (confirm_hits, "
+    f"confirm_score) whose CV tracked recall is >= {RECALL_TARGET}; ties: fewer hits, then the "
+    "lower score; none: the highest tracked recall"
+)
 FOLDS = 4
 SHAPE = (
     "width",
@@ -139,17 +147,20 @@ def _dev(folder: Path):
     return bag_ids, scoring.labelled(folder, bag_ids), scoring.empty_rooms(folder, half)
 
 
-def cross_validate(bag_ids, bags, rooms, inputs) -> tuple[dict, float, tuple]:
+def cross_validate(bag_ids, bags, rooms, inputs) -> tuple[dict, float, tuple, list]:
     """Leave-one-bag-out CV of a forest on `inputs`: per threshold the pooled recall and
-    detections per empty-room scan; the scans' resolution; the (pos, neg) samples."""
+    detections per empty-room scan; the scans' resolution; the (pos, neg) samples; the folds'
+    forests."""
     det = PeopleDetector(classifier=LegClassifier.everything())
     resolution = next(iter(bags.values()))[0][0].angle_increment
     pos, neg = _samples(det, bags, rooms, inputs)
     cv = {float(t): [0.0, 0, 0.0, 0] for t in THRESHOLDS}  # found, labels, detections, scans
+    forests = []
     for fold, k in enumerate(bag_ids):
         Xp, yp = _stack(pos, skip=fold)
         Xn, yn = _stack(neg, skip=fold)
         forest = _forest().fit(np.concatenate([Xp, Xn]), np.concatenate([yp, yn]))
+        forests.append(forest)
         blocks = {topic: _block(scans, fold) for topic, scans in rooms.items()}
         n_labels = sum(len(lab) for _, lab in bags[k])
         for t in THRESHOLDS:
@@ -164,7 +175,48 @@ def cross_validate(bag_ids, bags, rooms, inputs) -> tuple[dict, float, tuple]:
             row[3] += ph["scans"]
         print(f"  fold {fold}: bag {k} held out", flush=True)
     table = {t: {"recall": r[0] / r[1], "detections": r[2] / r[3]} for t, r in cv.items()}
-    return table, resolution, (pos, neg)
+    return table, resolution, (pos, neg), forests
+
+
+def track_cv(bag_ids, bags, rooms, clf: LegClassifier, forests: list) -> dict:
+    """Per (confirm_hits, confirm_score): CV tracked recall and confirmed tracks per
+    empty-room scan, each fold's forest (at `clf`'s threshold) detecting its held-out bag and
+    empty-room block."""
+    folds = []
+    for fold, k in enumerate(bag_ids):
+        fold_clf = LegClassifier.of_forest(
+            forests[fold], clf.inputs, clf.threshold, clf.resolution, {}
+        )
+        det = PeopleDetector(classifier=fold_clf)
+        scored = scoring._scored
+        labelled = [(s.stamp, scored(det, s), labels) for s, labels in bags[k]]
+        empty = [[(s.stamp, scored(det, s)) for s in _block(sc, fold)] for sc in rooms.values()]
+        folds.append((labelled, sum(len(lab) for _, _, lab in labelled), empty))
+    table = {}
+    for hits in HITS:
+        for score in SCORES:
+            tracker = TrackerConfig(confirm_hits=hits, confirm_score=float(score))
+            found = labels = tracks = scans = 0.0
+            for labelled, n, empty in folds:
+                found += scoring.tracks_found(labelled, tracker) * n
+                labels += n
+                ph = scoring.tracks_near(empty, tracker)
+                tracks += ph["tracks"] * ph["scans"]
+                scans += ph["scans"]
+            table[f"{hits} {score:.2f}"] = {"recall": found / labels, "tracks": tracks / scans}
+    return table
+
+
+def choose_tracker(table: dict) -> dict:
+    """TRACKER_RULE on `track_cv`'s table: the chosen confirm_hits and confirm_score."""
+    ok = [k for k, r in table.items() if r["recall"] >= RECALL_TARGET]
+    key = (
+        min(ok, key=lambda k: (table[k]["tracks"], *map(float, k.split())))
+        if ok
+        else max(table, key=lambda k: table[k]["recall"])
+    )
+    hits, score = key.split()
+    return {"confirm_hits": int(hits), "confirm_score": float(score)}
 
 
 def choose_threshold(table: dict) -> float:
@@ -175,14 +227,15 @@ def choose_threshold(table: dict) -> float:
 
 def fitted(inputs, bag_ids, bags, rooms, about: dict) -> tuple[LegClassifier, dict]:
     """The forest on `inputs` refitted on the whole development split at its CV threshold."""
-    table, resolution, (pos, neg) = cross_validate(bag_ids, bags, rooms, inputs)
+    table, resolution, (pos, neg), forests = cross_validate(bag_ids, bags, rooms, inputs)
     threshold = choose_threshold(table)
     X, y = _stack(pos + neg)
     about = about | {
         "samples": {"legs": int(y.sum()), "clutter": int((~y).sum())},
         "cv": {str(t): r for t, r in table.items()},
     }
-    return LegClassifier.of_forest(_forest().fit(X, y), inputs, threshold, resolution, about), table
+    clf = LegClassifier.of_forest(_forest().fit(X, y), inputs, threshold, resolution, about)
+    return clf, table, forests
 
 
 def _simulated(clf: LegClassifier) -> dict:
@@ -212,7 +265,7 @@ def compare(args) -> None:
     out = {}
     for name, inputs in FEATURE_SETS.items():
         print(f"{name}: {inputs}", flush=True)
-        clf, table = fitted(inputs, bag_ids, bags, rooms, {})
+        clf, table, _ = fitted(inputs, bag_ids, bags, rooms, {})
         t = clf.threshold
         out[name] = {
             "inputs": list(inputs),
@@ -253,23 +306,23 @@ def fit(args) -> None:
         "sklearn": sklearn.__version__,
         "rule": f"the highest threshold with leave-one-bag-out recall >= {RECALL_TARGET}",
     }
-    clf, table = fitted(inputs, bag_ids, bags, rooms, about)
+    clf, table, forests = fitted(inputs, bag_ids, bags, rooms, about)
     for t, r in table.items():
         print(
             f"  threshold {t:.2f}: CV recall {r['recall']:.3f}, detections/scan "
             f"{r['detections']:.3f}"
         )
     print(f"threshold {clf.threshold} (the highest with CV recall >= {RECALL_TARGET})")
-    final_det = PeopleDetector(classifier=clf)
-    hits = {}
-    for n in range(2, 7):
-        hits[n] = scoring.phantoms(final_det, rooms, TrackerConfig(confirm_hits=n))["tracks"]
-        print(f"  confirm_hits {n}: confirmed tracks/scan {hits[n]:.3f}")
-    good = [n for n, v in hits.items() if v <= TRACKS_TARGET]
-    chosen = min(good) if good else max(hits)
-    clf.about["confirm_hits"] = {"tracks per scan": hits, "chosen": chosen}
+    tracking = track_cv(bag_ids, bags, rooms, clf, forests)
+    chosen = choose_tracker(tracking)
+    for key, r in tracking.items():
+        print(
+            f"  confirm_hits, score {key}: CV tracked recall {r['recall']:.3f}, tracks/scan "
+            f"{r['tracks']:.3f}"
+        )
+    clf.about["tracker"] = {"rule": TRACKER_RULE, "cv": tracking, "chosen": chosen}
     clf.save(SHIPPED)
-    print(f"wrote {SHIPPED} (confirm_hits {clf.about['confirm_hits']['chosen']})")
+    print(f"wrote {SHIPPED} (tracker {chosen})")
 
 
 def _timing(det: PeopleDetector, scans, tracker: TrackerConfig) -> dict[str, float]:
@@ -292,7 +345,7 @@ def measure(split: str, folder: Path) -> dict:
     bag_ids, half = scoring.SPLITS[split]
     bags, rooms = scoring.labelled(folder, bag_ids), scoring.empty_rooms(folder, half)
     clf = load_leg_classifier()
-    tracker = TrackerConfig(confirm_hits=int(clf.about.get("confirm_hits", {}).get("chosen", 3)))
+    tracker = scan_tracker("metric")
     out = {}
     for name, det in (
         ("detector", PeopleDetector(classifier=clf)),
@@ -300,10 +353,12 @@ def measure(split: str, folder: Path) -> dict:
     ):
         out[name] = {
             "recall": scoring.leg_recall(det, bags),
+            "tracked recall": scoring.tracked_recall(det, bags, tracker),
             "empty rooms": scoring.phantoms(det, rooms, tracker),
         }
         print(
-            f"{split} {name}: recall {out[name]['recall']['all']:.3f}, per empty-room scan "
+            f"{split} {name}: recall {out[name]['recall']['all']:.3f} (tracked "
+            f"{out[name]['tracked recall']['all']:.3f}), per empty-room scan "
             f"{out[name]['empty rooms']['detections']:.2f} detections, "
             f"{out[name]['empty rooms']['tracks']:.3f} confirmed tracks",
             flush=True,
@@ -311,7 +366,7 @@ def measure(split: str, folder: Path) -> dict:
     scans = [s for s in next(iter(rooms.values()))]
     out["time per 768-beam scan"] = _timing(PeopleDetector(classifier=clf), scans, tracker)
     print(f"{split} detector + tracker: {out['time per 768-beam scan']}")
-    out["confirm_hits"] = tracker.confirm_hits
+    out["tracker"] = {"confirm_hits": tracker.confirm_hits, "confirm_score": tracker.confirm_score}
     return out
 
 
@@ -320,8 +375,12 @@ def main() -> None:
     ap.add_argument("--fit", action="store_true", help="fit the classifier on the dev split")
     ap.add_argument("--final", action="store_true", help="also measure the final split")
     ap.add_argument("--compare", action="store_true", help="compare FEATURE_SETS on dev")
+    chosen = ROOT / "docs/lidar-legs-features.json"
     ap.add_argument(
-        "--inputs", choices=sorted(FEATURE_SETS), default="all", help="--fit's feature set"
+        "--inputs",
+        choices=sorted(FEATURE_SETS),
+        default=json.loads(chosen.read_text())["chosen"] if chosen.exists() else "all",
+        help="--fit's feature set (default: the one --compare chose)",
     )
     args = ap.parse_args()
     folder = scoring.data_dir()

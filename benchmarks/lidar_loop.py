@@ -36,7 +36,7 @@ from elevnav.evaluation import run_test_cases, summarize
 from elevnav.io import write_text_atomic
 from elevnav.perception.detector import PeopleDetector, detector_preset
 from elevnav.perception.scoring import simulated_recall
-from elevnav.perception.tracker import PeopleTracker, tracker_preset
+from elevnav.perception.tracker import PeopleTracker, scan_tracker
 from elevnav.robot import Navigator
 from elevnav.robot.senses import LidarSenses, NoisySenses
 from elevnav.robot.sim import NavigatorPolicy
@@ -64,9 +64,9 @@ def ways(nav: Navigator) -> dict[str, LidarSenses | NoisySenses | None]:
     scale = sensor_scale(nav.cfg)
     return {
         "truth": None,
-        # The tracker fed every person's true centre and radius (no lidar, no detector).
+        # The lidar's tracker fed every person's true centre and radius (no lidar, no detector).
         "tracked truth": NoisySenses(
-            nav.cfg, nav.door, sigma=0.0, tracker=PeopleTracker(tracker_preset(scale))
+            nav.cfg, nav.door, sigma=0.0, tracker=PeopleTracker(scan_tracker(scale))
         ),
         "lidar, forest everywhere": LidarSenses(nav.cfg, nav.door, trust_cabin=False),
         "lidar": LidarSenses(nav.cfg, nav.door),

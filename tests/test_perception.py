@@ -19,7 +19,7 @@ from elevnav.perception.detector import (
     inside_polygon,
     pair_legs,
 )
-from elevnav.perception.tracker import PeopleTracker, TrackerConfig
+from elevnav.perception.tracker import PeopleTracker, TrackerConfig, scan_tracker
 from elevnav.robot.senses import to_laser
 from elevnav.world.config import preset
 from elevnav.world.geometry import cabin_outline, robot_walls
@@ -138,6 +138,9 @@ def test_pairing_legs_into_people():
     legs = np.array([[1.0, 0.0, 0.06], [1.0, 0.2, 0.06], [3.0, 0.0, 0.06]])
     people = pair_legs(legs, 0.45, 0.25)
     np.testing.assert_allclose(people, [[1.0, 0.1, 0.25], [3.0, 0.0, 0.25]])
+    scored = pair_legs(np.concatenate([legs, [[0.2], [0.6], [0.9]]], 1), 0.45, 0.25)
+    np.testing.assert_allclose(scored, [[1.0, 0.1, 0.25, 0.4], [3.0, 0.0, 0.25, 0.9]])
+    assert pair_legs(np.zeros((0, 4)), 0.45, 0.25).shape == (0, 4)
 
 
 def test_a_standing_person_is_found_at_their_centre():
@@ -177,6 +180,9 @@ def test_inside_a_known_cabin_every_leg_sized_cluster_is_a_leg():
     cabin = to_laser(cabin_outline(METRIC), s.pose[0])
     found = det.detect(*args, walls=walls, cabin=cabin)
     np.testing.assert_allclose(found[:, :2], [[1.6, 0.0]], atol=0.01)
+    scored = det.detect(*args, walls=walls, cabin=cabin, scored=True)
+    np.testing.assert_array_equal(scored, np.concatenate([found, [[1.0]]], 1))  # trusted: 1
+    assert det.detect(*args, walls=walls, scored=True).shape == (0, 4)
     with pytest.raises(ValueError, match="cabin"):
         det.detect(*args, cabin=np.zeros((2, 2)))
 
@@ -221,12 +227,30 @@ def test_tracked_velocity_of_a_walking_person():
     assert np.hypot(out[0, 3] - 0.4, out[0, 4] - 0.3) <= 0.05
 
 
+def test_a_track_of_low_leg_scores_stays_hidden():
+    """With confirm_score, a confirmed track is shown only while its detections' mean leg score
+    reaches it: clutter scoring 0.3 scan after scan stays hidden beside a person scoring 0.8;
+    detections without scores count as 1."""
+    track = PeopleTracker(TrackerConfig(confirm_hits=2, confirm_score=0.5))
+    for k in range(5):
+        out = track.update(np.array([[1.0, 0.0, 0.25, 0.3], [0.0, 1.0, 0.25, 0.8]]), 0.1 * k)
+    np.testing.assert_array_equal(out[:, :3], [[1.0, 0.0, 1.0]])
+    plain = PeopleTracker(TrackerConfig(confirm_hits=2, confirm_score=0.5))
+    for k in range(2):
+        out = plain.update(np.array([[1.0, 0.0, 0.25]]), 0.1 * k)
+    assert len(out) == 1
+    with pytest.raises(ConfigError, match="TrackerConfig.confirm_score"):
+        TrackerConfig(confirm_score=1.5)
+
+
 def test_tracker_inputs_are_checked():
     track = PeopleTracker()
     with pytest.raises(ValueError, match=r"\(K, 3\)"):
         track.update(np.zeros((2, 2)), 0.0)
     with pytest.raises(ValueError, match="finite"):
         track.update(np.array([[np.nan, 0.0, 0.2]]), 0.0)
+    with pytest.raises(ValueError, match="leg scores"):
+        track.update(np.array([[0.0, 0.0, 0.2, 1.5]]), 0.0)
     track.update(np.zeros((0, 3)), 1.0)
     with pytest.raises(ValueError, match="earlier"):
         track.update(np.zeros((0, 3)), 0.5)
@@ -264,11 +288,17 @@ def test_real_bags_dev_figures_match_the_recorded_ones():
     r = scoring.leg_recall(det, bags)
     assert r["bag 1"] == pytest.approx(recorded["detector"]["recall"]["bag 1"], abs=1e-12)
     rooms = {t: s[:100] for t, s in scoring.empty_rooms(REAL, "first").items()}
-    ph = scoring.phantoms(det, rooms, TrackerConfig(confirm_hits=recorded["confirm_hits"]))
-    naive = scoring.phantoms(
-        PeopleDetector(classifier=LegClassifier.everything()), rooms, TrackerConfig()
-    )
+    tracker = scan_tracker("metric")
+    assert recorded["tracker"] == {
+        "confirm_hits": tracker.confirm_hits,
+        "confirm_score": tracker.confirm_score,
+    }
+    tracked = scoring.tracked_recall(det, bags, tracker)["bag 1"]
+    assert tracked == pytest.approx(recorded["detector"]["tracked recall"]["bag 1"], abs=1e-12)
+    ph = scoring.phantoms(det, rooms, tracker)
+    naive = scoring.phantoms(PeopleDetector(classifier=LegClassifier.everything()), rooms, tracker)
     assert ph["detections"] < naive["detections"] / 2
+    assert ph["tracks"] < naive["tracks"] / 2
 
 
 @needs_bags

@@ -217,12 +217,10 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _detect(args: argparse.Namespace) -> int:
-    from elevnav.perception.classifier import load_leg_classifier
-    from elevnav.perception.tracker import TrackerConfig
+    from elevnav.perception.tracker import scan_tracker
     from elevnav.viz.scans import watch_bag, write_detections
 
-    chosen = load_leg_classifier().about.get("confirm_hits", {}).get("chosen", 3)
-    seen = watch_bag(args.bag, args.topic, tracker=TrackerConfig(confirm_hits=int(chosen)))
+    seen = watch_bag(args.bag, args.topic, tracker=scan_tracker("metric"))
     people = sum(len(s.people) for s in seen) / len(seen)
     tracks = sum(len(s.tracks) for s in seen) / len(seen)
     print(

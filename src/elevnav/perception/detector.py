@@ -314,25 +314,30 @@ class PeopleDetector:
         feats = cluster_features(points, start, stop, before, after)
         return Clusters(points, start, stop, feats, float(angle_increment))
 
-    def legs(self, clusters: Clusters, cabin: np.ndarray | None = None) -> np.ndarray:
+    def legs(
+        self, clusters: Clusters, cabin: np.ndarray | None = None, scored: bool = False
+    ) -> np.ndarray:
         """(L, 3) x, y, radius of the clusters that are legs (step 4); `cabin` (V, 2), a known
-        cabin's outline in the laser frame, inside which every leg-sized cluster is a leg."""
+        cabin's outline in the laser frame, inside which every leg-sized cluster is a leg.
+        `scored`: (L, 4), the classifier's leg score last (1 for a leg trusted in the cabin)."""
         f = clusters.features
         leg = f[:, 1] <= self.config.leg_width if len(f) else np.zeros(0, bool)
         if not leg.any():
-            return np.zeros((0, 3))
+            return np.zeros((0, 4 if scored else 3))
         centre = clusters.centroids()
         judged = leg.copy()
         if cabin is not None:
             judged &= ~inside_polygon(centre, _polygon(cabin))
+        score = np.ones(len(f))
         if judged.any():
-            score = self.classifier.score(f[judged], self.scale, clusters.resolution)
-            leg[judged] = score >= self.classifier.threshold
+            score[judged] = self.classifier.score(f[judged], self.scale, clusters.resolution)
+            leg[judged] = score[judged] >= self.classifier.threshold
         centre = centre[leg]
         radius = np.clip(f[leg, 1] / 2, 0.2 * self.config.person_radius, None)
         dist = np.maximum(np.hypot(centre[:, 0], centre[:, 1]), 1e-9)
         centre = centre * ((dist + self.config.leg_radius * math.pi / 4) / dist)[:, None]
-        return np.concatenate([centre, radius[:, None]], 1)
+        columns = [centre, radius[:, None]] + ([score[leg, None]] if scored else [])
+        return np.concatenate(columns, 1)
 
     def detect(
         self,
@@ -341,13 +346,15 @@ class PeopleDetector:
         angle_increment: float,
         walls: np.ndarray | None = None,
         cabin: np.ndarray | None = None,
+        scored: bool = False,
     ) -> np.ndarray:
         """(K, 3) x, y, radius of the people in one scan, in the laser frame. `walls`
         (M, 2, 2), in the laser frame, are known walls whose returns are not people; `cabin`
         (V, 2), a known cabin's outline in the laser frame, inside which every leg-sized
-        cluster is a leg (the module's doc, step 4)."""
+        cluster is a leg (the module's doc, step 4). `scored`: (K, 4), each person's leg
+        score last (the mean of its legs'), which `PeopleTracker.update` takes."""
         clusters = self.clusters(ranges, angle_min, angle_increment, walls)
-        legs = self.legs(clusters, cabin)
+        legs = self.legs(clusters, cabin, scored)
         return pair_legs(legs, self.config.pair_dist, self.config.person_radius)
 
 
@@ -372,10 +379,11 @@ def inside_polygon(points: np.ndarray, outline: np.ndarray) -> np.ndarray:
 def pair_legs(legs: np.ndarray, pair_dist: float, person_radius: float) -> np.ndarray:
     """(K, 3) people from (L, 3) legs: the nearest pairs within `pair_dist` first, each a
     person at their midpoint (radius: both legs inside, at least person_radius); any leg left
-    is a person at that leg."""
+    is a person at that leg. Columns after the third (a leg score) are carried over, a pair's
+    as the mean of its legs'."""
     n = len(legs)
     if n == 0:
-        return np.zeros((0, 3))
+        return np.zeros((0, legs.shape[1] if legs.ndim == 2 else 3))
     d = np.linalg.norm(legs[:, None, :2] - legs[None, :, :2], axis=2)
     iu, ju = np.triu_indices(n, 1)
     order = np.argsort(d[iu, ju], kind="stable")
@@ -390,7 +398,7 @@ def pair_legs(legs: np.ndarray, pair_dist: float, person_radius: float) -> np.nd
         used[i] = used[j] = True
         mid = (legs[i, :2] + legs[j, :2]) / 2
         r = max(d[i, j] / 2 + max(legs[i, 2], legs[j, 2]), person_radius)
-        people.append([mid[0], mid[1], r])
+        people.append([mid[0], mid[1], r, *(legs[i, 3:] + legs[j, 3:]) / 2])
     for i in np.flatnonzero(~used):
-        people.append([legs[i, 0], legs[i, 1], person_radius])
-    return np.asarray(people, dtype=np.float64).reshape(-1, 3)
+        people.append([legs[i, 0], legs[i, 1], person_radius, *legs[i, 3:]])
+    return np.asarray(people, dtype=np.float64).reshape(-1, legs.shape[1])

@@ -5,7 +5,8 @@ as its README says: settings and the classifier are chosen on the development sp
 1-4, the first half of each laser's empty-room scans); bags 6-7 and the second halves are
 the final test. Measures, as the README defines them: recall of labelled legs (a leg within
 `LEG_MATCH` of a detected leg, or inside a detected person's radius) and people detected or
-confirmed tracks per scan within `NEAR` of the laser in the empty rooms (all phantoms).
+confirmed tracks per scan within `NEAR` of the laser in the empty rooms (all phantoms); and,
+for what a robot acts on, the recall of confirmed tracks (each bag's scans tracked in order).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ __all__ = [
     "labelled",
     "empty_rooms",
     "leg_recall",
+    "tracked_recall",
     "phantoms",
     "simulated_recall",
 ]
@@ -99,17 +101,60 @@ def leg_recall(
     return out
 
 
+def _scored(detector: PeopleDetector, s: LaserScan) -> np.ndarray:
+    return detector.detect(s.ranges, s.angle_min, s.angle_increment, scored=True)
+
+
+def tracked_recall(
+    detector: PeopleDetector,
+    bags: dict[int, list[tuple[LaserScan, np.ndarray]]],
+    tracker: TrackerConfig,
+) -> dict[str, float]:
+    """Share of labelled legs within a confirmed track's radius (or LEG_MATCH) of its centre,
+    each bag's scans detected with leg scores and tracked in order: over all bags and per bag."""
+    out: dict[str, float] = {}
+    found = total = 0
+    for k, scans in bags.items():
+        made = [(s.stamp, _scored(detector, s), labels) for s, labels in scans]
+        n = sum(len(labels) for _, _, labels in made)
+        out[f"bag {k}"] = tracks_found(made, tracker)
+        found, total = found + out[f"bag {k}"] * n, total + n
+    out["all"] = found / total
+    return out
+
+
+def tracks_found(
+    scans: list[tuple[float, np.ndarray, np.ndarray]], tracker: TrackerConfig
+) -> float:
+    """`tracked_recall` of one bag's detections already made: (stamp, (K, 4) people, labels)."""
+    found = total = 0
+    track = PeopleTracker(tracker)
+    for stamp, people, labels in scans:
+        tracks = track.update(people, stamp)
+        found += int(_found(np.zeros((0, 3)), tracks[:, [1, 2, 5]], labels).sum())
+        total += len(labels)
+    return found / max(total, 1)
+
+
 def phantoms(
     detector: PeopleDetector, rooms: dict[str, list[LaserScan]], tracker: TrackerConfig
 ) -> dict[str, float]:
     """Per scan, within NEAR of the laser: people detected and confirmed tracks (each laser's
-    scans tracked in order, in the laser's frame)."""
+    scans detected with leg scores and tracked in order, in the laser's frame)."""
+    return tracks_near(
+        [[(s.stamp, _scored(detector, s)) for s in scans] for scans in rooms.values()], tracker
+    )
+
+
+def tracks_near(
+    rooms: list[list[tuple[float, np.ndarray]]], tracker: TrackerConfig
+) -> dict[str, float]:
+    """`phantoms` of detections already made: per laser, (stamp, (K, 4) people) in order."""
     scans = detected = confirmed = 0
-    for topic_scans in rooms.values():
+    for laser in rooms:
         track = PeopleTracker(tracker)
-        for s in topic_scans:
-            people = detector.detect(s.ranges, s.angle_min, s.angle_increment)
-            tracks = track.update(people, s.stamp)
+        for stamp, people in laser:
+            tracks = track.update(people, stamp)
             detected += int((np.hypot(people[:, 0], people[:, 1]) <= NEAR).sum())
             confirmed += int((np.hypot(tracks[:, 1], tracks[:, 2]) <= NEAR).sum())
             scans += 1

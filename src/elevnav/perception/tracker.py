@@ -7,7 +7,11 @@ predicted position (pairs beyond the gate are never matched). A detection left o
 tentative track, standing still; a track is confirmed after `confirm_hits` matches with no
 miss between them, and lives through `max_misses` updates without a match (a short
 occlusion keeps its id: it is predicted on at its velocity); a tentative track that misses
-once is dropped. Frames are the caller's: detections in `odom` or `map` give tracks there.
+once is dropped. With leg scores (a fourth detection column, `PeopleDetector.detect(...,
+scored=True)`), a confirmed track is shown only while the mean score of its matched
+detections is at least `confirm_score`: clutter that looks like a leg now and then, scan
+after scan at the same place, stays hidden where a person's legs score high (leg_tracker's
+confidence, as a mean). Frames are the caller's: detections in `odom` or `map` give tracks there.
 """
 
 from __future__ import annotations
@@ -20,7 +24,14 @@ from scipy.optimize import linear_sum_assignment
 
 from elevnav.config import check_field, named_preset
 
-__all__ = ["TrackerConfig", "TRACKER_PRESETS", "tracker_preset", "PeopleTracker", "TRACK_COLUMNS"]
+__all__ = [
+    "TrackerConfig",
+    "TRACKER_PRESETS",
+    "tracker_preset",
+    "scan_tracker",
+    "PeopleTracker",
+    "TRACK_COLUMNS",
+]
 
 TRACK_COLUMNS = ("id", "x", "y", "vx", "vy", "radius")
 """The columns of `PeopleTracker.update`'s rows; 1-5 are `Navigator.decide`'s people."""
@@ -43,6 +54,9 @@ class TrackerConfig:
     """Nor is one farther than this, whatever the uncertainty."""
     confirm_hits: int = 3
     """Matches in a row that confirm a track."""
+    confirm_score: float = 0.0
+    """The least mean leg score of a shown track's detections (0: every confirmed track;
+    detections without a score count as 1)."""
     max_misses: int = 5
     """Updates in a row without a match that end a confirmed track."""
     radius_smoothing: float = 0.3
@@ -55,6 +69,7 @@ class TrackerConfig:
         for name in ("confirm_hits", "max_misses"):
             check_field(self, name, getattr(self, name) >= 1, "must be >= 1")
         check_field(self, "radius_smoothing", 0 < self.radius_smoothing <= 1, "must be in (0, 1]")
+        check_field(self, "confirm_score", 0 <= self.confirm_score <= 1, "must be in [0, 1]")
 
 
 TRACKER_PRESETS: dict[str, TrackerConfig] = {
@@ -71,6 +86,17 @@ def tracker_preset(name: str, **overrides: object) -> TrackerConfig:
     return named_preset(TRACKER_PRESETS, name, "tracker preset", **overrides)
 
 
+def scan_tracker(name: str) -> TrackerConfig:
+    """The tracker for the shipped people detector's scored detections: preset `name` with
+    the confirmation (`confirm_hits`, `confirm_score`) chosen on real scans for the shipped
+    leg classifier's scores by cross-validation (`benchmarks/lidar_legs.py --fit`, recorded
+    in its file)."""
+    from elevnav.perception.classifier import load_leg_classifier
+
+    chosen = load_leg_classifier().about.get("tracker", {}).get("chosen", {})
+    return tracker_preset(name, **chosen)
+
+
 class PeopleTracker:
     """Tracks people from per-scan detections (see the module's doc)."""
 
@@ -83,6 +109,7 @@ class PeopleTracker:
         self.x = np.zeros((0, 4))
         self.P = np.zeros((0, 4, 4))
         self.radius = np.zeros(0)
+        self.score = np.zeros(0)
         self.ids = np.zeros(0, np.int64)
         self.hits = np.zeros(0, np.int64)
         self.misses = np.zeros(0, np.int64)
@@ -103,13 +130,21 @@ class PeopleTracker:
         self.P = F @ self.P @ F.T + Q
 
     def update(self, detections: np.ndarray, stamp: float) -> np.ndarray:
-        """Take one scan's (K, 3) x, y, radius detections at `stamp` (s, not earlier than
-        the last); return the confirmed tracks (M, 6) as TRACK_COLUMNS, by id."""
+        """Take one scan's (K, 3) x, y, radius detections (or (K, 4), a leg score in [0, 1]
+        last) at `stamp` (s, not earlier than the last); return the confirmed tracks (M, 6)
+        as TRACK_COLUMNS, by id."""
         det = np.asarray(detections, dtype=np.float64)
-        if det.ndim != 2 or det.shape[1] != 3:
-            raise ValueError(f"detections must be (K, 3) x, y, radius, got shape {det.shape}")
+        if det.ndim != 2 or det.shape[1] not in (3, 4):
+            raise ValueError(
+                f"detections must be (K, 3) x, y, radius or (K, 4) with a leg score, "
+                f"got shape {det.shape}"
+            )
         if not np.isfinite(det).all() or (det[:, 2] <= 0).any():
             raise ValueError("detections must be finite with radius > 0")
+        if det.shape[1] == 3:
+            det = np.concatenate([det, np.ones((len(det), 1))], 1)
+        elif ((det[:, 3] < 0) | (det[:, 3] > 1)).any():
+            raise ValueError("detections' leg scores must be in [0, 1]")
         if not math.isfinite(stamp):
             raise ValueError(f"stamp must be finite, got {stamp}")
         if self.stamp is not None and stamp < self.stamp:
@@ -129,6 +164,7 @@ class PeopleTracker:
             self.P[rows] = P - K @ P[:, :2, :]
             a = cfg.radius_smoothing
             self.radius[rows] = (1 - a) * self.radius[rows] + a * det[cols, 2]
+            self.score[rows] += det[cols, 3]
         self.hits = np.where(matched, self.hits + 1, self.hits)
         self.misses = np.where(matched, 0, self.misses + 1)
         self.confirmed |= self.hits >= cfg.confirm_hits
@@ -137,7 +173,7 @@ class PeopleTracker:
         born = np.ones(len(det), bool)
         born[cols] = False
         self._birth(det[born])
-        show = self.confirmed
+        show = self.confirmed & (self.score >= cfg.confirm_score * self.hits)
         out = np.concatenate(
             [self.ids[show, None].astype(np.float64), self.x[show], self.radius[show, None]], 1
         )
@@ -157,7 +193,7 @@ class PeopleTracker:
         return rows[ok], cols[ok]
 
     def _keep(self, keep: np.ndarray) -> None:
-        for name in ("x", "P", "radius", "ids", "hits", "misses", "confirmed"):
+        for name in ("x", "P", "radius", "score", "ids", "hits", "misses", "confirmed"):
             setattr(self, name, getattr(self, name)[keep])
 
     def _birth(self, det: np.ndarray) -> None:
@@ -170,6 +206,7 @@ class PeopleTracker:
         self.x = np.concatenate([self.x, x])
         self.P = np.concatenate([self.P, P])
         self.radius = np.concatenate([self.radius, det[:, 2]])
+        self.score = np.concatenate([self.score, det[:, 3]])
         self.ids = np.concatenate([self.ids, self.next_id + np.arange(n)])
         self.next_id += n
         self.hits = np.concatenate([self.hits, np.ones(n, np.int64)])

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from elevnav.perception.detector import PeopleDetector, detector_preset
-from elevnav.perception.tracker import PeopleTracker, tracker_preset
+from elevnav.perception.tracker import PeopleTracker, scan_tracker
 from elevnav.robot.frames import DoorPose, rotate
 from elevnav.world.config import WorldConfig, units_per_metre
 from elevnav.world.dynamics import WorldState
@@ -75,7 +75,7 @@ class LidarSenses:
         self.cfg, self.door = cfg, door
         self.lidar = lidar or lidar_for(cfg)
         self.detector = detector or PeopleDetector(detector_preset(scale))
-        self.tracker = tracker or PeopleTracker(tracker_preset(scale))
+        self.tracker = tracker or PeopleTracker(scan_tracker(scale))
         self.walls = robot_walls(cfg)
         self.cabin = cabin_outline(cfg) if trust_cabin else None
         self.watch = watch
@@ -86,7 +86,7 @@ class LidarSenses:
         self.tracker.reset()
         self.rng = rng
         self.last: Scan | None = None
-        self.detections = np.zeros((0, 3))
+        self.detections = np.zeros((0, 4))
 
     def people(self, state: WorldState, b: int, stamp: float) -> np.ndarray:
         """(M, 5) x, y, vx, vy, radius in map: the confirmed tracks after scanning scene `b`."""
@@ -116,6 +116,7 @@ class LidarSenses:
             self.lidar.angle_increment,
             walls=to_laser(self.walls, pose),
             cabin=None if self.cabin is None else to_laser(self.cabin, pose),
+            scored=True,
         )
         cabin = from_laser(found[:, :2], pose)
         self.detections = np.concatenate([self.door.points_to_map(cabin), found[:, 2:]], 1)

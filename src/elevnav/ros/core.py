@@ -191,7 +191,9 @@ class NodeCore:
             if self.known_cabin
             else (None, None)
         )
-        found = self.detector.detect(r, angle_min, angle_increment, walls=walls, cabin=cabin)
+        found = self.detector.detect(
+            r, angle_min, angle_increment, walls=walls, cabin=cabin, scored=True
+        )
         xy = from_laser(found[:, :2], laser)
         tracks = self.tracker.update(np.concatenate([xy, found[:, 2:]], 1), stamp)
         self.people = (tracks[:, 1:6], float(stamp))

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from elevnav.perception.detector import PeopleDetector, detector_preset
-from elevnav.perception.tracker import PeopleTracker, tracker_preset
+from elevnav.perception.tracker import PeopleTracker, scan_tracker
 from elevnav.robot.navigator import Command, Navigator
 from elevnav.robot.voice import Voice
 from elevnav.ros import import_rospy, yaw_of
@@ -92,7 +92,7 @@ def run_node(args: Any, voice: Voice) -> int:
         nav,
         stale=args.stale,
         detector=PeopleDetector(detector_preset(scale)) if args.people == "scan" else None,
-        tracker=PeopleTracker(tracker_preset(scale)) if args.people == "scan" else None,
+        tracker=PeopleTracker(scan_tracker(scale)) if args.people == "scan" else None,
         mount=tuple(args.mount),
         smoother=VelocitySmoother(args.linear_accel, args.angular_accel),
     )

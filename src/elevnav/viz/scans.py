@@ -19,7 +19,8 @@ __all__ = ["Seen", "watch_bag", "draw_seen", "write_detections"]
 
 @dataclass
 class Seen:
-    """One scan, its returns (P, 2), its people (K, 3) and confirmed tracks (M, 6)."""
+    """One scan, its returns (P, 2), its people (K, 4: x, y, radius, leg score) and confirmed
+    tracks (M, 6)."""
 
     scan: LaserScan
     points: np.ndarray
@@ -39,7 +40,7 @@ def watch_bag(
     out = []
     for s in read_scans(bag, topic):
         points, _ = scan_points(s.ranges, s.angle_min, s.angle_increment, s.range_min, s.range_max)
-        people = detector.detect(s.ranges, s.angle_min, s.angle_increment)
+        people = detector.detect(s.ranges, s.angle_min, s.angle_increment, scored=True)
         out.append(Seen(s, points, people, track.update(people, s.stamp)))
     if not out:
         raise ValueError(f"{bag}: no scans on {topic or 'its LaserScan topic'}")
@@ -52,7 +53,7 @@ def draw_seen(ax, seen: Seen, reach: float, t0: float = 0.0) -> None:
 
     ax.clear()
     ax.scatter(seen.points[:, 0], seen.points[:, 1], s=3, c="0.3", lw=0)
-    for x, y, r in seen.people:
+    for x, y, r, _ in seen.people:
         ax.add_patch(Circle((x, y), r, fill=False, ec="tab:red", lw=1.2))
     for tid, x, y, vx, vy, _ in seen.tracks:
         ax.annotate(f"{int(tid)}", (x, y), color="tab:blue", fontsize=7, ha="center")
