@@ -1,6 +1,7 @@
 """Which tracker settings lose least through the simulated lidar: the metric beep model at 4
-people on CASES development cases (test seed 0), the shipped detector, one tracker variant per
-run (--set KEY=VALUE of TrackerConfig, repeatable). Prints success / collision / timeout.
+people on CASES development cases (test seed 0), the shipped detector, one variant of the lidar's
+tracker (`scan_tracker`) per run (--set KEY=VALUE of TrackerConfig, repeatable). Prints
+success / collision / timeout.
 
 Run: python benchmarks/tracker_loop.py [--cases 200] [--set confirm_hits=2 ...]
 """
@@ -12,7 +13,7 @@ from pathlib import Path
 
 from elevnav.config import override
 from elevnav.evaluation import run_test_cases, summarize
-from elevnav.perception.tracker import PeopleTracker, tracker_preset
+from elevnav.perception.tracker import PeopleTracker, scan_tracker
 from elevnav.robot import Navigator
 from elevnav.robot.senses import LidarSenses
 from elevnav.robot.sim import NavigatorPolicy
@@ -26,7 +27,7 @@ def main() -> None:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     nav = Navigator.load(ROOT / "models/metric/navformer-beep.zip")
-    tracker = PeopleTracker(override(tracker_preset("metric"), args.set))
+    tracker = PeopleTracker(override(scan_tracker("metric"), args.set))
     policy = NavigatorPolicy(nav, LidarSenses(nav.cfg, nav.door, tracker=tracker))
     n = 4
     eps = run_test_cases(policy, nav.cfg, n, args.cases, 0, num_envs=1)
