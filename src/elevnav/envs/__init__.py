@@ -1,4 +1,5 @@
-"""Gymnasium environments: `elevnav/ElevatorEntry-v0` and its native vector version."""
+"""Gymnasium environments: `elevnav/ElevatorEntry-v0`, `elevnav/ElevatorExit-v0` (the same
+env with `task="exit"`) and their native vector versions."""
 
 from __future__ import annotations
 
@@ -6,17 +7,19 @@ import gymnasium as gym
 
 from elevnav.envs.elevator import ElevatorEntryEnv, ElevatorEntryVectorEnv
 
-__all__ = ["ElevatorEntryEnv", "ElevatorEntryVectorEnv", "ENV_ID", "register_envs"]
+__all__ = ["ElevatorEntryEnv", "ElevatorEntryVectorEnv", "ENV_ID", "EXIT_ENV_ID", "register_envs"]
 
 ENV_ID = "elevnav/ElevatorEntry-v0"
+EXIT_ENV_ID = "elevnav/ElevatorExit-v0"
 
 
 def register_envs() -> None:
-    """Register `elevnav/ElevatorEntry-v0` (idempotent); `import elevnav` does this."""
-    if ENV_ID in gym.registry:
-        return
-    gym.register(
-        id=ENV_ID,
-        entry_point="elevnav.envs.elevator:ElevatorEntryEnv",
-        vector_entry_point="elevnav.envs.elevator:ElevatorEntryVectorEnv",
-    )
+    """Register both envs (idempotent); `import elevnav` does this."""
+    for env_id, kwargs in ((ENV_ID, {}), (EXIT_ENV_ID, {"task": "exit"})):
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point="elevnav.envs.elevator:ElevatorEntryEnv",
+                vector_entry_point="elevnav.envs.elevator:ElevatorEntryVectorEnv",
+                kwargs=kwargs,
+            )

@@ -140,7 +140,8 @@ class ElevatorEntryEnv(gym.Env):
     anyone or a wall. With the beep enabled it may also ask the people in its way to step aside
     (the paper's active "clear path" action). Humans are moved by ORCA (RVO2-exact) toward
     their goals, which are where they stand until a beep moves them; they do not see the robot
-    unless `robot_visible` is set.
+    unless `robot_visible` is set. With `task="exit"` (`elevnav/ElevatorExit-v0`) the robot
+    starts inside among them and must get out (its whole body past the door line, y <= -r).
 
     ## Action Space
     `Discrete(17)`, or `Discrete(34)` with `beep=True`: action a = move + 17 * beep, where move
@@ -162,12 +163,13 @@ class ElevatorEntryEnv(gym.Env):
     step that beeps. `info` carries each term, the event, d_t and whether the step beeped.
 
     ## Starting State
-    The robot at rest at `robot_start` ((0, -3) in the `paper` preset), the humans standing at
-    random without overlap (`uniform`, `door` or `mixed` placement), or where `options["scenario"]`
-    puts them.
+    The robot at rest at `WorldConfig.start` (entry: `robot_start`, (0, -3) in the `paper`
+    preset; exit: `exit_start`, by default that point mirrored in the door line), the humans
+    standing at random without overlap (`uniform`, `door` or `mixed` placement), or where
+    `options["scenario"]` puts them.
 
     ## Episode End
-    terminated: success (centre at y >= r) or collision (with a human or a wall);
+    terminated: success (centre at y >= r; exit: y <= -r) or collision (with a human or a wall);
     truncated: the time limit, when t reaches T (9 s = 36 steps). A timeout is checked before
     success, as the reward table orders them, so a success on the very last step is a timeout.
 

@@ -113,7 +113,7 @@ def tracked_recall(
     """Share of labelled legs within a confirmed track's radius (or LEG_MATCH) of its centre,
     each bag's scans detected with leg scores and tracked in order: over all bags and per bag."""
     out: dict[str, float] = {}
-    found = total = 0
+    found, total = 0.0, 0
     for k, scans in bags.items():
         made = [(s.stamp, _scored(detector, s), labels) for s, labels in scans]
         n = sum(len(labels) for _, _, labels in made)

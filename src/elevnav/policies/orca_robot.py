@@ -25,8 +25,9 @@ def decide(world: World, state: WorldState, velocity: np.ndarray, beep: np.ndarr
 
 
 def _target(world: World) -> np.ndarray:
-    """A point inside the door: the door's centre, one robot radius past the goal line."""
-    return np.array([0.0, world.cfg.goal_y + world.cfg.robot_radius])
+    """A point past the door: on its centre line, one robot radius past the goal line."""
+    cfg = world.cfg
+    return np.array([0.0, cfg.goal_y + cfg.goal_dir * cfg.robot_radius])
 
 
 class OrcaPolicy:
@@ -69,7 +70,8 @@ class OrcaPolicy:
 class OrcaBeepPolicy(OrcaPolicy):
     """ORCA that beeps when its way is blocked, as robots in industry do: ORCA makes it crawl
     (below half of v_pref) while some human within hearing range stands ahead of it in the
-    corridor its body sweeps along its heading (+y while it stands), exactly the humans a beep
+    corridor its body sweeps along its heading (toward its goal while it stands), exactly the
+    humans a beep
     moves under the `lateral` response. It keeps driving as ORCA says."""
 
     name = "orca-beep"
@@ -84,7 +86,7 @@ class OrcaBeepPolicy(OrcaPolicy):
         velocity = self._velocity(world, state).astype(np.float64)
         speed = np.linalg.norm(velocity, axis=1, keepdims=True)
         standing = speed < STILL * cfg.robot_v_pref
-        u = np.where(standing, [[0.0, 1.0]], velocity / np.maximum(speed, 1e-12))
+        u = np.where(standing, [[0.0, cfg.goal_dir]], velocity / np.maximum(speed, 1e-12))
         normal = np.stack([-u[:, 1], u[:, 0]], 1)
         q = state.human_pos - state.robot_pos[:, None]
         in_way = (

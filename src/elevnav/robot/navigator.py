@@ -28,9 +28,10 @@ __all__ = ["Command", "Navigator", "PEOPLE_COLUMNS", "STATUSES"]
 
 PEOPLE_COLUMNS = ("x", "y", "vx", "vy", "radius")
 """The columns of `Navigator.decide`'s `people`, in the map frame."""
-STATUSES = ("entering", "inside", "gave_up")
-"""What a Command's `status` can say: deciding; the robot is wholly inside (it stops); the
-model's time limit has passed since `reset` (it stops: wait for the next car)."""
+STATUSES = ("entering", "exiting", "inside", "outside", "gave_up")
+"""What a Command's `status` can say: deciding (on the way in, or out: the model's task); the
+robot is wholly inside, or for an exit wholly outside (it stops); the model's time limit has
+passed since `reset` (it stops: wait for the next car)."""
 
 
 class Command(NamedTuple):
@@ -169,8 +170,8 @@ class Navigator:
             self._start = float(stamp)
         self._last = float(stamp)
         state, ignored = self.scene(pose_, vel, crowd, self.step_of(stamp))
-        if state.robot_pos[0, 1] >= self.cfg.goal_y:
-            return self._stop("inside", ignored)
+        if self.cfg.past_goal(state.robot_pos[0, 1]):
+            return self._stop("inside" if self.cfg.task == "entry" else "outside", ignored)
         if state.step[0] >= self.cfg.max_steps:
             return self._stop("gave_up", ignored)
         choice = self.policy.choose(self.world, state)
@@ -197,7 +198,7 @@ class Navigator:
             action=action,
             value=float(choice.score[0]),
             shielded=bool(choice.overridden[0]),
-            status="entering",
+            status="entering" if self.cfg.task == "entry" else "exiting",
             ignored=ignored,
         )
 

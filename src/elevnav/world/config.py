@@ -19,6 +19,7 @@ __all__ = [
     "KINEMATICS",
     "PLACEMENTS",
     "HUMAN_MOTIONS",
+    "TASKS",
     "units_per_metre",
     "preset",
     "saved_world",
@@ -34,12 +35,20 @@ HUMAN_MOTIONS = ("orca", "social-force")
 """How humans may walk (`WorldConfig.human_motion`)."""
 PLACEMENTS = ("uniform", "door", "mixed")
 """The random crowds `WorldConfig.placement` names."""
+TASKS = ("entry", "exit")
+"""What the robot does (`WorldConfig.task`): get into the cabin, or out of it."""
 
 
 @dataclass(frozen=True)
 class WorldConfig:
     """The simulated elevator: cabin, humans, robot, beep response and reward (SPEC.md sec. 1)."""
 
+    task: str = "entry"
+    """`entry` (the paper's: from the landing into the cabin) or `exit`: the robot starts
+    inside (`exit_start`) and succeeds wholly outside the door line (its centre at
+    y <= -robot_radius), the mirror of entry's goal; people stand inside as for entry, the
+    same rewards, the beep heard and answered the same way (the robot's corridor now runs
+    toward the door). Not with `door_turn` or `reward_beep_free` (both judge the way in)."""
     cabin_width: float = 8.0
     """Cabin width; the cabin spans x in [-w/2, w/2]."""
     cabin_depth: float = 12.0
@@ -88,7 +97,11 @@ class WorldConfig:
     robot_v_pref: float = 1.0
     """Robot preferred speed: every move action drives at this speed."""
     robot_start: tuple[float, float] = (0.0, -3.0)
-    """Robot start position (at rest)."""
+    """Robot start position (at rest) for entry."""
+    exit_start: tuple[float, float] | None = None
+    """Robot start position for exit; None: `robot_start` mirrored in the door line (inside,
+    as far from the door as an entry starts outside it: the same way to go in the same time
+    limit; the back of the cabin, e.g. (0, 10.8) in the paper world, needs a longer one)."""
     kinematics: str = "holonomic"
     """The robot's drive: `holonomic` (the paper's: any of 16 headings at v_pref, at once) or
     `unicycle` (differential drive, as a TurtleBot: it turns at most `robot_turn_rate`, then
@@ -102,7 +115,8 @@ class WorldConfig:
     robot_turn_rate: float = 1.82
     """A unicycle robot's largest turn rate (rad/s; TurtleBot 3 Waffle: 1.82)."""
     robot_start_heading: float = math.pi / 2
-    """The robot's heading at the start (rad from +x; pi / 2 faces the door, +y)."""
+    """The robot's heading at the start of an entry (rad from +x; pi / 2 faces the door,
+    +y); an exit starts turned by pi (facing the door from inside, -y)."""
     hall_depth: float = 6.0
     """Depth of the landing in front of the door, y in [-hall_depth, 0]: a robot placed by a
     scenario must stand on the landing (or in the cabin); nothing bounds it during an episode."""
@@ -243,8 +257,18 @@ class WorldConfig:
         check_field(self, "compliance", 0.0 <= self.compliance <= 1.0, "must be in [0, 1]")
         check_field(self, "door_turn", 0.0 <= self.door_turn <= 1.0, "must be in [0, 1]")
         check_field(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
-        problem = robot_position_problem(self, self.robot_start)
-        check_field(self, "robot_start", problem is None, f"is invalid: {problem}")
+        check_field(self, "task", self.task in TASKS, f"must be one of {list(TASKS)}")
+        if self.task == "exit":
+            for name in ("door_turn", "reward_beep_free"):
+                check_field(
+                    self,
+                    name,
+                    getattr(self, name) in (0.0, None),
+                    "judges the way in: not with task = 'exit'",
+                )
+        problem = robot_position_problem(self, self.start)
+        start = "robot_start" if self.task == "entry" else "exit_start"
+        check_field(self, start, problem is None, f"is invalid: {problem}")
         steps = self.time_limit / self.time_step
         check_field(
             self,
@@ -268,9 +292,36 @@ class WorldConfig:
             )
 
     @property
+    def goal_dir(self) -> float:
+        """Which way along y the goal lies: +1 for entry (into the cabin), -1 for exit."""
+        return 1.0 if self.task == "entry" else -1.0
+
+    @property
     def goal_y(self) -> float:
-        """The robot succeeds when its centre reaches y >= goal_y (its body past the door)."""
-        return self.robot_radius
+        """The goal line: the robot succeeds when its centre reaches it (y >= goal_y for
+        entry, y <= goal_y for exit: its body wholly past the door line)."""
+        return self.goal_dir * self.robot_radius
+
+    def past_goal(self, y: float) -> bool:
+        """Whether a robot centred at height y has reached the goal line."""
+        return bool((y - self.goal_y) * self.goal_dir >= 0.0)
+
+    @property
+    def start(self) -> tuple[float, float]:
+        """Where the robot starts: `robot_start` for entry; for exit `exit_start`, else
+        `robot_start` mirrored in the door line."""
+        if self.task == "entry":
+            return self.robot_start
+        if self.exit_start is not None:
+            return self.exit_start
+        return (self.robot_start[0], -self.robot_start[1])
+
+    @property
+    def start_heading(self) -> float:
+        """The robot's heading at the start: facing the door from its side."""
+        return (
+            self.robot_start_heading if self.task == "entry" else self.robot_start_heading - math.pi
+        )
 
     @property
     def max_steps(self) -> int:

@@ -107,6 +107,8 @@ class Params(NamedTuple):
     dt: float
     time_limit: float
     goal_y: float
+    goal_dir: float
+    """+1: the goal lies at y >= goal_y (entry); -1: at y <= goal_y (exit)."""
     robot_radius: float
     v_pref: float
     human_speed: float
@@ -145,6 +147,7 @@ class Params(NamedTuple):
             dt=float(cfg.time_step),
             time_limit=float(cfg.time_limit),
             goal_y=float(cfg.goal_y),
+            goal_dir=float(cfg.goal_dir),
             robot_radius=float(cfg.robot_radius),
             v_pref=float(cfg.robot_v_pref),
             human_speed=float(cfg.human_max_speed),
@@ -316,12 +319,13 @@ def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
                 goal[i, 1] = pending[i, 1]
                 react_at[i] = np.inf
     if beep:
-        # The heading of the robot's velocity; a robot that (nearly) stands still faces the
-        # door (+y), so a creeping ORCA robot does not beep along a random direction.
+        # The heading of the robot's velocity; a robot that (nearly) stands still faces its
+        # goal (+y into the cabin, -y out of it), so a creeping ORCA robot does not beep
+        # along a random direction.
         speed = np.sqrt(vx * vx + vy * vy)
         moving = speed > STILL * p.v_pref
         ux = vx / speed if moving else 0.0
-        uy = vy / speed if moving else 1.0
+        uy = vy / speed if moving else p.goal_dir
         for i in range(n):
             # A response already on its way is not restarted by a later beep (with
             # reaction_delay > 0 a robot beeping every step would otherwise hold it off).
@@ -538,7 +542,7 @@ def _robot_outcome(p, state, b, vx, vy, beep, humans_after, walls, new_pos, new_
     elif t_next >= p.time_limit - TIME_EPS:
         event = TIMEOUT
         terms[1] = p.r_timeout
-    elif ny >= p.goal_y:
+    elif (ny >= p.goal_y) if p.goal_dir > 0.0 else (ny <= p.goal_y):
         event = SUCCESS
         terms[2] = p.r_success + (p.time_limit - t_next) * p.r_success_time
     elif vx == 0.0 and vy == 0.0:  # stay
@@ -718,7 +722,7 @@ class World:
         state = WorldState(
             robot_pos=np.zeros((b, 2)),
             robot_vel=np.zeros((b, 2)),
-            robot_heading=np.full(b, self.cfg.robot_start_heading),
+            robot_heading=np.full(b, self.cfg.start_heading),
             step=np.zeros(b, dtype=np.int64),
             human_pos=np.zeros((b, n_max, 2)),
             human_vel=np.zeros((b, n_max, 2)),

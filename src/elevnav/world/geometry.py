@@ -160,7 +160,8 @@ def segment_distance(
 
 def robot_position_problem(cfg: WorldConfig, pos: tuple[float, float]) -> str | None:
     """Why the robot cannot stand at `pos` (None if it can): it must be on the floor (the
-    landing or the cabin), clear of every wall, and not already past the goal line."""
+    landing or the cabin), clear of every wall, and not already past the goal line (the
+    task's: `WorldConfig.goal_y`)."""
     x, y = float(pos[0]), float(pos[1])
     r = cfg.robot_radius
     hx = cfg.cabin_width / 2
@@ -171,7 +172,7 @@ def robot_position_problem(cfg: WorldConfig, pos: tuple[float, float]) -> str | 
             f"position {[x, y]} puts the robot (radius {r}) off the floor "
             f"(x in [{-hx}, {hx}], y in [{-cfg.hall_depth}, {cfg.cabin_depth}])"
         )
-    if y >= cfg.goal_y:
+    if cfg.past_goal(y):
         return f"position {[x, y]} is already past the goal line y = {cfg.goal_y}"
     for (ax, ay), (bx, by) in robot_walls(cfg):
         if point_segment_distance(x, y, ax, ay, bx, by) < r:

@@ -77,10 +77,10 @@ class Scenario:
 
 def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scenario:
     """n humans placed at random without overlap, each at least `safety_space` from the others
-    and from the walls; with `door` placement the first ceil(n / 2) stand within `door_zone` of
-    the door line; `mixed` draws one of the two per scene, each with probability 1/2. Fails
-    with a clear error when the crowd cannot be placed in `placement_tries` attempts per human
-    and RESTARTS restarts of the whole crowd."""
+    and from the walls (and, for an exit, from the robot in the cabin); with `door` placement
+    the first ceil(n / 2) stand within `door_zone` of the door line; `mixed` draws one of the
+    two per scene, each with probability 1/2. Fails with a clear error when the crowd cannot be
+    placed in `placement_tries` attempts per human and RESTARTS restarts of the whole crowd."""
     if n < 0:
         raise ScenarioError(f"the number of humans must be >= 0, got {n}")
     s = cfg.safety_space
@@ -101,6 +101,9 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
         raise ScenarioError(
             f"door_zone = {cfg.door_zone} leaves no room for a human of radius {r} by the door"
         )
+    robot = np.array(cfg.start, dtype=float)
+    # An exit's robot stands in the cabin: the crowd keeps the safety gap from it too.
+    robot_gap_sq = (r + cfg.robot_radius + s) ** 2 if cfg.task == "exit" else 0.0
     for _restart in range(RESTARTS):
         placed = np.empty((n, 2))
         for i in range(n):
@@ -110,14 +113,16 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
                 k = min(CHUNK, cfg.placement_tries - start)
                 cand = np.stack([rng.uniform(x0, x1, k), rng.uniform(y0, hi, k)], 1)
                 d = cand[:, None, :] - placed[None, :i]
-                ok = np.flatnonzero(np.all(np.einsum("cik,cik->ci", d, d) >= min_dist_sq, 1))
+                clear = np.all(np.einsum("cik,cik->ci", d, d) >= min_dist_sq, 1)
+                clear &= ((cand - robot) ** 2).sum(1) >= robot_gap_sq
+                ok = np.flatnonzero(clear)
                 if ok.size:
                     placed[i] = cand[ok[0]]
                     break
             else:
                 break
         else:
-            return Scenario(humans=placed, robot=np.array(cfg.robot_start, dtype=float))
+            return Scenario(humans=placed, robot=robot)
     raise ScenarioError(
         f"could not place {n} humans of radius {r} with gap {s} in a {cfg.cabin_width} x "
         f"{cfg.cabin_depth} cabin ({placement} placement) after {cfg.placement_tries} "
@@ -211,7 +216,7 @@ def parse_scenario(
     robot = (
         _point(data["robot"], f"{where}.robot")
         if "robot" in data
-        else np.array(cfg.robot_start, dtype=float)
+        else np.array(cfg.start, dtype=float)
     )
     name = data.get("preset")
     if name is not None and not isinstance(name, str):

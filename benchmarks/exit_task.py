@@ -1,0 +1,59 @@
+"""The exit task's baselines (issue "Getting out again"): ORCA and the rule-based beep
+(`orca-beep`) getting out of the cabin past the people inside, in the paper world (5-8
+people) and the metric one (1-4), uniform and door placement, CASES development cases per
+crowd size (test seed SEED). Prints the tables and writes docs/exit-baselines.json.
+
+Run: python benchmarks/exit_task.py [--cases 1000] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+from elevnav.bench import cpu_model
+from elevnav.evaluation import evaluate
+from elevnav.io import write_text_atomic
+from elevnav.world.config import preset
+
+ROOT = Path(__file__).resolve().parents[1]
+WORLDS = {"paper": [5, 6, 7, 8], "metric": [1, 2, 3, 4]}
+POLICIES = ("orca", "orca-beep")
+PLACEMENTS = ("uniform", "door")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cases", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    out: dict = {
+        "cpu": cpu_model(),
+        "command": f"python benchmarks/exit_task.py --cases {args.cases} --seed {args.seed}",
+        "cases": args.cases,
+        "seed": args.seed,
+        "rows": [],
+    }
+    for world, humans in WORLDS.items():
+        for placement in PLACEMENTS:
+            cfg = preset(world, task="exit", placement=placement)
+            print(f"\n{world} world, exit, {placement} placement (success / collision / beeps)")
+            print("| policy | " + " | ".join(map(str, humans)) + " |")
+            print("|---|" + "---:|" * len(humans))
+            for policy in POLICIES:
+                rows = evaluate(policy, cfg, humans, args.cases, args.seed, progress=False)
+                out["rows"] += [
+                    {"world": world, "placement": placement, "policy": policy, **asdict(r)}
+                    for r in rows
+                ]
+                cells = [f"{r.success:.3f} / {r.collision:.3f} / {r.beeps:.2f}" for r in rows]
+                print(f"| {policy} | " + " | ".join(cells) + " |", flush=True)
+    path = ROOT / "docs" / "exit-baselines.json"
+    write_text_atomic(path, json.dumps(out, indent=1) + "\n")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,99 @@
+"""The exit task: the robot starts in the cabin among people and gets out past the door line."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from elevnav.config import ConfigError
+from elevnav.evaluation import evaluate
+from elevnav.models import load_model, save_model
+from elevnav.robot import Navigator
+from elevnav.world.config import preset
+from elevnav.world.dynamics import SUCCESS, World
+from elevnav.world.geometry import action_velocities
+from elevnav.world.scenarios import Scenario, random_scenario, validate_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_an_exit_mirrors_the_entry_in_the_door_line():
+    entry, out = preset("paper"), preset("paper", task="exit")
+    assert (out.start, out.goal_y, out.goal_dir) == ((0.0, 3.0), -1.0, -1.0)
+    assert out.start_heading == pytest.approx(-math.pi / 2)
+    assert (entry.start, entry.goal_y, entry.start_heading) == ((0.0, -3.0), 1.0, math.pi / 2)
+    assert preset("metric", task="exit").start == (0.0, 0.6)
+    assert preset("paper", task="exit", exit_start=(1.0, 10.8)).start == (1.0, 10.8)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"task": "leave"}, "WorldConfig.task"),
+        ({"task": "exit", "door_turn": 0.5}, "WorldConfig.door_turn.*judges the way in"),
+        ({"task": "exit", "reward_beep_free": -1.0}, "WorldConfig.reward_beep_free"),
+        ({"task": "exit", "exit_start": (0.0, -2.0)}, "exit_start.*past the goal line"),
+        ({"task": "exit", "exit_start": (0.0, 11.5)}, "exit_start.*off the floor"),
+    ],
+)
+def test_bad_exit_settings_are_named(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        preset("paper", **overrides)
+
+
+def test_driving_straight_out_of_an_empty_cabin_succeeds_on_time():
+    """From (0, 3), 4 units from the goal line y = -1 at v_pref 1 and 0.25 s steps: out after
+    16 steps, rewarded 10 + (9 - 4) x 0.15 on the last."""
+    cfg = preset("paper", task="exit")
+    world = World(cfg)
+    state = world.initial_state(
+        [Scenario(np.zeros((0, 2)), np.array(cfg.start))], 1, [np.random.default_rng(0)]
+    )
+    down = int(np.argmin(action_velocities(1.0)[:, 1]))  # heading -y
+    for k in range(16):
+        state, out = world.step(state, np.array([down]))
+        assert (out.event[0] == SUCCESS) == (k == 15)
+    assert out.reward[0] == pytest.approx(10.0 + 5.0 * 0.15)
+    assert state.robot_pos[0, 1] == pytest.approx(-1.0)
+
+
+@pytest.mark.parametrize("placement", ["uniform", "door"])
+def test_random_exit_crowds_keep_clear_of_the_robot(placement):
+    cfg = preset("paper", task="exit", placement=placement)
+    for seed in range(100):
+        sc = random_scenario(cfg, 8, np.random.default_rng(seed))
+        validate_scenario(sc, cfg)  # no human on the robot (nor on each other, nor a wall)
+        gap = np.linalg.norm(sc.humans - sc.robot, axis=1) - cfg.human_radius - cfg.robot_radius
+        assert gap.min() >= cfg.safety_space - 1e-9
+
+
+def test_the_orca_baselines_get_out_and_repeat_their_numbers():
+    cfg = preset("paper", task="exit", placement="door")
+    plain, beep = (evaluate(p, cfg, [8], 30, 0, progress=False)[0] for p in ("orca", "orca-beep"))
+    assert beep.success > plain.success and beep.beeps > 0 and plain.beeps == 0
+    assert evaluate("orca-beep", cfg, [8], 30, 0, progress=False)[0] == beep
+
+
+def test_the_exit_env_is_registered():
+    env = gym.make("elevnav/ElevatorExit-v0", preset="metric")
+    obs, _ = env.reset(seed=0)
+    assert env.unwrapped.cfg.task == "exit"
+    assert obs["robot"][0] == pytest.approx(0.8)  # |0.6 - (-0.2)|: the way out
+
+
+def test_a_navigator_for_an_exit_model_says_it_is_exiting_then_outside(tmp_path):
+    net, meta = load_model(ROOT / "models/metric/navformer-beep.zip")
+    world = replace(preset("metric"), task="exit")
+    path = tmp_path / "exit.zip"
+    save_model(path, net, meta["network"], meta.get("network_kwargs", {}), meta["n_actions"], world)
+    nav = Navigator.load(path)
+    people = np.array([[0.3, 1.2, 0.0, 0.0, 0.25]])
+    cmd = nav.decide((0.0, 0.6, -math.pi / 2), (0.0, 0.0), people, stamp=0.0)
+    assert cmd.status == "exiting" and cmd.action >= 0
+    out = nav.decide((0.0, -0.3, -math.pi / 2), (0.0, 0.0), people, stamp=0.25)
+    assert (out.status, out.linear, out.beep) == ("outside", 0.0, False)
