@@ -1,6 +1,7 @@
 """elevnav: robots that enter crowded elevators, with deep RL and an active clear-path beep.
 
-Importing the package registers the Gymnasium environment `elevnav/ElevatorEntry-v0`.
+Importing the package registers the Gymnasium environments `elevnav/ElevatorEntry-v0` and
+`elevnav/ElevatorExit-v0`.
 """
 
 from elevnav.envs import ENV_ID, register_envs

@@ -378,8 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument(
         "config",
         nargs="?",
-        help="a .toml config or a shipped one: sarl, sarl-beep, navformer, "
-        "navformer-beep (the paper's runs), cadrl",
+        help="a .toml config or a shipped one: sarl, sarl-beep, navformer, navformer-beep "
+        "(the shipped models' recipes), paper-sarl ... paper-navformer-beep (the paper's "
+        "schedule), metric-navformer[-beep], navformer-beep-need, the -robust fine-tunings, cadrl",
     )
     tr.add_argument(
         "--set",

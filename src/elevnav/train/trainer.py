@@ -54,7 +54,8 @@ from elevnav.world.dynamics import World
 
 __all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer", "minutes_to_success"]
 
-ENV_NAME = "ElevatorEntry-v0"
+ENV_NAMES = {"entry": "ElevatorEntry-v0", "exit": "ElevatorExit-v0"}
+"""The run folder's first part, by the world's task."""
 QUALITY_LEVELS = ("0.9", "0.95", "0.97")
 """Validation success levels whose first minute `summary.json` keeps (minutes_to_success)."""
 VAL_ENVS = 64
@@ -239,11 +240,12 @@ class _Progress:
 
 def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    path = root / f"{ENV_NAME}__{cfg.name}__{cfg.seed}__{stamp}"
+    stem = f"{ENV_NAMES[cfg.world.task]}__{cfg.name}__{cfg.seed}__{stamp}"
+    path = root / stem
     suffix = 1
     while path.exists():
         suffix += 1
-        path = root / f"{ENV_NAME}__{cfg.name}__{cfg.seed}__{stamp}-{suffix}"
+        path = root / f"{stem}-{suffix}"
     return path
 
 
