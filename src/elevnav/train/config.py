@@ -24,9 +24,11 @@ METRIC = ("metric-navformer-beep", "metric-navformer")
 """The metric world's runs: NavFormer for the unicycle TurtleBot, with and without the beep."""
 ROBUST = ("navformer-beep-robust", "metric-navformer-beep-robust")
 """The beep models fine-tuned in randomised crowds with the observed lookahead."""
-CONFIGS = (*VARIANTS, "navformer-beep-need", *PAPER, "cadrl", *METRIC, *ROBUST)
+EXIT = ("exit-navformer-beep", "metric-exit-navformer-beep")
+"""The beep recipes on the exit task (`WorldConfig.task = "exit"`)."""
+CONFIGS = (*VARIANTS, "navformer-beep-need", *PAPER, "cadrl", *METRIC, *ROBUST, *EXIT)
 """Every shipped config: the shipped models' recipes, the paper's schedules, the CADRL
-baseline, the metric world's runs and the robust fine-tunings."""
+baseline, the metric world's runs, the robust fine-tunings and the exit task's runs."""
 
 
 SGD_KINDS = ("fused", "fused-fp32", "autograd")
