@@ -71,8 +71,7 @@ class OrcaBeepPolicy(OrcaPolicy):
     """ORCA that beeps when its way is blocked, as robots in industry do: ORCA makes it crawl
     (below half of v_pref) while some human within hearing range stands ahead of it in the
     corridor its body sweeps along its heading (toward its goal while it stands), exactly the
-    humans a beep
-    moves under the `lateral` response. It keeps driving as ORCA says."""
+    humans a beep moves under the `lateral` response. It keeps driving as ORCA says."""
 
     name = "orca-beep"
     crawl = 0.5
