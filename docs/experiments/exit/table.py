@@ -1,0 +1,36 @@
+"""E22's table over seeds: each exit model's development results (the files
+`{stem}-seed{k}.{placement}.json` beside this script, written by `elevnav evaluate ... --json`)
+as the mean and 95 % interval over its seeds per crowd size, success and collision.
+
+Run: python docs/experiments/exit/table.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from elevnav.stats import ci_text, metric_ci95
+
+HERE = Path(__file__).resolve().parent
+
+
+def main() -> None:
+    for stem in ("navformer-beep", "metric-navformer-beep"):
+        for placement in ("uniform", "door"):
+            files = sorted(HERE.glob(f"{stem}-seed*.{placement}.json"))
+            if not files:
+                continue
+            runs = [json.loads(f.read_text())["results"] for f in files]
+            sizes = [r["humans"] for r in runs[0]]
+            print(f"\n{stem}, {placement}, {len(runs)} seeds ({', '.join(f.name for f in files)})")
+            for metric in ("success", "collision"):
+                cells = []
+                for i, n in enumerate(sizes):
+                    mean, ci = metric_ci95(metric, [run[i][metric] for run in runs])
+                    cells.append(f"{n}: {ci_text(mean, ci, 3, len(runs))}")
+                print(f"  {metric}: " + "; ".join(cells))
+
+
+if __name__ == "__main__":
+    main()
