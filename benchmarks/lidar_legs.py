@@ -188,7 +188,7 @@ def track_cv(bag_ids, bags, rooms, clf: LegClassifier, forests: list) -> dict:
             forests[fold], clf.inputs, clf.threshold, clf.resolution, {}
         )
         det = PeopleDetector(classifier=fold_clf)
-        scored = scoring._scored
+        scored = scoring.scored_people
         labelled = [(s.stamp, scored(det, s), labels) for s, labels in bags[k]]
         empty = [[(s.stamp, scored(det, s)) for s in _block(sc, fold)] for sc in rooms.values()]
         folds.append((labelled, sum(len(lab) for _, _, lab in labelled), empty))

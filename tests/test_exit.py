@@ -72,6 +72,29 @@ def test_random_exit_crowds_keep_clear_of_the_robot(placement):
         assert gap.min() >= cfg.safety_space - 1e-9
 
 
+def test_the_way_in_is_not_judged_for_an_exit():
+    """The flood fill (the beep gate's, reward_beep_free's) samples the way in only."""
+    from elevnav.world.reach import ways_blocked
+
+    cfg = preset("paper", task="exit")
+    with pytest.raises(ValueError, match="judges the way in"):
+        ways_blocked(cfg, np.zeros((1, 0, 2)), np.zeros((1, 0), bool), np.array([cfg.start]))
+
+
+def test_the_exit_configs_are_their_entry_recipes_on_the_exit():
+    """exit-X trains what X trains (the shipped recipe) but for the task (and the seed)."""
+    from elevnav.config import to_dict
+    from elevnav.train import load_train_config
+
+    for entry, out in (
+        ("navformer-beep", "exit-navformer-beep"),
+        ("metric-navformer-beep", "metric-exit-navformer-beep"),
+    ):
+        a, b = to_dict(load_train_config(entry)), to_dict(load_train_config(out))
+        assert {k for k in a if a[k] != b[k]} <= {"name", "seed", "world"}, out
+        assert {k for k in a["world"] if a["world"][k] != b["world"][k]} == {"task"}, out
+
+
 def test_the_orca_baselines_get_out_and_repeat_their_numbers():
     cfg = preset("paper", task="exit", placement="door")
     plain, beep = (evaluate(p, cfg, [8], 30, 0, progress=False)[0] for p in ("orca", "orca-beep"))

@@ -32,6 +32,9 @@ __all__ = [
     "empty_rooms",
     "leg_recall",
     "tracked_recall",
+    "scored_people",
+    "tracks_found",
+    "tracks_near",
     "phantoms",
     "simulated_recall",
 ]
@@ -101,7 +104,8 @@ def leg_recall(
     return out
 
 
-def _scored(detector: PeopleDetector, s: LaserScan) -> np.ndarray:
+def scored_people(detector: PeopleDetector, s: LaserScan) -> np.ndarray:
+    """(K, 4) the people `detector` finds in scan `s`, each with its leg score."""
     return detector.detect(s.ranges, s.angle_min, s.angle_increment, scored=True)
 
 
@@ -115,7 +119,7 @@ def tracked_recall(
     out: dict[str, float] = {}
     found, total = 0.0, 0
     for k, scans in bags.items():
-        made = [(s.stamp, _scored(detector, s), labels) for s, labels in scans]
+        made = [(s.stamp, scored_people(detector, s), labels) for s, labels in scans]
         n = sum(len(labels) for _, _, labels in made)
         out[f"bag {k}"] = tracks_found(made, tracker)
         found, total = found + out[f"bag {k}"] * n, total + n
@@ -142,7 +146,8 @@ def phantoms(
     """Per scan, within NEAR of the laser: people detected and confirmed tracks (each laser's
     scans detected with leg scores and tracked in order, in the laser's frame)."""
     return tracks_near(
-        [[(s.stamp, _scored(detector, s)) for s in scans] for scans in rooms.values()], tracker
+        [[(s.stamp, scored_people(detector, s)) for s in scans] for scans in rooms.values()],
+        tracker,
     )
 
 

@@ -33,6 +33,7 @@ import numpy as np
 import torch
 
 from elevnav.config import to_dict
+from elevnav.envs import ENV_IDS
 from elevnav.evaluation import run_validation_cases, summarize
 from elevnav.io import (
     DamagedFileError,
@@ -54,8 +55,6 @@ from elevnav.world.dynamics import World
 
 __all__ = ["ReplayMemory", "train", "fit_batches", "make_optimizer", "minutes_to_success"]
 
-ENV_NAMES = {"entry": "ElevatorEntry-v0", "exit": "ElevatorExit-v0"}
-"""The run folder's first part, by the world's task."""
 QUALITY_LEVELS = ("0.9", "0.95", "0.97")
 """Validation success levels whose first minute `summary.json` keeps (minutes_to_success)."""
 VAL_ENVS = 64
@@ -240,7 +239,8 @@ class _Progress:
 
 def _new_run_dir(cfg: TrainConfig, root: Path) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    stem = f"{ENV_NAMES[cfg.world.task]}__{cfg.name}__{cfg.seed}__{stamp}"
+    env = ENV_IDS[cfg.world.task].split("/", 1)[1]  # the task's env, as the run folder's first part
+    stem = f"{env}__{cfg.name}__{cfg.seed}__{stamp}"
     path = root / stem
     suffix = 1
     while path.exists():

@@ -35,7 +35,12 @@ def _segment_distances(px: np.ndarray, py: np.ndarray, walls: np.ndarray) -> np.
 @lru_cache(maxsize=16)
 def _grid(cfg: WorldConfig, resolution: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The cells' x (X,) and y (Y,) centres and which cells (X, Y) keep the robot clear of
-    every wall."""
+    every wall. The way in only: an exit's way out is not sampled (ValueError)."""
+    if cfg.task != "entry":
+        raise ValueError(
+            f"elevnav.world.reach judges the way in; task = {cfg.task!r} has no flood fill "
+            "(the beep gate and reward_beep_free are for entry)"
+        )
     r = cfg.robot_radius
     h = resolution * r
     hx = cfg.cabin_width / 2
