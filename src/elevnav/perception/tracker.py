@@ -1,17 +1,20 @@
 """People tracked over scans: `PeopleTracker.update(detections, stamp)` -> confirmed tracks.
 
 Each track is a constant-velocity Kalman filter on (x, y, vx, vy) with white-noise
-acceleration. At every update the tracks are predicted to the new stamp and matched to the
-detections by `scipy.optimize.linear_sum_assignment` on the Mahalanobis distance of the
-predicted position (pairs beyond the gate are never matched). A detection left over starts a
-tentative track, standing still; a track is confirmed after `confirm_hits` matches with no
-miss between them, and lives through `max_misses` updates without a match (a short
-occlusion keeps its id: it is predicted on at its velocity); a tentative track that misses
-once is dropped. With leg scores (a fourth detection column, `PeopleDetector.detect(...,
-scored=True)`), a confirmed track is shown only while the mean score of its matched
-detections is at least `confirm_score`: clutter that looks like a leg now and then, scan
-after scan at the same place, stays hidden where a person's legs score high (leg_tracker's
-confidence, as a mean). Frames are the caller's: detections in `odom` or `map` give tracks there.
+acceleration. The two axes share one 2 x 2 covariance of (position, velocity): they start
+alike, move alike and are measured alike (isotropic noise), so the full 4 x 4 covariance is
+two copies of it, and keeping one is exact. At every update the tracks are predicted to the
+new stamp and matched to the detections by `scipy.optimize.linear_sum_assignment` on the
+Mahalanobis distance of the predicted position (pairs beyond the gate are never matched). A
+detection left over starts a tentative track, standing still; a track is confirmed after
+`confirm_hits` matches with no miss between them, and lives through `max_misses` updates
+without a match (a short occlusion keeps its id: it is predicted on at its velocity); a
+tentative track that misses once is dropped. With leg scores (a fourth detection column,
+`PeopleDetector.detect(..., scored=True)`), a confirmed track is shown only while the mean
+score of its matched detections is at least `confirm_score`: clutter that looks like a leg
+now and then, scan after scan at the same place, stays hidden where a person's legs score
+high (leg_tracker's confidence, as a mean). Frames are the caller's: detections in `odom` or
+`map` give tracks there. The tracks are one table, a row each, stepped by compiled kernels.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
@@ -97,6 +101,84 @@ def scan_tracker(name: str) -> TrackerConfig:
     return tracker_preset(name, **chosen)
 
 
+# The columns of a tracker's table, one row per track (tentative or confirmed), by id.
+_ID, _X, _Y, _VX, _VY, _PP, _PV, _VV, _RADIUS, _SCORE, _HITS, _MISSES, _CONFIRMED = range(13)
+_SHOWN = [_ID, _X, _Y, _VX, _VY, _RADIUS]  # TRACK_COLUMNS
+
+
+@nb.njit(cache=True)
+def _predict(tracks: np.ndarray, dt: float, q: float) -> None:
+    """Move every track `dt` on at its velocity; its per-axis covariance grows by white
+    acceleration noise of variance `q` (in place)."""
+    for t in range(tracks.shape[0]):
+        pp, pv, vv = tracks[t, _PP], tracks[t, _PV], tracks[t, _VV]
+        tracks[t, _X] += dt * tracks[t, _VX]
+        tracks[t, _Y] += dt * tracks[t, _VY]
+        tracks[t, _PP] = pp + 2 * dt * pv + dt * dt * vv + q * dt**3 / 3
+        tracks[t, _PV] = pv + dt * vv + q * dt**2 / 2
+        tracks[t, _VV] = vv + q * dt
+
+
+@nb.njit(cache=True)
+def _gated_cost(
+    tracks: np.ndarray, z: np.ndarray, r2: float, gate2: float, jump2: float
+) -> np.ndarray:
+    """(T, K) squared Mahalanobis distance of each detection from each track's predicted
+    position; inf beyond the gate or the largest jump."""
+    cost = np.empty((tracks.shape[0], z.shape[0]))
+    for t in range(tracks.shape[0]):
+        s = tracks[t, _PP] + r2
+        for k in range(z.shape[0]):
+            d2 = (z[k, 0] - tracks[t, _X]) ** 2 + (z[k, 1] - tracks[t, _Y]) ** 2
+            m2 = d2 / s
+            cost[t, k] = np.inf if m2 > gate2 or d2 > jump2 else m2
+    return cost
+
+
+@nb.njit(cache=True)
+def _correct(
+    tracks: np.ndarray,
+    det: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    r2: float,
+    smoothing: float,
+    confirm_hits: int,
+    max_misses: int,
+) -> np.ndarray:
+    """Correct each matched track `rows[i]` by detection `cols[i]` (Kalman update, running
+    radius, summed score), count hits and misses (in place); return which tracks live on."""
+    matched = np.zeros(tracks.shape[0], np.bool_)
+    for i in range(rows.shape[0]):
+        t, k = rows[i], cols[i]
+        matched[t] = True
+        pp, pv, vv = tracks[t, _PP], tracks[t, _PV], tracks[t, _VV]
+        gain_p, gain_v = pp / (pp + r2), pv / (pp + r2)
+        for axis in range(2):
+            innovation = det[k, axis] - tracks[t, _X + axis]
+            tracks[t, _X + axis] += gain_p * innovation
+            tracks[t, _VX + axis] += gain_v * innovation
+        tracks[t, _PP] = pp - gain_p * pp
+        tracks[t, _PV] = pv - gain_p * pv
+        tracks[t, _VV] = vv - gain_v * pv
+        tracks[t, _RADIUS] = (1 - smoothing) * tracks[t, _RADIUS] + smoothing * det[k, 2]
+        tracks[t, _SCORE] += det[k, 3]
+    alive = np.empty(tracks.shape[0], np.bool_)
+    for t in range(tracks.shape[0]):
+        if matched[t]:
+            tracks[t, _HITS] += 1
+            tracks[t, _MISSES] = 0
+        else:
+            tracks[t, _MISSES] += 1
+        if tracks[t, _HITS] >= confirm_hits:
+            tracks[t, _CONFIRMED] = 1
+        if tracks[t, _CONFIRMED]:
+            alive[t] = tracks[t, _MISSES] <= max_misses
+        else:
+            alive[t] = tracks[t, _MISSES] == 0
+    return alive
+
+
 class PeopleTracker:
     """Tracks people from per-scan detections (see the module's doc)."""
 
@@ -106,28 +188,9 @@ class PeopleTracker:
 
     def reset(self) -> None:
         """Forget every track (ids start again at 0)."""
-        self.x = np.zeros((0, 4))
-        self.P = np.zeros((0, 4, 4))
-        self.radius = np.zeros(0)
-        self.score = np.zeros(0)
-        self.ids = np.zeros(0, np.int64)
-        self.hits = np.zeros(0, np.int64)
-        self.misses = np.zeros(0, np.int64)
-        self.confirmed = np.zeros(0, bool)
+        self.tracks = np.zeros((0, 13))
         self.stamp: float | None = None
         self.next_id = 0
-
-    def predict(self, dt: float) -> None:
-        """Move every track `dt` seconds on at its velocity (its covariance grows)."""
-        if not len(self.x):
-            return
-        F = np.eye(4)
-        F[0, 2] = F[1, 3] = dt
-        q = self.config.acceleration_noise**2
-        a, b, c = q * dt**3 / 3, q * dt**2 / 2, q * dt
-        Q = np.array([[a, 0, b, 0], [0, a, 0, b], [b, 0, c, 0], [0, b, 0, c]])
-        self.x = self.x @ F.T
-        self.P = F @ self.P @ F.T + Q
 
     def update(self, detections: np.ndarray, stamp: float) -> np.ndarray:
         """Take one scan's (K, 3) x, y, radius detections (or (K, 4), a leg score in [0, 1]
@@ -149,66 +212,42 @@ class PeopleTracker:
             raise ValueError(f"stamp must be finite, got {stamp}")
         if self.stamp is not None and stamp < self.stamp:
             raise ValueError(f"stamp {stamp} is earlier than the last update's ({self.stamp})")
-        self.predict(0.0 if self.stamp is None else stamp - self.stamp)
-        self.stamp = stamp
         cfg = self.config
-        rows, cols = self._match(det[:, :2])
-        matched = np.zeros(len(self.x), bool)
-        matched[rows] = True
-        if len(rows):
-            P = self.P[rows]
-            S = P[:, :2, :2] + cfg.position_noise**2 * np.eye(2)
-            K = P[:, :, :2] @ np.linalg.inv(S)  # (m, 4, 2) Kalman gains
-            innovation = det[cols, :2] - self.x[rows, :2]
-            self.x[rows] += (K @ innovation[:, :, None])[:, :, 0]
-            self.P[rows] = P - K @ P[:, :2, :]
-            a = cfg.radius_smoothing
-            self.radius[rows] = (1 - a) * self.radius[rows] + a * det[cols, 2]
-            self.score[rows] += det[cols, 3]
-        self.hits = np.where(matched, self.hits + 1, self.hits)
-        self.misses = np.where(matched, 0, self.misses + 1)
-        self.confirmed |= self.hits >= cfg.confirm_hits
-        alive = np.where(self.confirmed, self.misses <= cfg.max_misses, self.misses == 0)
-        self._keep(alive)
+        r2 = cfg.position_noise**2
+        if self.stamp is not None and stamp > self.stamp:
+            _predict(self.tracks, stamp - self.stamp, cfg.acceleration_noise**2)
+        self.stamp = stamp
+        rows, cols = np.zeros(0, np.int64), np.zeros(0, np.int64)
+        if len(self.tracks) and len(det):
+            cost = _gated_cost(self.tracks, det, r2, cfg.gate**2, cfg.max_jump**2)
+            rows, cols = linear_sum_assignment(np.where(np.isinf(cost), 1e9, cost))
+            ok = ~np.isinf(cost[rows, cols])
+            rows, cols = rows[ok], cols[ok]
+        alive = _correct(
+            self.tracks,
+            det,
+            rows,
+            cols,
+            r2,
+            cfg.radius_smoothing,
+            cfg.confirm_hits,
+            cfg.max_misses,
+        )
         born = np.ones(len(det), bool)
         born[cols] = False
-        self._birth(det[born])
-        show = self.confirmed & (self.score >= cfg.confirm_score * self.hits)
-        out = np.concatenate(
-            [self.ids[show, None].astype(np.float64), self.x[show], self.radius[show, None]], 1
-        )
-        return out[np.argsort(out[:, 0], kind="stable")]
+        self.tracks = np.concatenate([self.tracks[alive], self._births(det[born])])
+        t = self.tracks
+        show = (t[:, _CONFIRMED] > 0) & (t[:, _SCORE] >= cfg.confirm_score * t[:, _HITS])
+        return t[show][:, _SHOWN]  # ids only grow down the table: already by id
 
-    def _match(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if not len(self.x) or not len(z):
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        cfg = self.config
-        S = self.P[:, :2, :2] + cfg.position_noise**2 * np.eye(2)
-        d = z[None, :, :] - self.x[:, None, :2]
-        m2 = np.einsum("tki,tij,tkj->tk", d, np.linalg.inv(S), d)
-        far = (m2 > cfg.gate**2) | (np.linalg.norm(d, axis=2) > cfg.max_jump)
-        cost = np.where(far, 1e9, m2)
-        rows, cols = linear_sum_assignment(cost)
-        ok = ~far[rows, cols]
-        return rows[ok], cols[ok]
-
-    def _keep(self, keep: np.ndarray) -> None:
-        for name in ("x", "P", "radius", "score", "ids", "hits", "misses", "confirmed"):
-            setattr(self, name, getattr(self, name)[keep])
-
-    def _birth(self, det: np.ndarray) -> None:
-        n = len(det)
-        cfg = self.config
-        x = np.concatenate([det[:, :2], np.zeros((n, 2))], 1)
-        P = np.zeros((n, 4, 4))
-        P[:, 0, 0] = P[:, 1, 1] = cfg.position_noise**2
-        P[:, 2, 2] = P[:, 3, 3] = cfg.initial_speed**2
-        self.x = np.concatenate([self.x, x])
-        self.P = np.concatenate([self.P, P])
-        self.radius = np.concatenate([self.radius, det[:, 2]])
-        self.score = np.concatenate([self.score, det[:, 3]])
-        self.ids = np.concatenate([self.ids, self.next_id + np.arange(n)])
+    def _births(self, det: np.ndarray) -> np.ndarray:
+        """New tracks, standing still, at the detections (K, 4)."""
+        n, cfg = len(det), self.config
+        new = np.zeros((n, 13))
+        new[:, _ID] = self.next_id + np.arange(n)
+        new[:, [_X, _Y, _RADIUS, _SCORE]] = det
+        new[:, _PP], new[:, _VV] = cfg.position_noise**2, cfg.initial_speed**2
+        new[:, _HITS] = 1
+        new[:, _CONFIRMED] = cfg.confirm_hits <= 1
         self.next_id += n
-        self.hits = np.concatenate([self.hits, np.ones(n, np.int64)])
-        self.misses = np.concatenate([self.misses, np.zeros(n, np.int64)])
-        self.confirmed = np.concatenate([self.confirmed, np.full(n, cfg.confirm_hits <= 1)])
+        return new
