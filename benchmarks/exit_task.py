@@ -1,7 +1,8 @@
 """The exit task's baselines (issue "Getting out again"): ORCA and the rule-based beep
 (`orca-beep`) getting out of the cabin past the people inside, in the paper world (5-8
-people) and the metric one (1-4), uniform and door placement, CASES development cases per
-crowd size (test seed SEED). Prints the tables and writes docs/exit-baselines.json.
+people; and with 2 more waiting on the landing in front of the door, `landing_humans = 2`)
+and the metric one (1-4), uniform and door placement, CASES development cases per crowd size
+(test seed SEED). Prints the tables and writes docs/exit-baselines.json.
 
 Run: python benchmarks/exit_task.py [--cases 1000] [--seed 0]
 """
@@ -19,7 +20,8 @@ from elevnav.io import write_text_atomic
 from elevnav.world.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
-WORLDS = {"paper": [5, 6, 7, 8], "metric": [1, 2, 3, 4]}
+# (world, people waiting outside): the scenes' sizes (inside and outside together).
+WORLDS = {("paper", 0): [5, 6, 7, 8], ("paper", 2): [7, 8, 9, 10], ("metric", 0): [1, 2, 3, 4]}
 POLICIES = ("orca", "orca-beep")
 PLACEMENTS = ("uniform", "door")
 
@@ -36,16 +38,27 @@ def main() -> None:
         "seed": args.seed,
         "rows": [],
     }
-    for world, humans in WORLDS.items():
+    for (world, landing), humans in WORLDS.items():
         for placement in PLACEMENTS:
-            cfg = preset(world, task="exit", placement=placement)
-            print(f"\n{world} world, exit, {placement} placement (success / collision / beeps)")
+            extra = {"landing_humans": landing, "crowd": (humans[0], humans[-1])}
+            cfg = preset(world, task="exit", placement=placement, **extra)
+            outside = f", {landing} waiting outside" if landing else ""
+            print(
+                f"\n{world} world, exit{outside}, {placement} placement "
+                "(success / collision / beeps)"
+            )
             print("| policy | " + " | ".join(map(str, humans)) + " |")
             print("|---|" + "---:|" * len(humans))
             for policy in POLICIES:
                 rows = evaluate(policy, cfg, humans, args.cases, args.seed, progress=False)
                 out["rows"] += [
-                    {"world": world, "placement": placement, "policy": policy, **asdict(r)}
+                    {
+                        "world": world,
+                        "landing_humans": landing,
+                        "placement": placement,
+                        "policy": policy,
+                        **asdict(r),
+                    }
                     for r in rows
                 ]
                 cells = [f"{r.success:.3f} / {r.collision:.3f} / {r.beeps:.2f}" for r in rows]

@@ -13,7 +13,9 @@ import pytest
 from elevnav.config import ConfigError
 from elevnav.evaluation import evaluate
 from elevnav.models import load_model, save_model
+from elevnav.policies import OrcaBeepPolicy
 from elevnav.robot import Navigator
+from elevnav.rollout import run_episodes
 from elevnav.world.config import preset
 from elevnav.world.dynamics import SUCCESS, World
 from elevnav.world.geometry import action_velocities
@@ -93,6 +95,18 @@ def test_the_exit_configs_are_their_entry_recipes_on_the_exit():
         a, b = to_dict(load_train_config(entry)), to_dict(load_train_config(out))
         assert {k for k in a if a[k] != b[k]} <= {"name", "seed", "world"}, out
         assert {k for k in a["world"] if a["world"][k] != b["world"][k]} == {"task"}, out
+    # With people waiting outside: the same, on scenes two people larger.
+    a = to_dict(load_train_config("exit-navformer-beep"))
+    b = to_dict(load_train_config("exit-landing-navformer-beep"))
+    assert {k for k in a if a[k] != b[k]} == {
+        "name",
+        "world",
+        "humans_min",
+        "humans_max",
+        "val_humans",
+    }
+    assert (b["humans_min"], b["val_humans"], b["world"]["crowd"]) == (7, 10, [7, 10])
+    assert {k for k in a["world"] if a["world"][k] != b["world"][k]} == {"landing_humans", "crowd"}
 
 
 def test_the_orca_baselines_get_out_and_repeat_their_numbers():
@@ -120,3 +134,82 @@ def test_a_navigator_for_an_exit_model_says_it_is_exiting_then_outside(tmp_path)
     assert cmd.status == "exiting" and cmd.action >= 0
     out = nav.decide((0.0, -0.3, -math.pi / 2), (0.0, 0.0), people, stamp=0.25)
     assert (out.status, out.linear, out.beep) == ("outside", 0.0, False)
+
+
+LANDING = {"task": "exit", "landing_humans": 2, "crowd": (7, 10)}
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"landing_humans": 2}, "landing_humans.*needs task = 'exit'"),
+        (LANDING | {"landing_humans": -1}, "landing_humans.*>= 0"),
+        (LANDING | {"human_motion": "social-force"}, "landing_humans.*human_motion"),
+        (LANDING | {"crowd": (1, 10)}, "crowd.*landing_humans"),
+    ],
+)
+def test_bad_landing_settings_are_named(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        preset("paper", **overrides)
+
+
+@pytest.mark.parametrize("name", ["paper", "metric"])
+def test_people_wait_on_the_landing_in_front_of_the_door(name):
+    cfg = preset(name, **LANDING)
+    r, s, half = cfg.human_radius, cfg.safety_space, cfg.door_width / 2
+    for seed in range(100):
+        sc = random_scenario(cfg, 6, np.random.default_rng(seed))
+        validate_scenario(sc, cfg)
+        inside, outside = sc.humans[:4], sc.humans[4:]
+        assert (inside[:, 1] >= r + s - 1e-9).all()
+        assert (outside[:, 1] <= -r - s + 1e-9).all() and (outside[:, 1] >= -cfg.door_zone).all()
+        assert (np.abs(outside[:, 0]) <= half + 1e-9).all()
+    with pytest.raises(ValueError, match="cannot include the landing_humans = 2"):
+        random_scenario(cfg, 1, np.random.default_rng(0))
+    # Without people outside, a scene's draws are an exit's as before, number for number.
+    plain = random_scenario(preset(name, task="exit"), 4, np.random.default_rng(7))
+    none_out = random_scenario(
+        preset(name, task="exit", landing_humans=0), 4, np.random.default_rng(7)
+    )
+    assert np.array_equal(plain.humans, none_out.humans)
+
+
+def test_an_entry_scenario_refuses_people_on_the_landing_and_an_exit_takes_them():
+    humans = np.array([[0.0, 3.0], [2.0, -2.0]])
+    sc = Scenario(humans, np.array([0.0, -3.0]))
+    with pytest.raises(ValueError, match=r"human 1 .* in the cabin needs"):
+        validate_scenario(sc, preset("paper"))
+    validate_scenario(Scenario(humans, np.array([-2.0, 6.0])), preset("paper", task="exit"))
+    far = Scenario(np.array([[0.0, -5.5]]), np.array([0.0, 6.0]))
+    with pytest.raises(ValueError, match=r"human 0 .* on the landing needs"):
+        validate_scenario(far, preset("paper", task="exit"))
+
+
+def test_people_outside_stay_outside_and_step_aside_when_the_robot_beeps():
+    """Everyone keeps to their side of the door line through whole episodes of the rule-based
+    beep; the person waiting dead ahead of the door steps aside once beeped at, and the robot
+    gets out past them."""
+    cfg = preset("paper", **LANDING)
+    sc = Scenario(np.array([[3.0, 6.0], [0.0, -1.5]]), np.array(cfg.start))
+    validate_scenario(sc, cfg)
+    (ep,) = run_episodes(
+        World(cfg), OrcaBeepPolicy(), [0], 0, "test", (2, 2), 2, record=True, scenarios=[sc]
+    )
+    pos = np.array(ep.positions)[:, 1:]  # (steps + 1, humans, 2), the robot's row dropped
+    assert (pos[:, 0, 1] >= cfg.human_radius - 1e-9).all()  # inside, inside
+    assert (pos[:, 1, 1] <= -cfg.human_radius + 1e-9).all()  # outside, outside
+    assert ep.event == "success" and ep.beeps > 0
+    assert abs(pos[-1, 1, 0]) > 1.0  # off the door's middle, where it stood
+
+
+def test_a_navigator_for_an_exit_model_counts_the_people_waiting_outside(tmp_path):
+    net, meta = load_model(ROOT / "models/metric/navformer-beep.zip")
+    path = tmp_path / "exit.zip"
+    world = replace(preset("metric"), task="exit")
+    save_model(path, net, meta["network"], meta.get("network_kwargs", {}), meta["n_actions"], world)
+    people = np.array([[0.3, 1.2, 0.0, 0.0, 0.25], [0.0, -0.5, 0.0, 0.0, 0.25]])
+    cmd = Navigator.load(path).decide((0.0, 0.6, -math.pi / 2), (0.0, 0.0), people, stamp=0.0)
+    assert cmd.ignored == 0  # the one on the landing is part of its decision
+    entry = Navigator.load(ROOT / "models/metric/navformer-beep.zip")
+    cmd = entry.decide((0.0, -0.6, math.pi / 2), (0.0, 0.0), people, stamp=0.0)
+    assert cmd.ignored == 1  # an entry model knows only the cabin

@@ -90,7 +90,7 @@ def test_a_social_force_crowd_spreads_out_and_the_world_stays_finite():
         # People start 0.05 m apart (metric): the repulsion moves each by a large part of a
         # radius (about 0.3 m in metres), then they stand.
         assert 0.1 < spread / units_per_metre(cfg) < 1.0
-        lo, hi = world.bounds[:2], world.bounds[2:]
+        lo, hi = world.bounds[0, :2], world.bounds[0, 2:]
         for e in eps:
             pos = np.array(e.positions)[:, 1:]
             assert np.isfinite(pos).all()

@@ -41,7 +41,8 @@ class Command(NamedTuple):
     say the clear-path phrase now. `action` is the model's action index (move + 17 x beep;
     -1 when it does not decide), `value` its score (reward + discount V(next)), `shielded`
     whether the shield or beep gate overrode the network's own best action, `ignored` how
-    many of the people given stood outside the cabin (the model knows only the cabin's)."""
+    many of the people given stood outside the cabin (the model knows only the cabin's; an
+    exit's also the landing in front of it, where people wait to get in)."""
 
     linear: float
     angular: float
@@ -206,13 +207,14 @@ class Navigator:
         self, pose: np.ndarray, velocity: np.ndarray, people: np.ndarray, step: int
     ) -> tuple[WorldState, int]:
         """The one-scene WorldState of these inputs in the cabin frame (the people inside the
-        cabin; goals and beep state neutral: the crowd model fills them), and how many people
-        stood outside it."""
+        cabin, and for an exit those on the landing in front of it too; goals and beep state
+        neutral: the crowd model fills them), and how many people stood elsewhere."""
         cabin_xy = self.door.points_to_cabin(people[:, :2])
         hx = self.cfg.cabin_width / 2
+        near = -self.cfg.hall_depth if self.cfg.task == "exit" else 0.0
         inside = (
             (np.abs(cabin_xy[:, 0]) <= hx)
-            & (cabin_xy[:, 1] >= 0.0)
+            & (cabin_xy[:, 1] >= near)
             & (cabin_xy[:, 1] <= self.cfg.cabin_depth)
         )
         n = int(inside.sum())

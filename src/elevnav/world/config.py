@@ -72,7 +72,15 @@ class WorldConfig:
     """Random placement: `uniform` in the cabin, `door` (half the crowd near the door), or
     `mixed` (each scene one of the two, with probability 1/2)."""
     door_zone: float = 4.0
-    """For `door` placement: that half stands within this distance of the door line."""
+    """For `door` placement: that half stands within this distance of the door line (and
+    people waiting on the landing, `landing_humans`, within it in front of the door)."""
+    landing_humans: int = 0
+    """For an exit: how many of a scene's people wait on the landing in front of the door
+    (within `door_zone` of the door line, across the door's width) instead of standing in
+    the cabin; they stay on the landing (the door line is a wall for people both ways), walk
+    by ORCA and answer a beep as the others. A scene of n people has n - landing_humans in
+    the cabin, so `crowd` counts both. Not with `social-force` people (their walls are the
+    cabin's)."""
     placement_tries: int = 2000
     """Attempts per human before placement of a random crowd fails with an error."""
     time_step: float = 0.25
@@ -258,6 +266,21 @@ class WorldConfig:
         check_field(self, "door_turn", 0.0 <= self.door_turn <= 1.0, "must be in [0, 1]")
         check_field(self, "gamma", 0.0 < self.gamma <= 1.0, "must be in (0, 1]")
         check_field(self, "task", self.task in TASKS, f"must be one of {list(TASKS)}")
+        check_field(self, "landing_humans", self.landing_humans >= 0, "must be >= 0")
+        if self.landing_humans:
+            check_field(self, "landing_humans", self.task == "exit", "needs task = 'exit'")
+            check_field(
+                self,
+                "landing_humans",
+                self.human_motion == "orca",
+                "needs human_motion = 'orca' (social-force walls are the cabin's)",
+            )
+            check_field(
+                self,
+                "crowd",
+                self.crowd[0] >= self.landing_humans,
+                f"must count the landing_humans ({self.landing_humans}) in every scene",
+            )
         if self.task == "exit":
             for name in ("door_turn", "reward_beep_free"):
                 check_field(

@@ -26,6 +26,7 @@ from elevnav.world.geometry import (
     N_MOVES,
     human_bounds,
     human_walls,
+    landing_bounds,
     move_table,
     point_segment_distance,
     robot_walls,
@@ -345,7 +346,7 @@ def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
                     uy,
                     p.hearing,
                     p.clearance,
-                    s.bounds,
+                    s.bounds[_side(pos[i, 1])],
                     s.target,
                 )
             ):
@@ -399,7 +400,7 @@ def _crowd_step(state, b, vx, vy, beep, p, obstacles, out, j, s):
             s.agent_max_speed,
             s.agent_present,
             n,
-            s.bounds,
+            s.bounds[0],
             dt,
             p.metre,
             s.force_work,
@@ -476,14 +477,23 @@ def _motions(kinematics, moves, index, heading, dt, out_vel, out_heading):
 
 
 @nb.njit(**_KERNEL)
+def _side(y):
+    """Which of a scene's bounds (World.bounds rows) hold a human at y: 0 the cabin's, 1 the
+    landing's (people stay on their side of the door line)."""
+    return 0 if y >= 0.0 else 1
+
+
+@nb.njit(**_KERNEL)
 def _integrate(i, pos, orca_vel, push, dt, bounds, new_pos, new_vel):
-    """Human i's new velocity (ORCA's plus any push) and position, kept inside the cabin."""
+    """Human i's new velocity (ORCA's plus any push) and position, kept on its side of the
+    door line (in the cabin, or on the landing)."""
     nvx = np.float64(orca_vel[i, 0]) + push[i, 0]
     nvy = np.float64(orca_vel[i, 1]) + push[i, 1]
     new_vel[i, 0] = nvx
     new_vel[i, 1] = nvy
-    new_pos[i, 0] = min(bounds[1], max(bounds[0], pos[i, 0] + nvx * dt))
-    new_pos[i, 1] = min(bounds[3], max(bounds[2], pos[i, 1] + nvy * dt))
+    box = bounds[_side(pos[i, 1])]
+    new_pos[i, 0] = min(box[1], max(box[0], pos[i, 0] + nvx * dt))
+    new_pos[i, 1] = min(box[3], max(box[2], pos[i, 1] + nvy * dt))
 
 
 @nb.njit(**_KERNEL)
@@ -694,8 +704,9 @@ class World:
     def __init__(self, cfg: WorldConfig):
         self.cfg = cfg
         self.params = Params.of(cfg)
-        self.bounds = np.array(human_bounds(cfg))
-        """Where the humans' centres may be: [x0, x1, y0, y1]."""
+        self.bounds = np.array([human_bounds(cfg), landing_bounds(cfg)])
+        """Where the humans' centres may be, [x0, x1, y0, y1]: in the cabin (row 0) and, for
+        people waiting there, on the landing (row 1)."""
         self.moves = move_table(cfg)
         """(17, 2) the move table: velocities, or a unicycle's (speed, turn rate)."""
         self.move_columns = MOVE_COLUMNS[cfg.kinematics]
@@ -744,7 +755,7 @@ class World:
             state.complies[i, :n] = rng.random(n) < self.cfg.compliance
             if self.cfg.door_turn > 0:  # (drawn only then: other worlds' cases stay as they were)
                 turns = rng.random(n) < self.cfg.door_turn
-                x0, x1, y0, _ = self.bounds
+                x0, x1, y0, _ = self.bounds[0]
                 half = self.cfg.door_width / 2 - self.cfg.human_radius
                 door = np.stack(
                     [np.clip(sc.humans[:, 0], max(x0, -half), min(x1, half)), np.full(n, y0)], 1

@@ -18,6 +18,7 @@ __all__ = [
     "move_table",
     "MOVE_COLUMNS",
     "human_bounds",
+    "landing_bounds",
     "human_walls",
     "robot_walls",
     "robot_position_problem",
@@ -77,6 +78,15 @@ def human_bounds(cfg: WorldConfig, gap: float = 0.0) -> tuple[float, float, floa
     r = cfg.human_radius
     hx = cfg.cabin_width / 2
     return -hx + r + gap, hx - r - gap, r + gap, cfg.cabin_depth - r - gap
+
+
+def landing_bounds(cfg: WorldConfig, gap: float = 0.0) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1): where the centre of a human waiting on the landing may be so that its
+    body keeps `gap` from the door line and the landing's ends (as wide as the cabin,
+    `hall_depth` deep)."""
+    r = cfg.human_radius
+    hx = cfg.cabin_width / 2
+    return -hx + r + gap, hx - r - gap, -cfg.hall_depth + r + gap, -r - gap
 
 
 def _corners(cfg: WorldConfig) -> tuple[float, float, float]:

@@ -21,7 +21,7 @@ import numpy as np
 
 from elevnav.io import read_json
 from elevnav.world.config import WorldConfig
-from elevnav.world.geometry import human_bounds, robot_position_problem
+from elevnav.world.geometry import human_bounds, landing_bounds, robot_position_problem
 
 __all__ = [
     "Scenario",
@@ -78,15 +78,23 @@ class Scenario:
 def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scenario:
     """n humans placed at random without overlap, each at least `safety_space` from the others
     and from the walls (and, for an exit, from the robot in the cabin); with `door` placement
-    the first ceil(n / 2) stand within `door_zone` of the door line; `mixed` draws one of the
-    two per scene, each with probability 1/2. Fails with a clear error when the crowd cannot be
-    placed in `placement_tries` attempts per human and RESTARTS restarts of the whole crowd."""
+    the first ceil(n / 2) in the cabin stand within `door_zone` of the door line; `mixed`
+    draws one of the two per scene, each with probability 1/2. The last `landing_humans` of
+    them wait on the landing, within `door_zone` of the door line in front of the door. Fails
+    with a clear error when the crowd cannot be placed in `placement_tries` attempts per
+    human and RESTARTS restarts of the whole crowd."""
     if n < 0:
         raise ScenarioError(f"the number of humans must be >= 0, got {n}")
+    n_landing = cfg.landing_humans
+    if n < n_landing:
+        raise ScenarioError(
+            f"{n} humans cannot include the landing_humans = {n_landing} waiting outside"
+        )
     s = cfg.safety_space
     r = cfg.human_radius
     x0, x1, y0, y1 = human_bounds(cfg, s)
-    if n and (x0 > x1 or y0 > y1):
+    n_cabin = n - n_landing
+    if n_cabin and (x0 > x1 or y0 > y1):
         raise ScenarioError(
             f"a human of radius {r} with gap {s} does not fit in a "
             f"{cfg.cabin_width} x {cfg.cabin_depth} cabin"
@@ -95,23 +103,34 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
     placement = cfg.placement
     if placement == "mixed":
         placement = "door" if rng.random() < 0.5 else "uniform"
-    n_door = math.ceil(n / 2) if placement == "door" else 0
+    n_door = math.ceil(n_cabin / 2) if placement == "door" else 0
     y_door = min(y1, cfg.door_zone)
     if n_door and y_door < y0:
         raise ScenarioError(
             f"door_zone = {cfg.door_zone} leaves no room for a human of radius {r} by the door"
         )
+    # Each human's box: (x0, x1, y0, y1) of its centre.
+    boxes = [(x0, x1, y0, y_door if i < n_door else y1) for i in range(n_cabin)]
+    if n_landing:
+        lx0, lx1, ly0, ly1 = landing_bounds(cfg, s)
+        half = cfg.door_width / 2
+        box = (max(lx0, -half), min(lx1, half), max(ly0, -cfg.door_zone), ly1)
+        if box[0] > box[1] or box[2] > box[3]:
+            raise ScenarioError(
+                f"door_zone = {cfg.door_zone} leaves no room on the landing for a human of "
+                f"radius {r} in front of the door"
+            )
+        boxes += [box] * n_landing
     robot = np.array(cfg.start, dtype=float)
     # An exit's robot stands in the cabin: the crowd keeps the safety gap from it too.
     robot_gap_sq = (r + cfg.robot_radius + s) ** 2 if cfg.task == "exit" else 0.0
     for _restart in range(RESTARTS):
         placed = np.empty((n, 2))
-        for i in range(n):
-            hi = y_door if i < n_door else y1
+        for i, (bx0, bx1, by0, by1) in enumerate(boxes):
             # Candidates in chunks: the first that keeps its distance from everyone placed.
             for start in range(0, cfg.placement_tries, CHUNK):
                 k = min(CHUNK, cfg.placement_tries - start)
-                cand = np.stack([rng.uniform(x0, x1, k), rng.uniform(y0, hi, k)], 1)
+                cand = np.stack([rng.uniform(bx0, bx1, k), rng.uniform(by0, by1, k)], 1)
                 d = cand[:, None, :] - placed[None, :i]
                 clear = np.all(np.einsum("cik,cik->ci", d, d) >= min_dist_sq, 1)
                 clear &= ((cand - robot) ** 2).sum(1) >= robot_gap_sq
@@ -141,13 +160,16 @@ def validate_scenario(scenario: Scenario, cfg: WorldConfig, preset: str | None =
         _check_preset_geometry(scenario.preset, cfg)
     humans = scenario.humans
     r = cfg.human_radius
-    x0, x1, y0, y1 = human_bounds(cfg)
     tol = 1e-9
     for i, (x, y) in enumerate(humans):
+        # An exit's people may wait on the landing (outside the door line) too.
+        outside = cfg.task == "exit" and y < 0
+        x0, x1, y0, y1 = (landing_bounds if outside else human_bounds)(cfg)
         if not (x0 - tol <= x <= x1 + tol and y0 - tol <= y <= y1 + tol):
+            where = "on the landing" if outside else "in the cabin"
             raise ScenarioError(
                 f"human {i} at {[float(x), float(y)]} overlaps a wall: a human of radius {r} "
-                f"needs x in [{x0}, {x1}] and y in [{y0}, {y1}]"
+                f"{where} needs x in [{x0}, {x1}] and y in [{y0}, {y1}]"
             )
     for i in range(len(humans)):
         for j in range(i + 1, len(humans)):
