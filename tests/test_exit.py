@@ -9,6 +9,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from PIL import Image
 
 from elevnav.config import ConfigError
 from elevnav.evaluation import evaluate
@@ -213,3 +214,30 @@ def test_a_navigator_for_an_exit_model_counts_the_people_waiting_outside(tmp_pat
     entry = Navigator.load(ROOT / "models/metric/navformer-beep.zip")
     cmd = entry.decide((0.0, -0.6, math.pi / 2), (0.0, 0.0), people, stamp=0.0)
     assert cmd.ignored == 1  # an entry model knows only the cabin
+
+
+def test_a_ride_gets_in_changes_the_crowd_at_the_floor_and_gets_out(tmp_path):
+    """The rule-based beep both ways: the people who stay stand where the way in left them,
+    those who got in stand in the cabin, two wait outside; the way out starts where the way in
+    ended; the same seed rides the same ride; the animation plays one way after the other."""
+    from elevnav.demo import ride
+    from elevnav.viz.trajectory import animate
+
+    entry_cfg, exit_cfg = preset("paper"), preset("paper", **LANDING)
+    r = ride(OrcaBeepPolicy(), entry_cfg, OrcaBeepPolicy(), exit_cfg, 8, seed=0)
+    assert r.entry.event == "success" and r.waiting == 2 and 0 <= r.got_in <= 2
+    end = np.asarray(r.entry.positions[-1])
+    assert r.exit_cfg.start == (end[0, 0], end[0, 1])
+    start = np.asarray(r.exit.positions[0])
+    assert np.allclose(start[0], end[0])
+    people = start[1:]
+    kept = 8 - r.left
+    assert len(people) == kept + r.got_in + 2
+    for p in people[:kept]:  # each stayer where it stood
+        assert np.min(np.linalg.norm(end[1:] - p, axis=1)) == 0.0
+    assert (people[kept : kept + r.got_in, 1] > 0).all() and (people[-2:, 1] < 0).all()
+    again = ride(OrcaBeepPolicy(), entry_cfg, OrcaBeepPolicy(), exit_cfg, 8, seed=0)
+    assert np.array_equal(np.asarray(again.exit.positions), np.asarray(r.exit.positions))
+    gif = animate(tmp_path / "ride.gif", entry_cfg, {"in": r.entry, "out": r.exit}, one_by_one=True)
+    with Image.open(gif) as im:
+        assert im.n_frames == len(r.entry.positions) + len(r.exit.positions)

@@ -324,8 +324,11 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from elevnav.demo import run_demo
+    from elevnav.demo import run_demo, run_ride
 
+    if args.task == "ride":
+        run_ride(args.preset, args.humans, args.seed, args.out, progress=not args.quiet)
+        return 0
     run_demo(
         args.model,
         args.against,
@@ -685,6 +688,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="paper",
         choices=["paper", "metric"],
         help="whose shipped model: the paper's world, or the metric one's unicycle TurtleBot",
+    )
+    dm.add_argument(
+        "--task",
+        default="entry",
+        choices=["entry", "ride"],
+        help="entry: the model beside --against on test cases, and a beep case; ride: the "
+        "shipped models get in, the crowd changes at the floor, they get out",
     )
     dm.add_argument("--against", default="orca", help="policy to compare with")
     dm.add_argument("--episodes", type=COUNT, help="test cases (default: 100)")

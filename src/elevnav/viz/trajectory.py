@@ -68,7 +68,11 @@ def _draw_episode(
 
     pos = np.array(ep.positions)  # (T + 1, 1 + N, 2)
     last = len(pos) - 1
-    ymin = min(-cfg.hall_depth / 1.5, float(pos[:, 0, 1].min()) - 1.5 * cfg.robot_radius)
+    ymin = min(
+        -cfg.hall_depth / 1.5,
+        float(pos[:, 0, 1].min()) - 1.5 * cfg.robot_radius,
+        float(pos[:, 1:, 1].min(initial=0.0)) - 1.5 * cfg.human_radius,  # people outside
+    )
     _cabin(ax, cfg, ymin)
     humans = np.flatnonzero(ep.mask[0].astype(bool))
     bodies, trails = [], []
@@ -133,9 +137,11 @@ def animate(
     fps: int = 8,
     dpi: int = 80,
     lidar: LidarConfig | None = None,
+    one_by_one: bool = False,
 ) -> Path:
     """An animation of the runs side by side: MP4 if `path` ends in .mp4 (needs ffmpeg),
-    else a GIF. With `lidar`, every frame shows the robot's scan."""
+    else a GIF. With `lidar`, every frame shows the robot's scan. `one_by_one`: each run plays
+    after the one before it has ended (a ride's way in, then its way out), not all at once."""
     from matplotlib import animation
 
     plt = _pyplot(False)
@@ -150,11 +156,20 @@ def animate(
         _draw_episode(ax, cfg, ep, name, lidar) for ax, (name, ep) in zip(axes[0], runs.items())
     ]
 
+    lengths = [len(ep.positions) for ep in runs.values()]
+
     def frames() -> Iterator[None]:
-        for k in range(max(len(ep.positions) for ep in runs.values())):
-            for show in panels:
-                show(k)
-            yield
+        if not one_by_one:
+            for k in range(max(lengths)):
+                for show in panels:
+                    show(k)
+                yield
+            return
+        for i, n in enumerate(lengths):
+            for k in range(n):
+                for j, show in enumerate(panels):
+                    show(k if j == i else (0 if j > i else None))
+                yield
 
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")

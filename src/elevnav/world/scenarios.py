@@ -75,14 +75,17 @@ class Scenario:
         return out
 
 
-def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scenario:
+def random_scenario(
+    cfg: WorldConfig, n: int, rng: np.random.Generator, standing: np.ndarray | None = None
+) -> Scenario:
     """n humans placed at random without overlap, each at least `safety_space` from the others
     and from the walls (and, for an exit, from the robot in the cabin); with `door` placement
     the first ceil(n / 2) in the cabin stand within `door_zone` of the door line; `mixed`
     draws one of the two per scene, each with probability 1/2. The last `landing_humans` of
-    them wait on the landing, within `door_zone` of the door line in front of the door. Fails
-    with a clear error when the crowd cannot be placed in `placement_tries` attempts per
-    human and RESTARTS restarts of the whole crowd."""
+    them wait on the landing, within `door_zone` of the door line in front of the door.
+    `standing` (M, 2): people already there, kept where they stand (first in the scenario)
+    while the n new ones keep clear of them. Fails with a clear error when the crowd cannot
+    be placed in `placement_tries` attempts per human and RESTARTS restarts of the crowd."""
     if n < 0:
         raise ScenarioError(f"the number of humans must be >= 0, got {n}")
     n_landing = cfg.landing_humans
@@ -124,9 +127,13 @@ def random_scenario(cfg: WorldConfig, n: int, rng: np.random.Generator) -> Scena
     robot = np.array(cfg.start, dtype=float)
     # An exit's robot stands in the cabin: the crowd keeps the safety gap from it too.
     robot_gap_sq = (r + cfg.robot_radius + s) ** 2 if cfg.task == "exit" else 0.0
+    kept = np.zeros((0, 2)) if standing is None else np.asarray(standing, dtype=float)
+    if kept.ndim != 2 or kept.shape[1] != 2 or not np.isfinite(kept).all():
+        raise ScenarioError(f"standing must be finite (M, 2) x, y rows, got shape {kept.shape}")
+    m = len(kept)
     for _restart in range(RESTARTS):
-        placed = np.empty((n, 2))
-        for i, (bx0, bx1, by0, by1) in enumerate(boxes):
+        placed = np.concatenate([kept, np.empty((n, 2))])
+        for i, (bx0, bx1, by0, by1) in enumerate(boxes, start=m):
             # Candidates in chunks: the first that keeps its distance from everyone placed.
             for start in range(0, cfg.placement_tries, CHUNK):
                 k = min(CHUNK, cfg.placement_tries - start)
