@@ -1,10 +1,11 @@
 """The final test set: each shipped beep model scored once on the `final` case stream, which
 no experiment, setting choice or tie-break reads (`elevnav evaluate --split final`; seeds
 (0, PHASES["final"], case)). 1000 cases per crowd size, the model's own decision rule (one
-step ahead, shielded, the exact lookahead it was trained with). A model whose SHA-256 already
-has a final result is not scored again: the script refuses, so a figure on the final cases is
-never the best of several looks. Writes docs/final/<model>.json and prints the table the
-README carries (tests/test_evaluation.py checks the two agree).
+step ahead, shielded, the exact lookahead it was trained with), in its own world (uniform
+placement) and, for the exit models, with the crowd by the door too (`-door`). A model whose
+SHA-256 already has a final result there is not scored again: the script refuses, so a
+figure on the final cases is never the best of several looks. Writes docs/final/<name>.json
+and prints the table the README carries (tests/test_evaluation.py checks the two agree).
 
 Run: python benchmarks/final.py
 """
@@ -12,6 +13,7 @@ Run: python benchmarks/final.py
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 from elevnav.evaluation import decision_rule, evaluate, model_sha256, results_json
@@ -20,15 +22,22 @@ from elevnav.policies import load_policy_or_baseline
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs/final"
-MODELS = {
-    "navformer-beep": ("models/navformer-beep.zip", [5, 6, 7, 8]),
-    "metric-navformer-beep": ("models/metric/navformer-beep.zip", [1, 2, 3, 4]),
+PAPER, METRIC, LANDING = [5, 6, 7, 8], [1, 2, 3, 4], [7, 8, 9, 10]
+DOOR = {"placement": "door"}
+# name: (model, crowd sizes, what the test world changes from the model's)
+MODELS: dict[str, tuple[str, list[int], dict]] = {
+    "navformer-beep": ("models/navformer-beep.zip", PAPER, {}),
+    "metric-navformer-beep": ("models/metric/navformer-beep.zip", METRIC, {}),
+    "exit-navformer-beep": ("models/exit-navformer-beep.zip", PAPER, {}),
+    "exit-navformer-beep-door": ("models/exit-navformer-beep.zip", PAPER, DOOR),
+    "metric-exit-navformer-beep": ("models/metric/exit-navformer-beep.zip", METRIC, {}),
+    "metric-exit-navformer-beep-door": ("models/metric/exit-navformer-beep.zip", METRIC, DOOR),
 }
 CASES = 1000
 
 
 def main() -> None:
-    for name, (model, humans) in MODELS.items():
+    for name, (model, humans, changes) in MODELS.items():
         path = ROOT / model
         out = OUT / f"{name}.json"
         sha = model_sha256(path)
@@ -36,6 +45,7 @@ def main() -> None:
             print(f"{name}: scored on the final cases already ({out}); not again")
             continue
         policy, cfg, label = load_policy_or_baseline(str(path))
+        cfg = replace(cfg, **changes)
         results = evaluate(policy, cfg, humans, CASES, seed=0, split="final")
         doc = results_json(label, 0, results, cfg, str(path), decision_rule(policy, True), "final")
         write_text_atomic(out, doc)

@@ -144,6 +144,8 @@ SHIPPED_RECIPES = {
     "models/navformer-beep-need.zip": "navformer-beep-need",
     "models/metric/navformer.zip": "metric-navformer",
     "models/metric/navformer-beep.zip": "metric-navformer-beep",
+    "models/exit-navformer-beep.zip": "exit-navformer-beep",
+    "models/metric/exit-navformer-beep.zip": "metric-exit-navformer-beep",
 }
 
 

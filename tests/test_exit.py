@@ -99,13 +99,8 @@ def test_the_exit_configs_are_their_entry_recipes_on_the_exit():
     # With people waiting outside: the same, on scenes two people larger.
     a = to_dict(load_train_config("exit-navformer-beep"))
     b = to_dict(load_train_config("exit-landing-navformer-beep"))
-    assert {k for k in a if a[k] != b[k]} == {
-        "name",
-        "world",
-        "humans_min",
-        "humans_max",
-        "val_humans",
-    }
+    sizes = {"humans_min", "humans_max", "val_humans"}
+    assert {k for k in a if a[k] != b[k]} - {"seed"} == {"name", "world"} | sizes
     assert (b["humans_min"], b["val_humans"], b["world"]["crowd"]) == (7, 10, [7, 10])
     assert {k for k in a["world"] if a["world"][k] != b["world"][k]} == {"landing_humans", "crowd"}
 

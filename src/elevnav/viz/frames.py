@@ -82,8 +82,13 @@ def draw_scene(
         ax.add_patch(Circle(b, 0.15 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
     ax.axhline(cfg.goal_y, color="tab:green", lw=0.5, alpha=0.5)
     ax.set_xlim(-hx - 0.5 * cfg.robot_radius, hx + 0.5 * cfg.robot_radius)
+    people_y = state.human_pos[0, state.mask[0], 1]  # an exit's may wait outside
     ax.set_ylim(
-        min(-cfg.hall_depth / 1.5, rp[1] - 1.5 * cfg.robot_radius),
+        min(
+            -cfg.hall_depth / 1.5,
+            rp[1] - 1.5 * cfg.robot_radius,
+            float(people_y.min(initial=0.0)) - 1.5 * cfg.human_radius,
+        ),
         cfg.cabin_depth + 0.6 * margin(cfg),
     )
     ax.set_aspect("equal")
