@@ -2,10 +2,11 @@
 no experiment, setting choice or tie-break reads (`elevnav evaluate --split final`; seeds
 (0, PHASES["final"], case)). 1000 cases per crowd size, the model's own decision rule (one
 step ahead, shielded, the exact lookahead it was trained with), in its own world (uniform
-placement) and, for the exit models, with the crowd by the door too (`-door`). A model whose
-SHA-256 already has a final result there is not scored again: the script refuses, so a
-figure on the final cases is never the best of several looks. Writes docs/final/<name>.json
-and prints the table the README carries (tests/test_evaluation.py checks the two agree).
+placement; `exit-landing`: 7-10 people, 2 of them waiting outside) and, for the exit models,
+with the crowd by the door too (`-door`). A model whose SHA-256 already has a final result
+there is not scored again: the script refuses, so a figure on the final cases is never the
+best of several looks. Writes docs/final/<name>.json and prints the table the README carries
+(tests/test_evaluation.py checks the two agree).
 
 Run: python benchmarks/final.py
 """
@@ -32,6 +33,8 @@ MODELS: dict[str, tuple[str, list[int], dict]] = {
     "exit-navformer-beep-door": ("models/exit-navformer-beep.zip", PAPER, DOOR),
     "metric-exit-navformer-beep": ("models/metric/exit-navformer-beep.zip", METRIC, {}),
     "metric-exit-navformer-beep-door": ("models/metric/exit-navformer-beep.zip", METRIC, DOOR),
+    "exit-landing-navformer-beep": ("models/exit-landing-navformer-beep.zip", LANDING, {}),
+    "exit-landing-navformer-beep-door": ("models/exit-landing-navformer-beep.zip", LANDING, DOOR),
 }
 CASES = 1000
 

@@ -23,6 +23,7 @@ from elevnav.world.dynamics import World
 MODELS = Path(__file__).resolve().parents[1] / "models"
 METRIC = MODELS / "metric" / "navformer-beep.zip"
 PAPER = MODELS / "navformer-beep.zip"
+LANDING = MODELS / "exit-landing-navformer-beep.zip"  # the exit, people waiting outside too
 DOOR = (1.3, -2.1, 0.7)  # a door somewhere in the building's map, facing 40 degrees
 
 
@@ -59,7 +60,9 @@ def test_the_observed_crowd_keeps_what_a_robot_sees_and_nothing_hidden(make_stat
     assert observed_state(state, "exact", 0.25) is state
 
 
-@pytest.mark.parametrize(("model", "humans", "cases"), [(METRIC, 4, 200), (PAPER, 8, 100)])
+@pytest.mark.parametrize(
+    ("model", "humans", "cases"), [(METRIC, 4, 200), (PAPER, 8, 100), (LANDING, 10, 50)]
+)
 def test_the_closed_loop_through_the_navigator_equals_the_in_process_policy(model, humans, cases):
     policy, cfg, _ = load_policy_or_baseline(str(model))
     policy.predict("observed", World(cfg))

@@ -1,4 +1,4 @@
-"""E22's table over seeds: each exit model's development results (the files
+"""E22 and E23's tables over seeds: each exit model's development results (the files
 `{stem}-seed{k}.{placement}.json` beside this script, written by `elevnav evaluate ... --json`)
 as the mean and 95 % interval over its seeds per crowd size, success and collision.
 
@@ -16,7 +16,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def main() -> None:
-    for stem in ("navformer-beep", "metric-navformer-beep"):
+    for stem in ("navformer-beep", "metric-navformer-beep", "landing-navformer-beep"):
         for placement in ("uniform", "door"):
             files = sorted(HERE.glob(f"{stem}-seed*.{placement}.json"))
             if not files:

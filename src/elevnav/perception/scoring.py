@@ -180,7 +180,9 @@ def simulated_recall(
     the known cabin removed and, with `trust_cabin`, every leg-sized cluster in it a leg;
     without it the detector's classifier judges them): the share of people hit by fewer
     than `min_beams` beams (`hidden`), the share of the others found (a detection within a
-    person's radius of them: `found`), and detections near nobody per scan (`phantoms`)."""
+    person's radius of them: `found`), the share of those found whose nearest detection is
+    more than a fifth of their radius from their centre (`off`: 5 cm in the metric world),
+    and detections near nobody per scan (`phantoms`)."""
     from elevnav.robot.frames import DoorPose
     from elevnav.robot.senses import LidarSenses
     from elevnav.rollout import episode_rng, episode_scenario
@@ -189,7 +191,7 @@ def simulated_recall(
     world = World(cfg)
     door = DoorPose(0.0, 0.0, math.pi / 2)
     senses = LidarSenses(cfg, door, detector=detector, trust_cabin=trust_cabin)
-    seen = found = phantoms = 0
+    seen = found = off = phantoms = 0
     for k in range(scenes):
         scenario = episode_scenario(seed, "validation", k, cfg, humans)
         st = world.initial_state([scenario], humans, [episode_rng(seed, "validation", k)])
@@ -200,10 +202,13 @@ def simulated_recall(
         near = d <= st.human_radius[0][None]
         seen += int(visible.sum())
         found += int((near.any(0) & visible).sum())
+        far = d.min(0, initial=np.inf) > 0.2 * st.human_radius[0]
+        off += int((near.any(0) & visible & far).sum())
         phantoms += int((~near.any(1)).sum())
     total = scenes * humans
     return {
         "hidden": 1 - seen / total,
         "found": found / max(seen, 1),
+        "off": off / max(found, 1),
         "phantoms": phantoms / scenes,
     }
