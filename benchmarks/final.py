@@ -2,11 +2,11 @@
 no experiment, setting choice or tie-break reads (`elevnav evaluate --split final`; seeds
 (0, PHASES["final"], case)). 1000 cases per crowd size, the model's own decision rule (one
 step ahead, shielded, the exact lookahead it was trained with), in its own world (uniform
-placement; `exit-landing`: 7-10 people, 2 of them waiting outside) and, for the exit models,
-with the crowd by the door too (`-door`). A model whose SHA-256 already has a final result
-there is not scored again: the script refuses, so a figure on the final cases is never the
-best of several looks. Writes docs/final/<name>.json and prints the table the README carries
-(tests/test_evaluation.py checks the two agree).
+placement) and, for the exit models, with the crowd by the door (`-door`) and with two of
+7-10 people waiting on the landing (`-landing`). A name whose model's SHA-256 already has a
+final result there is not scored again: the script refuses, so a figure on the final cases
+is never the best of several looks. Writes docs/final/<name>.json and prints the table the
+README carries (tests/test_evaluation.py checks the two agree).
 
 Run: python benchmarks/final.py
 """
@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs/final"
 PAPER, METRIC, LANDING = [5, 6, 7, 8], [1, 2, 3, 4], [7, 8, 9, 10]
 DOOR = {"placement": "door"}
+OUTSIDE = {"landing_humans": 2, "crowd": (7, 10)}  # 2 of 7-10 people wait on the landing
 # name: (model, crowd sizes, what the test world changes from the model's)
 MODELS: dict[str, tuple[str, list[int], dict]] = {
     "navformer-beep": ("models/navformer-beep.zip", PAPER, {}),
@@ -33,8 +34,12 @@ MODELS: dict[str, tuple[str, list[int], dict]] = {
     "exit-navformer-beep-door": ("models/exit-navformer-beep.zip", PAPER, DOOR),
     "metric-exit-navformer-beep": ("models/metric/exit-navformer-beep.zip", METRIC, {}),
     "metric-exit-navformer-beep-door": ("models/metric/exit-navformer-beep.zip", METRIC, DOOR),
-    "exit-landing-navformer-beep": ("models/exit-landing-navformer-beep.zip", LANDING, {}),
-    "exit-landing-navformer-beep-door": ("models/exit-landing-navformer-beep.zip", LANDING, DOOR),
+    "exit-navformer-beep-landing": ("models/exit-navformer-beep.zip", LANDING, OUTSIDE),
+    "exit-navformer-beep-landing-door": (
+        "models/exit-navformer-beep.zip",
+        LANDING,
+        OUTSIDE | DOOR,
+    ),
 }
 CASES = 1000
 

@@ -117,11 +117,13 @@ def run_demo(
     return files
 
 
-RIDE_MODELS = {
-    "paper": ("navformer-beep.zip", "exit-landing-navformer-beep.zip"),
-    "metric": ("metric/navformer-beep.zip", "metric/exit-navformer-beep.zip"),
+RIDE_MODELS: dict[str, tuple[str, str, int]] = {
+    "paper": ("navformer-beep.zip", "exit-navformer-beep.zip", 2),
+    "metric": ("metric/navformer-beep.zip", "metric/exit-navformer-beep.zip", 0),
 }
-"""The shipped (entry, exit) models a ride takes in each world (paths under `models_dir()`)."""
+"""The shipped (entry, exit) models a ride takes in each world (paths under `models_dir()`),
+and how many people wait on the landing at the floor where it gets out (the paper world's
+exit model gets out past two as well as without them: E23 in docs/experiments.md)."""
 RIDE_TRIES = 100
 """Test cases tried, in order, for one the entry model gets in."""
 
@@ -194,12 +196,14 @@ def run_ride(
 ) -> dict[str, Path]:
     """Ride with the shipped models of `preset` (RIDE_MODELS); draws the ride (ride.png) and
     animates it (ride.gif, the way in and then the way out); returns the files written."""
-    paths = [models_dir() / name for name in RIDE_MODELS[preset]]
+    entry_name, exit_name, waiting = RIDE_MODELS[preset]
+    paths = [models_dir() / entry_name, models_dir() / exit_name]
     for path in paths:
         if not path.is_file():
             raise FileNotFoundError(f"no shipped model at {path} (set ELEVNAV_MODELS)")
     (entry, entry_cfg, _), (way_out, exit_cfg, _) = map(load_policy_or_baseline, map(str, paths))
     humans = entry_cfg.crowd[1] if humans is None else humans
+    exit_cfg = replace(exit_cfg, landing_humans=waiting)
     r = ride(entry, entry_cfg, way_out, exit_cfg, humans, seed)
     print(
         f"test case {r.case} with {humans} people: in, {r.entry.event} after "

@@ -1,5 +1,6 @@
 """E22 and E23's tables over seeds: each exit model's development results (the files
-`{stem}-seed{k}.{placement}.json` beside this script, written by `elevnav evaluate ... --json`)
+`{stem}-seed{k}.{placement}.json` beside this script, written by `elevnav evaluate ... --json`;
+`landing-`: two of 7-10 people waiting on the landing)
 as the mean and 95 % interval over its seeds per crowd size, success and collision.
 
 Run: python docs/experiments/exit/table.py
@@ -17,7 +18,7 @@ HERE = Path(__file__).resolve().parent
 
 def main() -> None:
     for stem in ("navformer-beep", "metric-navformer-beep", "landing-navformer-beep"):
-        for placement in ("uniform", "door"):
+        for placement in ("uniform", "door", "landing-uniform", "landing-door"):
             files = sorted(HERE.glob(f"{stem}-seed*.{placement}.json"))
             if not files:
                 continue
