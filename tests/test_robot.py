@@ -17,6 +17,7 @@ from elevnav.evaluation import run_test_cases
 from elevnav.policies import load_policy_or_baseline
 from elevnav.policies.crowd_model import observed_state
 from elevnav.robot import Command, DoorPose, Navigator
+from elevnav.robot.navigator import outside_robot
 from elevnav.robot.sim import NavigatorPolicy, robot_inputs
 from elevnav.world.config import preset
 from elevnav.world.dynamics import World
@@ -124,6 +125,24 @@ def test_the_navigator_takes_any_number_of_people_and_stops_inside_or_late():
     nav.reset()
     inside = nav.decide((0.0, 0.5, math.pi / 2), (0.0, 0.0), [], stamp=100.0)
     assert (inside.status, inside.linear, inside.beep) == ("inside", 0.0, False)
+
+
+def test_a_person_seen_inside_the_robot_is_moved_out_to_touch_it():
+    robot, rr = np.array([1.0, 2.0]), 0.3
+    xy = np.array([[1.2, 2.0], [1.0, 2.0], [2.0, 2.0], [1.0, 1.55]])
+    radius = np.array([0.25, 0.25, 0.25, 0.1])
+    out = outside_robot(xy, radius, robot, rr)
+    np.testing.assert_allclose(out[0], [1.55, 2.0])  # straight away from the robot's centre
+    np.testing.assert_allclose(out[1], [1.55, 2.0])  # at its very centre: ahead in +x
+    np.testing.assert_array_equal(out[2:], xy[2:])  # clear of it: as seen
+    assert np.all(np.hypot(*(out - robot).T) >= rr + radius)
+    # The Navigator plans from the people moved out: the scene it builds has no overlap.
+    nav = Navigator.load(METRIC)
+    people = [[0.1, 0.1, 0.0, 0.0, 0.25], [0.0, 1.0, 0.0, 0.0, 0.25]]
+    state, _ = nav.scene(np.array([0.0, 0.1, math.pi / 2]), np.zeros(2), np.array(people), 0)
+    gap = np.hypot(*(state.human_pos[0] - state.robot_pos[0]).T) - 0.25 - nav.cfg.robot_radius
+    assert 0 <= gap[0] < 1e-6 and gap[1] == pytest.approx(0.45)
+    assert nav.decide((0.0, 0.1, math.pi / 2), (0.0, 0.0), people, 0.0).action >= 0
 
 
 @pytest.mark.parametrize(
@@ -330,11 +349,33 @@ def test_a_model_file_decides_by_its_own_rule_unless_told_otherwise(tmp_path):
     export_onnx(own, onnx)
     nav = Navigator.load(onnx)
     assert (nav.policy.crowd_model, nav.policy.shield_margin) == ("observed", 0.01)
+    deep = tmp_path / "deep.zip"
+    set_decision(METRIC, deep, {"lookahead_model": "observed", "lookahead": 2, "beam": 4})
+    searched = evaluate(str(deep), world, [3], 10, 0, progress=False)
+    assert searched == evaluate(
+        str(METRIC), world, [3], 10, 0, progress=False, search=(2, 4), lookahead_model="observed"
+    )
+    policy, _ = load_policy(deep)
+    assert decision_rule(policy, True) | {"beep_gate": None} == {
+        "shield": True,
+        "lookahead": 2,
+        "beam": 4,
+        "beep_gate": None,
+        "lookahead_model": "observed",
+        "shield_margin": 0.0,
+    }
+    assert (Navigator.load(deep).policy.depth, Navigator.load(deep, lookahead=1).policy.depth) == (
+        2,
+        1,
+    )
     for rule, message in (
         ({"lookahead_model": "psychic"}, "lookahead_model = 'psychic'"),
         ({"shield_margin": "0.1"}, "shield_margin = '0.1'"),
         ({"shield_margin": float("nan")}, "shield_margin = nan"),
         ({"depth": 2}, "unknown key 'depth'"),
+        ({"lookahead": 0}, "lookahead = 0 is not an integer 1..64"),
+        ({"lookahead": 2.0}, "lookahead = 2.0 is not"),
+        ({"beam": 0}, r"beam = 0 is not an integer 1..64 or null"),
     ):
         with pytest.raises(ModelFileError, match=message):
             set_decision(METRIC, tmp_path / "bad.zip", rule)

@@ -206,9 +206,11 @@ def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, Wor
     return policy, world
 
 
-DECISION = {"lookahead_model": "exact", "shield_margin": 0.0}
+DECISION = {"lookahead_model": "exact", "shield_margin": 0.0, "lookahead": 1, "beam": None}
 """A model's own decision rule (`decision` in its metadata) and what a file without one means:
-the paper's (the simulator's lookahead, no margin). The beep gate is its training's."""
+the paper's (the simulator's lookahead one step ahead, every action, no margin). `lookahead`
+> 1 searches that many steps deep over the `beam` best actions per level (`ValuePolicy.search`;
+None: every action). The beep gate is its training's."""
 
 
 def decision_of(meta: dict, where: str) -> dict[str, Any]:
@@ -233,6 +235,13 @@ def decision_of(meta: dict, where: str) -> dict[str, Any]:
             f"{where}: metadata decision.shield_margin = {margin!r} is not a number >= 0"
         )
     out["shield_margin"] = float(margin)
+    for key, least in (("lookahead", 1), ("beam", 1)):
+        v = out[key]
+        if (v is not None or key == "lookahead") and (
+            isinstance(v, bool) or not isinstance(v, int) or not least <= v <= 64
+        ):
+            what = "an integer 1..64" + (" or null (every action)" if key == "beam" else "")
+            raise ModelFileError(f"{where}: metadata decision.{key} = {v!r} is not {what}")
     return out
 
 
@@ -250,10 +259,14 @@ def set_decision(source: str | Path, target: str | Path, rule: dict[str, Any]) -
 
 
 def apply_decision(policy: ValuePolicy, world: WorldConfig, rule: dict[str, Any]) -> None:
-    """Make `policy` decide by a model's rule (`decision_of`): an observed lookahead
-    predicts the model's own `world`."""
+    """Make `policy` decide by a model's rule (`decision_of`): its search, its shield's
+    margin and its crowd model (an observed lookahead predicts the model's own `world`)."""
     from elevnav.world.dynamics import World
 
+    try:
+        policy.search(rule["lookahead"], rule["beam"])
+    except ValueError as err:
+        raise ModelFileError(f"metadata decision: {err}") from None
     policy.shield_margin = rule["shield_margin"]
     model = World(world) if rule["lookahead_model"] != "exact" else None
     policy.predict(rule["lookahead_model"], model)

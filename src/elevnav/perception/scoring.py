@@ -192,6 +192,7 @@ def simulated_recall(
     door = DoorPose(0.0, 0.0, math.pi / 2)
     senses = LidarSenses(cfg, door, detector=detector, trust_cabin=trust_cabin)
     seen = found = off = phantoms = 0
+    error = 0.0
     for k in range(scenes):
         scenario = episode_scenario(seed, "validation", k, cfg, humans)
         st = world.initial_state([scenario], humans, [episode_rng(seed, "validation", k)])
@@ -204,11 +205,14 @@ def simulated_recall(
         found += int((near.any(0) & visible).sum())
         far = d.min(0, initial=np.inf) > 0.2 * st.human_radius[0]
         off += int((near.any(0) & visible & far).sum())
+        hit = near.any(0) & visible
+        error += float((d.min(0, initial=np.inf)[hit] / st.human_radius[0][hit]).sum())
         phantoms += int((~near.any(1)).sum())
     total = scenes * humans
     return {
         "hidden": 1 - seen / total,
         "found": found / max(seen, 1),
         "off": off / max(found, 1),
+        "error": error / max(found, 1),
         "phantoms": phantoms / scenes,
     }

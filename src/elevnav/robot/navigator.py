@@ -4,7 +4,8 @@
 which decides without importing PyTorch). `decide(pose, velocity, people, stamp)` builds the
 one scene the policy's lookahead needs from those inputs alone (crowd model `observed`,
 `elevnav.policies.crowd_model`: goals unknown, each person predicted at their observed
-velocity for a step) and returns a `Command`. See `elevnav.robot.frames` for the frames.
+velocity for a step) and returns a `Command`. A person seen overlapping the robot is moved
+out to touch it first (`outside_robot`). See `elevnav.robot.frames` for the frames.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World, WorldState
 from elevnav.world.geometry import N_MOVES
 
-__all__ = ["Command", "Navigator", "PEOPLE_COLUMNS", "STATUSES"]
+__all__ = ["Command", "Navigator", "PEOPLE_COLUMNS", "STATUSES", "outside_robot"]
 
 PEOPLE_COLUMNS = ("x", "y", "vx", "vy", "radius")
 """The columns of `Navigator.decide`'s `people`, in the map frame."""
@@ -222,13 +223,16 @@ class Navigator:
         human_pos = np.zeros((1, slots, 2))
         human_vel = np.zeros((1, slots, 2))
         human_radius = np.full((1, slots), self.cfg.human_radius)
-        human_pos[0, :n] = cabin_xy[inside]
+        robot_xy = self.door.points_to_cabin(pose[:2])
+        human_pos[0, :n] = outside_robot(
+            cabin_xy[inside], people[inside, 4], robot_xy, self.cfg.robot_radius
+        )
         human_vel[0, :n] = self.door.vectors_to_cabin(people[inside, 2:4])
         human_radius[0, :n] = people[inside, 4]
         mask = np.zeros((1, slots), dtype=np.bool_)
         mask[0, :n] = True
         state = WorldState(
-            robot_pos=self.door.points_to_cabin(pose[:2])[None],
+            robot_pos=robot_xy[None],
             robot_vel=self.door.vectors_to_cabin(velocity)[None],
             robot_heading=np.array([self.door.yaw_to_cabin(float(pose[2]))]),
             step=np.array([step], dtype=np.int64),
@@ -245,6 +249,25 @@ class Navigator:
 
     def _stop(self, status: str, ignored: int) -> Command:
         return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, False, status, ignored)
+
+
+def outside_robot(
+    xy: np.ndarray, radius: np.ndarray, robot: np.ndarray, robot_radius: float
+) -> np.ndarray:
+    """(N, 2) people at `xy` with `radius`, each seen overlapping the robot's disc (at `robot`,
+    `robot_radius`) moved straight away from its centre until it touches: a robot that is
+    still driving has bumped into nobody, so an overlap is a sensing error (a partly hidden
+    person placed at its nearer leg, noise), and planning from it would leave the shield no
+    action that does not collide (one seen at the robot's very centre is put ahead of it in
+    +x)."""
+    away = xy - robot
+    dist = np.hypot(away[:, 0], away[:, 1])
+    touch = (robot_radius + radius) * (1 + 1e-9)
+    over = dist < touch
+    if not over.any():
+        return xy
+    unit = np.where(dist[:, None] > 1e-12, away / np.maximum(dist, 1e-12)[:, None], [1.0, 0.0])
+    return np.where(over[:, None], robot + unit * touch[:, None], xy)
 
 
 def _people(people: object) -> np.ndarray:
