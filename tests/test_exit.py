@@ -92,6 +92,8 @@ def test_the_exit_configs_are_their_entry_recipes_on_the_exit():
     for entry, out in (
         ("navformer-beep", "exit-navformer-beep"),
         ("metric-navformer-beep", "metric-exit-navformer-beep"),
+        ("navformer", "exit-navformer"),
+        ("metric-navformer", "metric-exit-navformer"),
     ):
         a, b = to_dict(load_train_config(entry)), to_dict(load_train_config(out))
         assert {k for k in a if a[k] != b[k]} <= {"name", "seed", "world"}, out

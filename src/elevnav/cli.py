@@ -384,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a .toml config or a shipped one: sarl, sarl-beep, navformer, navformer-beep "
         "(the shipped models' recipes), paper-sarl ... paper-navformer-beep (the paper's "
         "schedule), metric-navformer[-beep], navformer-beep-need, the -robust fine-tunings, cadrl, "
-        "the exit task's [metric-]exit-navformer-beep and exit-landing-navformer-beep",
+        "the exit task's [metric-]exit-navformer[-beep] and exit-landing-navformer-beep",
     )
     tr.add_argument(
         "--set",

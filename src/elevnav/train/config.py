@@ -24,8 +24,15 @@ METRIC = ("metric-navformer-beep", "metric-navformer")
 """The metric world's runs: NavFormer for the unicycle TurtleBot, with and without the beep."""
 ROBUST = ("navformer-beep-robust", "metric-navformer-beep-robust")
 """The beep models fine-tuned in randomised crowds with the observed lookahead."""
-EXIT = ("exit-navformer-beep", "metric-exit-navformer-beep", "exit-landing-navformer-beep")
-"""The beep recipes on the exit task (`WorldConfig.task = "exit"`)."""
+EXIT = (
+    "exit-navformer-beep",
+    "metric-exit-navformer-beep",
+    "exit-landing-navformer-beep",
+    "exit-navformer",
+    "metric-exit-navformer",
+)
+"""The navformer recipes on the exit task (`WorldConfig.task = "exit"`), with and without the
+beep."""
 CONFIGS = (*VARIANTS, "navformer-beep-need", *PAPER, "cadrl", *METRIC, *ROBUST, *EXIT)
 """Every shipped config: the shipped models' recipes, the paper's schedules, the CADRL
 baseline, the metric world's runs, the robust fine-tunings and the exit task's runs."""
