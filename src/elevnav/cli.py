@@ -267,7 +267,7 @@ def _say(args: argparse.Namespace) -> int:
 
 def _render(args: argparse.Namespace) -> int:
     from elevnav.config import override
-    from elevnav.evaluation import load_policy_or_baseline
+    from elevnav.policies import load_policy_or_baseline
     from elevnav.rollout import run_episodes
     from elevnav.viz.trajectory import animate, draw_cases
     from elevnav.world.dynamics import World

@@ -34,7 +34,8 @@ import torch
 
 from elevnav.config import to_dict
 from elevnav.envs import ENV_IDS
-from elevnav.evaluation import run_validation_cases, summarize
+from elevnav.evaluation.cases import run_validation_cases
+from elevnav.evaluation.metrics import summarize
 from elevnav.io import (
     DamagedFileError,
     json_text,
