@@ -1,7 +1,8 @@
 """The final test set: each shipped beep model scored once on the `final` case stream, which
 no experiment, setting choice or tie-break reads (`elevnav evaluate --split final`; seeds
-(0, PHASES["final"], case)). 1000 cases per crowd size, the model's own decision rule (one
-step ahead, shielded, the exact lookahead it was trained with), in its own world (uniform
+(0, PHASES["final"], case)). 1000 cases per crowd size, the model's own decision rule (the
+file's: one step ahead, shielded, the exact lookahead it was trained with, unless it records
+another, as the metric exit model's search on the observed crowd model), in its own world (uniform
 placement) and, for the exit models, with the crowd by the door (`-door`) and with two of
 7-10 people waiting on the landing (`-landing`). A name whose model's SHA-256 already has a
 final result there is not scored again: the script refuses, so a figure on the final cases
@@ -26,14 +27,18 @@ OUT = ROOT / "docs/final"
 PAPER, METRIC, LANDING = [5, 6, 7, 8], [1, 2, 3, 4], [7, 8, 9, 10]
 DOOR = {"placement": "door"}
 OUTSIDE = {"landing_humans": 2, "crowd": (7, 10)}  # 2 of 7-10 people wait on the landing
+ONE_STEP = "docs/experiments/exit/metric-navformer-beep-seed0.zip"
 # name: (model, crowd sizes, what the test world changes from the model's)
 MODELS: dict[str, tuple[str, list[int], dict]] = {
     "navformer-beep": ("models/navformer-beep.zip", PAPER, {}),
     "metric-navformer-beep": ("models/metric/navformer-beep.zip", METRIC, {}),
     "exit-navformer-beep": ("models/exit-navformer-beep.zip", PAPER, {}),
     "exit-navformer-beep-door": ("models/exit-navformer-beep.zip", PAPER, DOOR),
-    "metric-exit-navformer-beep": ("models/metric/exit-navformer-beep.zip", METRIC, {}),
-    "metric-exit-navformer-beep-door": ("models/metric/exit-navformer-beep.zip", METRIC, DOOR),
+    # The shipped metric exit model's network one step ahead (its file until E24; the same
+    # network now ships deciding by a search on the observed crowd model, below).
+    "metric-exit-navformer-beep": (ONE_STEP, METRIC, {}),
+    "metric-exit-navformer-beep-door": (ONE_STEP, METRIC, DOOR),
+    "metric-exit-navformer-beep-searched": ("models/metric/exit-navformer-beep.zip", METRIC, {}),
     "exit-navformer-beep-landing": ("models/exit-navformer-beep.zip", LANDING, OUTSIDE),
     "exit-navformer-beep-landing-door": (
         "models/exit-navformer-beep.zip",

@@ -1,4 +1,4 @@
-"""E22 and E23's tables over seeds: each exit model's development results (the files
+"""E22, E23 and E24's tables over seeds: each exit model's development results (the files
 `{stem}-seed{k}.{placement}.json` beside this script, written by `elevnav evaluate ... --json`;
 `landing-`: two of 7-10 people waiting on the landing)
 as the mean and 95 % interval over its seeds per crowd size, success and collision.
@@ -17,7 +17,8 @@ HERE = Path(__file__).resolve().parent
 
 
 def main() -> None:
-    for stem in ("navformer-beep", "metric-navformer-beep", "landing-navformer-beep"):
+    stems = ("navformer-beep", "metric-navformer-beep", "landing-navformer-beep")
+    for stem in (*stems, "navformer", "metric-navformer"):
         for placement in ("uniform", "door", "landing-uniform", "landing-door"):
             files = sorted(HERE.glob(f"{stem}-seed*.{placement}.json"))
             if not files:
