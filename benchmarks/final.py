@@ -1,10 +1,11 @@
-"""The final test set: each shipped beep model scored once on the `final` case stream, which
-no experiment, setting choice or tie-break reads (`elevnav evaluate --split final`; seeds
-(0, PHASES["final"], case)). 1000 cases per crowd size, the model's own decision rule (the
-file's: one step ahead, shielded, the exact lookahead it was trained with, unless it records
-another, as the metric exit model's search on the observed crowd model), in its own world (uniform
-placement) and, for the exit models, with the crowd by the door (`-door`) and with two of
-7-10 people waiting on the landing (`-landing`). A name whose model's SHA-256 already has a
+"""The final test set: each shipped model of these tables scored once on the `final` case
+stream, which no experiment, setting choice or tie-break reads (`elevnav evaluate --split
+final`; seeds (0, PHASES["final"], case)). 1000 cases per crowd size, the model's own
+decision rule (the file's: one step ahead, shielded, the exact lookahead it was trained
+with, unless it records another, as the metric exit model's search on the observed crowd
+model), in its own world (uniform placement) and, for the exit models, with the crowd by
+the door (`-door`) and with two of 7-10 people waiting on the landing (`-landing`).
+A name whose model's SHA-256 already has a
 final result there is not scored again: the script refuses, so a figure on the final cases
 is never the best of several looks. Writes docs/final/<name>.json and prints the table the
 README carries (tests/test_evaluation.py checks the two agree).
@@ -39,6 +40,8 @@ MODELS: dict[str, tuple[str, list[int], dict]] = {
     "metric-exit-navformer-beep": (ONE_STEP, METRIC, {}),
     "metric-exit-navformer-beep-door": (ONE_STEP, METRIC, DOOR),
     "metric-exit-navformer-beep-searched": ("models/metric/exit-navformer-beep.zip", METRIC, {}),
+    "metric-exit-navformer": ("models/metric/exit-navformer.zip", METRIC, {}),
+    "metric-exit-navformer-door": ("models/metric/exit-navformer.zip", METRIC, DOOR),
     "exit-navformer-beep-landing": ("models/exit-navformer-beep.zip", LANDING, OUTSIDE),
     "exit-navformer-beep-landing-door": (
         "models/exit-navformer-beep.zip",

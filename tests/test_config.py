@@ -146,6 +146,7 @@ SHIPPED_RECIPES = {
     "models/metric/navformer-beep.zip": "metric-navformer-beep",
     "models/exit-navformer-beep.zip": "exit-navformer-beep",
     "models/metric/exit-navformer-beep.zip": "metric-exit-navformer-beep",
+    "models/metric/exit-navformer.zip": "metric-exit-navformer",
 }
 
 
