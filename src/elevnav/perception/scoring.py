@@ -182,7 +182,8 @@ def simulated_recall(
     than `min_beams` beams (`hidden`), the share of the others found (a detection within a
     person's radius of them: `found`), the share of those found whose nearest detection is
     more than a fifth of their radius from their centre (`off`: 5 cm in the metric world),
-    and detections near nobody per scan (`phantoms`)."""
+    the mean distance of those found from their nearest detection, in radii (`error`), and
+    detections near nobody per scan (`phantoms`)."""
     from elevnav.robot.frames import DoorPose
     from elevnav.robot.senses import LidarSenses
     from elevnav.rollout import episode_rng, episode_scenario
@@ -202,11 +203,11 @@ def simulated_recall(
         d = np.linalg.norm(senses.detections[:, None, :2] - st.human_pos[0][None], axis=2)
         near = d <= st.human_radius[0][None]
         seen += int(visible.sum())
-        found += int((near.any(0) & visible).sum())
-        far = d.min(0, initial=np.inf) > 0.2 * st.human_radius[0]
-        off += int((near.any(0) & visible & far).sum())
         hit = near.any(0) & visible
-        error += float((d.min(0, initial=np.inf)[hit] / st.human_radius[0][hit]).sum())
+        nearest = d.min(0, initial=np.inf)
+        found += int(hit.sum())
+        off += int((hit & (nearest > 0.2 * st.human_radius[0])).sum())
+        error += float((nearest[hit] / st.human_radius[0][hit]).sum())
         phantoms += int((~near.any(1)).sum())
     total = scenes * humans
     return {
