@@ -42,6 +42,9 @@ MODELS: dict[str, tuple[str, list[int], dict]] = {
     "metric-exit-navformer-beep-searched": ("models/metric/exit-navformer-beep.zip", METRIC, {}),
     "metric-exit-navformer": ("models/metric/exit-navformer.zip", METRIC, {}),
     "metric-exit-navformer-door": ("models/metric/exit-navformer.zip", METRIC, DOOR),
+    "exit-navformer": ("models/exit-navformer.zip", PAPER, {}),
+    "exit-navformer-door": ("models/exit-navformer.zip", PAPER, DOOR),
+    "exit-navformer-landing": ("models/exit-navformer.zip", LANDING, OUTSIDE),
     "exit-navformer-beep-landing": ("models/exit-navformer-beep.zip", LANDING, OUTSIDE),
     "exit-navformer-beep-landing-door": (
         "models/exit-navformer-beep.zip",

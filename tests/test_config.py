@@ -147,6 +147,7 @@ SHIPPED_RECIPES = {
     "models/exit-navformer-beep.zip": "exit-navformer-beep",
     "models/metric/exit-navformer-beep.zip": "metric-exit-navformer-beep",
     "models/metric/exit-navformer.zip": "metric-exit-navformer",
+    "models/exit-navformer.zip": "exit-navformer",
 }
 
 
