@@ -1,9 +1,5 @@
-"""`evaluate`: a policy's metrics per crowd size on test cases, here or on Ray.
-
-The package: `metrics` (CrowdResult, summarize, over_seeds), `cases` (which cases, running
-them), `rule` (how a value model decides, as recorded), `distributed` (Ray), `report`
-(Markdown, JSON, CSV); this module puts them together.
-"""
+"""`evaluate`: a policy's metrics per crowd size on test cases, here or on Ray (the package's
+other modules put together; see `elevnav.evaluation`)."""
 
 from __future__ import annotations
 
