@@ -145,6 +145,12 @@ def test_a_result_file_says_how_the_model_decided(tmp_path):
         doc = json.loads((tmp_path / "r.json").read_text())
         assert doc["decision"].items() >= decision.items()
     assert doc["decision"]["beam"] == 3
+    # A file that records a search decides by it unless told otherwise, `--lookahead 1` too.
+    searched = str(Path(model).parent / "metric" / "exit-navformer-beep.zip")
+    base = ["evaluate", searched, "--humans", "1", "--episodes", "2", "--quiet", "--json"]
+    for extra, depth in (([], 3), (["--lookahead", "1"], 1)):
+        assert main([*base, str(tmp_path / "r.json"), *extra]) == 0
+        assert json.loads((tmp_path / "r.json").read_text())["decision"]["lookahead"] == depth
 
 
 def test_results_json_is_strict_json_where_a_mean_has_no_episodes(tmp_path):

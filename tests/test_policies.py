@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -10,7 +12,8 @@ from elevnav.policies import OrcaBeepPolicy, OrcaPolicy, ValuePolicy, make_polic
 from elevnav.policies.value import ensemble
 from elevnav.rollout import run_episodes
 from elevnav.world.config import preset
-from elevnav.world.dynamics import RUNNING, World
+from elevnav.policies.crowd_model import observed_state
+from elevnav.world.dynamics import RUNNING, SUCCESS, World
 from elevnav.world.scenarios import Scenario
 
 
@@ -180,3 +183,33 @@ def test_episodes_do_not_depend_on_batching():
     b = run_episodes(world, OrcaPolicy(), range(6), 3, "validation", (5, 8), 8, num_envs=2)
     assert [e.rewards for e in a] == [e.rewards for e in b]
     assert [e.event for e in a] == [e.event for e in b]
+
+
+def test_an_observed_search_takes_only_actions_its_shield_allows():
+    """The metric exit model's own rule (observed crowd, 3 deep over the 4 best) with two people
+    waiting outside: its beam is chosen by the gaps the shield judges by (each beep by the worse
+    of heeded and not), so it never takes a predicted collision where a safe action exists. (Its
+    beam was once chosen on the heeded gaps alone: where only beeps were safe so, every allowed
+    action lay outside the beam and it drove into a person at step 7 of this case.)"""
+    from elevnav.config import override
+    from elevnav.evaluation.cases import case_indices
+    from elevnav.models import load_policy
+    from elevnav.policies.value import doubt_beeps
+    from elevnav.rollout import episode_rng, episode_scenario
+
+    policy, own = load_policy(Path(__file__).resolve().parents[1] / "models/metric/exit-navformer-beep.zip")
+    assert (policy.crowd_model, policy.depth, policy.beam) == ("observed", 3, 4)
+    cfg = override(own, ["landing_humans=2", "crowd=[3,6]"])
+    world, k = World(cfg), case_indices(4, 3, 0)[2]
+    state = world.initial_state(
+        [episode_scenario(0, "test", k, cfg, 4)], 4, [episode_rng(0, "test", k)]
+    )
+    for _ in range(40):
+        seen = observed_state(state, "observed", cfg.time_step)
+        gap = doubt_beeps(World(own).lookahead(seen, 34).gap)[0]
+        action = policy.choose(world, state).action
+        assert gap[action[0]] >= 0.0 or not (gap >= 0.0).any()
+        state, out = world.step(state, action)
+        if out.event[0] != RUNNING:
+            break
+    assert out.event[0] == SUCCESS

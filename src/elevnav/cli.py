@@ -176,9 +176,9 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.json and args.csv and Path(args.json).resolve() == Path(args.csv).resolve():
         raise ValueError(f"--json and --csv are the same file ({args.json})")
     distributed = args.workers is not None or args.address is not None
-    if args.beam is not None and args.lookahead == 1:
+    if args.beam is not None and (args.lookahead or 1) == 1:
         raise ValueError("--beam prunes a deeper search: give --lookahead 2 or more with it")
-    search = None if (args.lookahead, args.beam) == (1, None) else (args.lookahead, args.beam)
+    search = None if args.lookahead is None else (args.lookahead, args.beam)
     results = evaluate(
         args.policy if distributed or args.sense != "truth" else policy,
         cfg,
@@ -473,10 +473,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--lookahead",
         type=number(int, 1, 8),
-        default=1,
         metavar="D",
         help="steps a value model searches ahead: 1 (the paper's), 2 (34 times the network "
-        "calls; E16 in docs/experiments.md) or more",
+        "calls; E16 in docs/experiments.md) or more (default: the model file's rule, 1 "
+        "where it has none)",
     )
     ev.add_argument(
         "--beam",

@@ -203,21 +203,27 @@ class ValuePolicy:
         return blocked[:, None] | (np.arange(self.n_actions) < N_MOVES)[None]
 
     def search_values(
-        self, world: World, state: WorldState, depth: int, gate: np.ndarray | None = None
+        self,
+        world: World,
+        state: WorldState,
+        depth: int,
+        gate: np.ndarray | None = None,
+        doubt: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(B, A) each action's score searched `depth` steps deep (reward + discount * V(next)
         at depth 1; reward + discount * the best allowed score of depth - 1 after the action
-        deeper; -inf for an action outside the beam, chosen among those `gate` lets through),
-        and (B, A) the gap of its first step (`Lookahead.gap`: < 0 is a collision)."""
+        deeper; -inf for an action outside the beam, chosen among those `gate` and the shield
+        let through), and (B, A) the gap of its first step (`Lookahead.gap`: < 0 is a
+        collision; with `doubt`, `doubt_beeps`'s, by which the shield and the beam judge)."""
         b, a = len(state.step), self.n_actions
         if depth == 1:
             look = world.lookahead(state, a)
-            return self.action_values(look), look.gap
+            return self.action_values(look), doubt_beeps(look.gap) if doubt else look.gap
         if self.beam is None or self.beam == a:
             rows, actions = np.repeat(np.arange(b), a), np.tile(np.arange(a), b)
             gap = None
         else:
-            q1, gap = self.search_values(world, state, 1)
+            q1, gap = self.search_values(world, state, 1, doubt=doubt)
             allowed = self._allowed(gap, gate)
             ranked = np.argsort(-np.where(allowed, q1, -np.inf), axis=1, kind="stable")
             rows = np.repeat(np.arange(b), self.beam)
@@ -231,6 +237,7 @@ class ValuePolicy:
         )
         if gap is None:
             gap = first.gap.reshape(b, a)
+            gap = doubt_beeps(gap) if doubt else gap
         return q, gap
 
     def choose(
@@ -243,9 +250,8 @@ class ValuePolicy:
         self._check_world(model)
         seen = observed_state(state, self.crowd_model, model.cfg.time_step, model.cfg.compliance)
         gate = self.gate(model, seen)
-        q, gap = self.search_values(model, seen, self.depth, gate)
-        if self.crowd_model != "exact" and self.n_actions > N_MOVES:
-            gap = doubt_beeps(gap)
+        doubt = self.crowd_model != "exact" and self.n_actions > N_MOVES
+        q, gap = self.search_values(model, seen, self.depth, gate, doubt)
         allowed = self._allowed(gap, gate)
         actions = np.argmax(np.where(allowed, q, -np.inf), axis=1)
         overridden = actions != np.argmax(q, axis=1)
