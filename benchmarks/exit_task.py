@@ -1,10 +1,11 @@
 """The exit task's baselines (issue "Getting out again"): ORCA and the rule-based beep
 (`orca-beep`) getting out of the cabin past the people inside, in the paper world (5-8
 people; and with 2 more waiting on the landing in front of the door, `landing_humans = 2`)
-and the metric one (1-4), uniform and door placement, CASES development cases per crowd size
-(test seed SEED). Prints the tables and writes docs/exit-baselines.json.
+and the metric one (1-4; and 3-6 with 2 of them outside), uniform and door placement, CASES
+development cases per crowd size (test seed SEED). Prints the tables and writes
+docs/exit-baselines.json (with --only, replaces those worlds' rows in it).
 
-Run: python benchmarks/exit_task.py [--cases 1000] [--seed 0]
+Run: python benchmarks/exit_task.py [--cases 1000] [--seed 0] [--only metric:2 ...]
 """
 
 from __future__ import annotations
@@ -21,7 +22,12 @@ from elevnav.world.config import preset
 
 ROOT = Path(__file__).resolve().parents[1]
 # (world, people waiting outside): the scenes' sizes (inside and outside together).
-WORLDS = {("paper", 0): [5, 6, 7, 8], ("paper", 2): [7, 8, 9, 10], ("metric", 0): [1, 2, 3, 4]}
+WORLDS = {
+    ("paper", 0): [5, 6, 7, 8],
+    ("paper", 2): [7, 8, 9, 10],
+    ("metric", 0): [1, 2, 3, 4],
+    ("metric", 2): [3, 4, 5, 6],
+}
 POLICIES = ("orca", "orca-beep")
 PLACEMENTS = ("uniform", "door")
 
@@ -30,15 +36,32 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cases", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--only",
+        action="append",
+        choices=[f"{w}:{k}" for w, k in WORLDS],
+        help="run only this world:people-outside (repeatable), keeping the other rows",
+    )
     args = ap.parse_args()
+    path = ROOT / "docs" / "exit-baselines.json"
+    only = {(w, int(k)) for w, k in (o.split(":") for o in args.only or [])}
     out: dict = {
         "cpu": cpu_model(),
-        "command": f"python benchmarks/exit_task.py --cases {args.cases} --seed {args.seed}",
+        "command": f"python benchmarks/exit_task.py --cases {args.cases} --seed {args.seed}"
+        + "".join(f" --only {o}" for o in args.only or []),
         "cases": args.cases,
         "seed": args.seed,
         "rows": [],
     }
+    if only:
+        old = json.loads(path.read_text())
+        if (old["cases"], old["seed"]) != (args.cases, args.seed):
+            raise SystemExit(f"{path} holds {old['cases']} cases of seed {old['seed']}")
+        out["rows"] = [r for r in old["rows"] if (r["world"], r["landing_humans"]) not in only]
+        out["command"] = f"{old['command']}; then {out['command']}"
     for (world, landing), humans in WORLDS.items():
+        if only and (world, landing) not in only:
+            continue
         for placement in PLACEMENTS:
             extra = {"landing_humans": landing, "crowd": (humans[0], humans[-1])}
             cfg = preset(world, task="exit", placement=placement, **extra)
@@ -63,7 +86,6 @@ def main() -> None:
                 ]
                 cells = [f"{r.success:.3f} / {r.collision:.3f} / {r.beeps:.2f}" for r in rows]
                 print(f"| {policy} | " + " | ".join(cells) + " |", flush=True)
-    path = ROOT / "docs" / "exit-baselines.json"
     write_text_atomic(path, json.dumps(out, indent=1) + "\n")
     print(f"wrote {path}")
 

@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from elevnav.policies import OrcaBeepPolicy, OrcaPolicy, ValuePolicy, make_policy
+from elevnav.policies.crowd_model import observed_state
 from elevnav.policies.value import ensemble
 from elevnav.rollout import run_episodes
 from elevnav.world.config import preset
-from elevnav.policies.crowd_model import observed_state
 from elevnav.world.dynamics import RUNNING, SUCCESS, World
 from elevnav.world.scenarios import Scenario
 
@@ -197,7 +197,9 @@ def test_an_observed_search_takes_only_actions_its_shield_allows():
     from elevnav.policies.value import doubt_beeps
     from elevnav.rollout import episode_rng, episode_scenario
 
-    policy, own = load_policy(Path(__file__).resolve().parents[1] / "models/metric/exit-navformer-beep.zip")
+    policy, own = load_policy(
+        Path(__file__).resolve().parents[1] / "models/metric/exit-navformer-beep.zip"
+    )
     assert (policy.crowd_model, policy.depth, policy.beam) == ("observed", 3, 4)
     cfg = override(own, ["landing_humans=2", "crowd=[3,6]"])
     world, k = World(cfg), case_indices(4, 3, 0)[2]

@@ -60,6 +60,7 @@ def test_the_last_step_crash_is_gone_under_the_shield(make_state):
     for shield, want in ((False, "last_step"), (True, "timeout")):
         policy = ValuePolicy(_Constant(5.0), 17, world.cfg.discount, shield=shield)
         decision = policy.act(world, state)
+        assert bool(decision.overridden[0]) == shield  # the crash was the network's best
         _, out = world.step_velocity(state, decision.velocity, decision.beep)
         got = (
             "last_step"
@@ -68,6 +69,26 @@ def test_the_last_step_crash_is_gone_under_the_shield(make_state):
             else ("timeout" if out.event[0] == 3 else "other")
         )
         assert got == want
+
+
+def test_overrides_are_counted_per_1000_decisions_and_at_the_time_limit():
+    from elevnav.rollout import Episode
+    from elevnav.world.config import preset
+    from elevnav.world.scenarios import Scenario
+
+    cfg = preset("paper")
+    sc = Scenario(np.zeros((0, 2)), np.zeros(2))
+    last = cfg.max_steps - 1
+    eps = [
+        Episode(0, sc, "timeout", rewards=[0.0] * cfg.max_steps, overrides=[3, last]),
+        Episode(1, sc, "success", rewards=[0.0] * 14, overrides=[13]),
+        Episode(2, sc, "success", rewards=[0.0] * 10),
+    ]
+    r = summarize(5, eps, cfg)
+    assert r.overrides == pytest.approx(1000 * 3 / (cfg.max_steps + 24))
+    assert r.overrides_at_limit == pytest.approx(1 / 3)
+    none = summarize(5, eps[2:], cfg)
+    assert none.overrides == 0.0 and np.isnan(none.overrides_at_limit)
 
 
 def test_collision_causes(make_state):

@@ -62,6 +62,8 @@ class Episode:
     headings: list[float] = field(default_factory=list)
     """The robot's heading at each recorded position (rad from +x)."""
     beeped: list[bool] = field(default_factory=list)
+    overrides: list[int] = field(default_factory=list)
+    """The steps (from 0) whose best action the shield (or the beep gate) overrode."""
 
     @property
     def steps(self) -> int:
@@ -146,6 +148,8 @@ def run_episodes(
                 ep.positions.append(np.concatenate([sub.robot_pos[j][None], sub.human_pos[j]]))
                 ep.headings.append(float(sub.robot_heading[j]))
                 ep.beeped.append(bool(out.beeped[j]))
+            if decision.overridden is not None and decision.overridden[j]:
+                ep.overrides.append(ep.steps)
             ep.rewards.append(float(out.reward[j]))
             ep.beeps += int(out.beeped[j])
             ep.min_gap = min(ep.min_gap, float(out.d_t[j]))

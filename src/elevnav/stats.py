@@ -13,7 +13,7 @@ RATE = (0.0, 1.0)
 """The range of a fraction of episodes."""
 COUNT = (0.0, math.inf)
 BOUNDS = {"success": RATE, "collision": RATE, "timeout": RATE, "time": COUNT, "beeps": COUNT}
-BOUNDS |= {"close_001": RATE, "close_005": RATE}
+BOUNDS |= {"close_001": RATE, "close_005": RATE, "overrides": COUNT, "overrides_at_limit": RATE}
 """The range of each metric that has one (a time and a count are never negative): its
 interval stops there."""
 

@@ -44,6 +44,10 @@ class CrowdResult:
     unit (1 cm in the metric world), collisions included."""
     close_005: float = 0.0
     """The same below 0.05 (5 cm in the metric world)."""
+    overrides: float = 0.0
+    """Decisions whose best action the shield (or the beep gate) overrode, per 1000."""
+    overrides_at_limit: float = float("nan")
+    """The share of those taken in the step the time limit ends (undefined where none)."""
 
 
 def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdResult:
@@ -53,6 +57,7 @@ def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdRe
     if n == 0:
         raise ValueError("no episodes to summarize (zero test cases or an empty scenario list)")
     times = [e.steps * cfg.time_step for e in episodes if e.event == "success"]
+    steps = np.array([s for e in episodes for s in e.overrides], dtype=np.int64)
     return CrowdResult(
         humans=humans,
         episodes=n,
@@ -70,6 +75,8 @@ def summarize(humans: int, episodes: list[Episode], cfg: WorldConfig) -> CrowdRe
         **{f"collision_{c}": sum(e.cause == c for e in episodes) / n for c in COLLISION_CAUSES},
         close_001=sum(e.min_gap < 0.01 for e in episodes) / n,
         close_005=sum(e.min_gap < 0.05 for e in episodes) / n,
+        overrides=1000.0 * len(steps) / max(1, sum(e.steps for e in episodes)),
+        overrides_at_limit=float(np.mean(steps == cfg.max_steps - 1)) if len(steps) else np.nan,
     )
 
 

@@ -17,11 +17,20 @@ class Decision(NamedTuple):
     velocity: np.ndarray
     beep: np.ndarray
     action: np.ndarray
+    overridden: np.ndarray | None = None
+    """(B,) whether the shield (or the beep gate) overrode the network's best action; None
+    for a policy without either."""
 
     @staticmethod
-    def of_actions(world: World, state: WorldState, actions: np.ndarray) -> Decision:
+    def of_actions(
+        world: World,
+        state: WorldState,
+        actions: np.ndarray,
+        overridden: np.ndarray | None = None,
+    ) -> Decision:
         """The Decision of discrete actions (move + 17 x beep) in `world` from `state`."""
-        return Decision(world.motion(state.robot_heading, actions)[0], actions >= N_MOVES, actions)
+        velocity = world.motion(state.robot_heading, actions)[0]
+        return Decision(velocity, actions >= N_MOVES, actions, overridden)
 
 
 class Policy(Protocol):

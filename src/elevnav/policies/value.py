@@ -281,7 +281,8 @@ class ValuePolicy:
         self, world: World, state: WorldState, rngs: list[np.random.Generator] | None = None
     ) -> Decision:
         """`choose`'s actions as a Decision (the velocities in `world`)."""
-        return Decision.of_actions(world, state, self.choose(world, state, rngs).action)
+        choice = self.choose(world, state, rngs)
+        return Decision.of_actions(world, state, choice.action, choice.overridden)
 
 
 def doubt_beeps(gap: np.ndarray) -> np.ndarray:

@@ -70,7 +70,7 @@ class NavigatorPolicy:
         cmd = nav.decide(**inputs)
         if cmd.action < 0:
             raise RuntimeError(f"the Navigator stopped ({cmd.status}) in a running episode")
-        return Decision.of_actions(world, state, np.array([cmd.action]))
+        return Decision.of_actions(world, state, np.array([cmd.action]), np.array([cmd.shielded]))
 
 
 def sensed_policy(
