@@ -444,8 +444,8 @@ def _train(
     stop_at: int | None,
     command: str | None,
 ) -> Path:
-    from torch.utils.tensorboard import SummaryWriter
-
+    """The schedule from where the run folder stands: imitation, RL batches with their
+    validations and checkpoints, then the final files (see the module's docstring)."""
     torch.set_num_threads(cfg.threads)
     if cfg.sgd == "fused" and not native_bf16():
         warnings.warn(
@@ -453,97 +453,135 @@ def _train(
             "'fused' is emulated here and slower than sgd = 'fused-fp32'",
             stacklevel=3,
         )
-    discount = cfg.world.discount
-    worlds: dict[tuple[bool, int], World] = {}
+    run = _Run(cfg, run_dir, resume, progress, command)
+    if run.state["phase"] == "imitation":
+        run.imitate()
+    # The policies keep their traced networks across batches (traces share the weights).
+    policy, greedy = (
+        ValuePolicy(
+            run.net, cfg.n_actions, run.discount, shield=cfg.shield, beep_gate=cfg.beep_gate
+        )
+        for _ in range(2)
+    )
+    while run.state["phase"] == "rl" and run.state["episode"] < cfg.rl_episodes:
+        ep = run.rl_batch(policy)
+        if ep % cfg.validate_every == 0 or ep == cfg.rl_episodes:
+            run.validate(greedy, ep)
+        if ep % cfg.checkpoint_every == 0 or ep % cfg.validate_every == 0:
+            run.checkpoint()
+            if stop_at is not None and ep >= stop_at and ep < cfg.rl_episodes:
+                run.writer.close()
+                return run_dir
+    run.finish()
+    return run_dir
 
-    def world_for(episode: int, variant: int = 0) -> World:
+
+class _Run:
+    """One run's moving parts, new or resumed from `run_dir`'s checkpoint: the network and
+    its target, the optimiser, the replay memory, the random generator, the counters
+    (`state`, which the checkpoint keeps), the TensorBoard writer and the progress bar; the
+    schedule's phases are its methods."""
+
+    def __init__(
+        self, cfg: TrainConfig, run_dir: Path, resume: bool, progress: bool, command: str | None
+    ):
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.cfg, self.run_dir, self.discount = cfg, run_dir, cfg.world.discount
+        self._worlds: dict[tuple[bool, int], World] = {}
+        robot_in = len(self.world_for(cfg.rl_episodes).robot_features)
+        # A holonomic robot's networks keep the default input (and their files stay as before).
+        self.net_kwargs: dict[str, Any] = {} if robot_in == ROBOT_IN else {"robot_in": robot_in}
+        torch.manual_seed(cfg.seed)
+        self.net = make_network(cfg.network, **self.net_kwargs)
+        self.target = make_network(cfg.network, **self.net_kwargs)
+        if cfg.init_from and not resume:
+            _initial_weights(cfg, self.net, self.net_kwargs)
+        self.target.load_state_dict(self.net.state_dict())
+        self.memory = ReplayMemory(cfg.capacity, cfg.humans_max, robot_in)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.state: dict[str, Any] = {
+            "phase": "imitation",
+            "episode": 0,
+            "sgd_steps": 0,
+            "best": None,
+            "history": [],
+            "elapsed": 0.0,
+            "timings": {},
+        }
+        ckpt: dict[str, Any] = {}
+        if resume:
+            ckpt = _load_checkpoint(run_dir / "checkpoint.pt")
+            self.state = json.loads(ckpt["state"])
+            counters = {"phase", "episode", "sgd_steps", "best", "history", "elapsed", "timings"}
+            lacking = counters - set(self.state) if isinstance(self.state, dict) else counters
+            if lacking:
+                raise DamagedFileError(
+                    f"{run_dir / 'checkpoint.pt'}: its training state lacks "
+                    f"{', '.join(sorted(lacking))}"
+                )
+            _extend(json.loads(ckpt["config"]), cfg, self.state, run_dir)
+            self.net.load_state_dict(ckpt["net"])
+            self.target.load_state_dict(ckpt["target"])
+            self.memory.load_state_dict(ckpt["memory"])
+            self.gen.set_state(ckpt["generator"])
+        else:
+            write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
+        if command is not None:
+            self.state["commands"] = [*self.state.get("commands", []), command]
+        lr = cfg.il_lr if self.state["phase"] == "imitation" else cfg.rl_lr
+        self.opt = make_optimizer(cfg.sgd, self.net, lr, cfg.momentum, cfg.threads)
+        if "optimizer" in ckpt:
+            self.opt.load_state_dict(ckpt["optimizer"])
+        self.writer = SummaryWriter(str(run_dir))
+        self.bar = _Progress(progress)
+        self.t_start = time.time() - self.state["elapsed"]
+
+    def world_for(self, episode: int, variant: int = 0) -> World:
         """The compiled world of `cfg.variants(episode)[variant]` (kept once made)."""
-        key = (episode >= cfg.free_beep_price_from, variant)
-        if key not in worlds:
-            worlds[key] = World(cfg.variants(episode)[variant])
-        return worlds[key]
+        key = (episode >= self.cfg.free_beep_price_from, variant)
+        if key not in self._worlds:
+            self._worlds[key] = World(self.cfg.variants(episode)[variant])
+        return self._worlds[key]
 
-    robot_in = len(world_for(cfg.rl_episodes).robot_features)
-    # A holonomic robot's networks keep the default input (and their files stay as before).
-    net_kwargs: dict[str, Any] = {} if robot_in == ROBOT_IN else {"robot_in": robot_in}
-    torch.manual_seed(cfg.seed)
-    net = make_network(cfg.network, **net_kwargs)
-    target = make_network(cfg.network, **net_kwargs)
-    if cfg.init_from and not resume:
-        _initial_weights(cfg, net, net_kwargs)
-    target.load_state_dict(net.state_dict())
-    memory = ReplayMemory(cfg.capacity, cfg.humans_max, robot_in)
-    gen = torch.Generator().manual_seed(cfg.seed)
-    state: dict[str, Any] = {
-        "phase": "imitation",
-        "episode": 0,
-        "sgd_steps": 0,
-        "best": None,
-        "history": [],
-        "elapsed": 0.0,
-        "timings": {},
-    }
-    ckpt: dict[str, Any] = {}
-    if resume:
-        ckpt = _load_checkpoint(run_dir / "checkpoint.pt")
-        state = json.loads(ckpt["state"])
-        counters = {"phase", "episode", "sgd_steps", "best", "history", "elapsed", "timings"}
-        lacking = counters - set(state) if isinstance(state, dict) else counters
-        if lacking:
-            raise DamagedFileError(
-                f"{run_dir / 'checkpoint.pt'}: its training state lacks "
-                f"{', '.join(sorted(lacking))}"
-            )
-        _extend(json.loads(ckpt["config"]), cfg, state, run_dir)
-        net.load_state_dict(ckpt["net"])
-        target.load_state_dict(ckpt["target"])
-        memory.load_state_dict(ckpt["memory"])
-        gen.set_state(ckpt["generator"])
-    else:
-        write_text_atomic(run_dir / "config.json", json.dumps(to_dict(cfg), indent=2) + "\n")
-    if command is not None:
-        state["commands"] = [*state.get("commands", []), command]
-    lr = cfg.il_lr if state["phase"] == "imitation" else cfg.rl_lr
-    opt = make_optimizer(cfg.sgd, net, lr, cfg.momentum, cfg.threads)
-    if "optimizer" in ckpt:
-        opt.load_state_dict(ckpt["optimizer"])
-    writer = SummaryWriter(str(run_dir))
-    bar = _Progress(progress)
-    t_start = time.time() - state["elapsed"]
-
-    def checkpoint() -> None:
-        state["elapsed"] = time.time() - t_start
+    def checkpoint(self) -> None:
+        """Write `checkpoint.pt` (sealed, atomically): everything a resume needs."""
+        self.state["elapsed"] = time.time() - self.t_start
         buf = io.BytesIO()
         torch.save(
             {
-                "config": json.dumps(to_dict(cfg)),
-                "net": net.state_dict(),
-                "target": target.state_dict(),
-                "optimizer": opt.state_dict(),
-                "memory": memory.state_dict(),
-                "generator": gen.get_state(),
-                "state": json.dumps(state),
+                "config": json.dumps(to_dict(self.cfg)),
+                "net": self.net.state_dict(),
+                "target": self.target.state_dict(),
+                "optimizer": self.opt.state_dict(),
+                "memory": self.memory.state_dict(),
+                "generator": self.gen.get_state(),
+                "state": json.dumps(self.state),
             },
             buf,
         )
-        write_bytes_atomic(run_dir / "checkpoint.pt", seal(buf.getvalue()))
+        write_bytes_atomic(self.run_dir / "checkpoint.pt", seal(buf.getvalue()))
 
-    def save(name: str, extra: dict[str, Any]) -> None:
+    def save(self, name: str, extra: dict[str, Any]) -> None:
+        """Write the network as model file `name` with its training record and `extra`."""
+        cfg = self.cfg
+        record = {"config": to_dict(cfg), "commands": self.state.get("commands", []), **extra}
         save_model(
-            run_dir / name,
-            net,
+            self.run_dir / name,
+            self.net,
             cfg.network,
-            net_kwargs,
+            self.net_kwargs,
             cfg.n_actions,
             cfg.world,
-            {"train": {"config": to_dict(cfg), "commands": state.get("commands", []), **extra}},
+            {"train": record},
         )
 
-    # 1. Imitation learning from ORCA.
-    if state["phase"] == "imitation":
+    def imitate(self) -> None:
+        """1. Imitation learning from ORCA's demonstrations; then on to RL (checkpointed)."""
+        cfg, state, memory = self.cfg, self.state, self.memory
         t0 = time.time()
         demos = run_episodes(
-            world_for(0),
+            self.world_for(0),
             OrcaPolicy(),
             range(cfg.il_episodes),
             cfg.seed,
@@ -552,11 +590,11 @@ def _train(
             cfg.humans_max,
             cfg.num_envs,
             record=True,
-            on_episode=lambda ep: bar.show("demos", ep.index + 1, cfg.il_episodes),
+            on_episode=lambda ep: self.bar.show("demos", ep.index + 1, cfg.il_episodes),
         )
         kept = [e for e in demos if _keep(cfg, e)]
         if kept:
-            memory.push(*_stack(kept, [e.returns(discount) for e in kept]))
+            memory.push(*_stack(kept, [e.returns(self.discount) for e in kept]))
         t1 = time.time()
         if cfg.il_episodes and cfg.il_epochs and memory.size < cfg.batch_size:
             raise ValueError(
@@ -565,12 +603,12 @@ def _train(
                 f"step (lower batch_size or raise il_episodes)"
             )
         for epoch in range(cfg.il_epochs):
-            order = torch.randperm(memory.size, generator=gen)
+            order = torch.randperm(memory.size, generator=self.gen)
             n_full = memory.size // cfg.batch_size
             batches = order[: n_full * cfg.batch_size].view(n_full, cfg.batch_size)
             loss = fit_batches(
-                net,
-                opt,
+                self.net,
+                self.opt,
                 memory,
                 batches,
                 cfg.grad_clip,
@@ -578,24 +616,21 @@ def _train(
                 state["sgd_steps"],
             )
             state["sgd_steps"] += n_full
-            writer.add_scalar("losses/imitation_loss", loss, epoch)
-            bar.show("imitation", epoch + 1, cfg.il_epochs, f"loss {loss:.4f}")
+            self.writer.add_scalar("losses/imitation_loss", loss, epoch)
+            self.bar.show("imitation", epoch + 1, cfg.il_epochs, f"loss {loss:.4f}")
         ok = sum(e.event == "success" for e in demos) / max(1, len(demos))
-        writer.add_scalar("charts/orca_demo_success", ok, 0)
+        self.writer.add_scalar("charts/orca_demo_success", ok, 0)
         state["timings"]["imitation_demos_s"] = t1 - t0
         state["timings"]["imitation_fit_s"] = time.time() - t1
         state["phase"] = "rl"
-        target.load_state_dict(net.state_dict())
-        opt = make_optimizer(cfg.sgd, net, cfg.rl_lr, cfg.momentum, cfg.threads)
-        checkpoint()
+        self.target.load_state_dict(self.net.state_dict())
+        self.opt = make_optimizer(cfg.sgd, self.net, cfg.rl_lr, cfg.momentum, cfg.threads)
+        self.checkpoint()
 
-    # 2. Reinforcement learning. The policies keep their traced networks across batches
-    # (traces share the network's weights).
-    policy, greedy = (
-        ValuePolicy(net, cfg.n_actions, discount, shield=cfg.shield, beep_gate=cfg.beep_gate)
-        for _ in range(2)
-    )
-    while state["phase"] == "rl" and state["episode"] < cfg.rl_episodes:
+    def rl_batch(self, policy: ValuePolicy) -> int:
+        """2. One batch of RL episodes by `policy`, their targets into the memory, the SGD
+        after them and the target's refresh when due; returns the RL episodes done."""
+        cfg, state, memory = self.cfg, self.state, self.memory
         first = state["episode"]
         last = min(first + cfg.num_envs, cfg.rl_episodes)
         # Never let one batch cross a target refresh, validation or checkpoint point, or
@@ -605,11 +640,11 @@ def _train(
         if first < cfg.free_beep_price_from:
             last = min(last, cfg.free_beep_price_from)
         t0 = time.time()
-        net.eval()
+        self.net.eval()
         policy.epsilon = cfg.epsilon(first)
-        _predict(policy, cfg, world_for(first))
+        _predict(policy, cfg, self.world_for(first))
         eps = run_episodes(
-            world_for(first, _batch_world(cfg, first)),
+            self.world_for(first, _batch_world(cfg, first)),
             policy,
             range(first, last),
             cfg.seed,
@@ -622,15 +657,16 @@ def _train(
         kept = [e for e in eps if _keep(cfg, e)]
         if kept:
             ends = cfg.world.observe_time
-            memory.push(*_stack(kept, [_rl_targets(target, e, discount, ends) for e in kept]))
+            targets = [_rl_targets(self.target, e, self.discount, ends) for e in kept]
+            memory.push(*_stack(kept, targets))
         t1 = time.time()
-        net.train()
+        self.net.train()
         steps = cfg.sgd_steps_per_episode * len(eps) if memory.size else 0
-        idx = torch.randint(memory.size or 1, (steps, cfg.batch_size), generator=gen)
+        idx = torch.randint(memory.size or 1, (steps, cfg.batch_size), generator=self.gen)
         loss = (
             fit_batches(
-                net,
-                opt,
+                self.net,
+                self.opt,
                 memory,
                 idx,
                 cfg.grad_clip,
@@ -646,57 +682,73 @@ def _train(
         timings["rl_sgd_s"] = timings.get("rl_sgd_s", 0.0) + t2 - t1
         state["sgd_steps"] += steps
         state["episode"] = last
-        ep = last
-        events = [e.event for e in eps]
-        writer.add_scalar("charts/success_rate", events.count("success") / len(eps), ep)
-        writer.add_scalar("charts/collision_rate", events.count("collision") / len(eps), ep)
-        writer.add_scalar(
-            "charts/episodic_return",
-            float(np.mean([e.discounted_return(discount) for e in eps])),
-            ep,
-        )
-        writer.add_scalar("charts/epsilon", policy.epsilon, ep)
-        writer.add_scalar("charts/episodes_per_second", len(eps) / max(t1 - t0, 1e-9), ep)
-        writer.add_scalar("charts/sgd_steps_per_second", steps / max(t2 - t1, 1e-9), ep)
-        writer.add_scalar("losses/value_loss", loss, ep)
-        if ep % cfg.target_update == 0:
-            target.load_state_dict(net.state_dict())
-        if ep % cfg.validate_every == 0 or ep == cfg.rl_episodes:
-            net.eval()
-            val = _validate(greedy, cfg, ep - 1)
-            minutes = (time.time() - t_start) / 60
-            for key, value in val.items():
-                if value is not None:
-                    writer.add_scalar(f"eval/{key}", value, ep)
-            state["history"].append({"episode": ep, "minutes": minutes, **val})
-            score = (val["success"], val["reward"])
-            priced = ep > cfg.free_beep_price_from  # the best is chosen under the final reward
-            if priced and (state["best"] is None or score > tuple(state["best"]["score"])):
-                state["best"] = {"episode": ep, "score": list(score), **val}
-                save("best.zip", {"episode": ep, "validation": val})
-        bar.show("rl", ep, cfg.rl_episodes, f"loss {loss:.4f} eps {policy.epsilon:.2f}")
-        if ep % cfg.checkpoint_every == 0 or ep % cfg.validate_every == 0:
-            checkpoint()
-            if stop_at is not None and ep >= stop_at and ep < cfg.rl_episodes:
-                writer.close()
-                return run_dir
+        self._log_batch(eps, last, policy.epsilon, loss, steps, t1 - t0, t2 - t1)
+        if last % cfg.target_update == 0:
+            self.target.load_state_dict(self.net.state_dict())
+        self.bar.show("rl", last, cfg.rl_episodes, f"loss {loss:.4f} eps {policy.epsilon:.2f}")
+        return last
 
-    state["phase"] = "done"
-    state["elapsed"] = time.time() - t_start
-    save("final.zip", {"episode": state["episode"]})
-    if state["best"] is None:
-        save("best.zip", {"episode": state["episode"]})
-    checkpoint()
-    summary = {
-        "config": cfg.name,
-        "seed": cfg.seed,
-        "minutes": state["elapsed"] / 60,
-        "sgd_steps": state["sgd_steps"],
-        "timings_s": state["timings"],
-        "best": state["best"],
-        "validation": state["history"],
-        "minutes_to_success": minutes_to_success(state["history"], cfg.free_beep_price_from),
-    }
-    write_text_atomic(run_dir / "summary.json", json_text(summary))
-    writer.close()
-    return run_dir
+    def _log_batch(
+        self,
+        eps: list[Episode],
+        ep: int,
+        epsilon: float,
+        loss: float,
+        steps: int,
+        sim_s: float,
+        sgd_s: float,
+    ) -> None:
+        """A batch's TensorBoard scalars at RL episode `ep`."""
+        events = [e.event for e in eps]
+        returns = [e.discounted_return(self.discount) for e in eps]
+        scalars = {
+            "charts/success_rate": events.count("success") / len(eps),
+            "charts/collision_rate": events.count("collision") / len(eps),
+            "charts/episodic_return": float(np.mean(returns)),
+            "charts/epsilon": epsilon,
+            "charts/episodes_per_second": len(eps) / max(sim_s, 1e-9),
+            "charts/sgd_steps_per_second": steps / max(sgd_s, 1e-9),
+            "losses/value_loss": loss,
+        }
+        for tag, value in scalars.items():
+            self.writer.add_scalar(tag, value, ep)
+
+    def validate(self, greedy: ValuePolicy, ep: int) -> None:
+        """3. Validation at RL episode `ep`: into the history and TensorBoard, and the best
+        so far (under the final reward) written as `best.zip`."""
+        cfg, state = self.cfg, self.state
+        self.net.eval()
+        val = _validate(greedy, cfg, ep - 1)
+        for key, value in val.items():
+            if value is not None:
+                self.writer.add_scalar(f"eval/{key}", value, ep)
+        minutes = (time.time() - self.t_start) / 60
+        state["history"].append({"episode": ep, "minutes": minutes, **val})
+        score = (val["success"], val["reward"])
+        priced = ep > cfg.free_beep_price_from  # the best is chosen under the final reward
+        if priced and (state["best"] is None or score > tuple(state["best"]["score"])):
+            state["best"] = {"episode": ep, "score": list(score), **val}
+            self.save("best.zip", {"episode": ep, "validation": val})
+
+    def finish(self) -> None:
+        """4. The end: `final.zip` (and `best.zip` if no validation chose one), the last
+        checkpoint and `summary.json`."""
+        cfg, state = self.cfg, self.state
+        state["phase"] = "done"
+        state["elapsed"] = time.time() - self.t_start
+        self.save("final.zip", {"episode": state["episode"]})
+        if state["best"] is None:
+            self.save("best.zip", {"episode": state["episode"]})
+        self.checkpoint()
+        summary = {
+            "config": cfg.name,
+            "seed": cfg.seed,
+            "minutes": state["elapsed"] / 60,
+            "sgd_steps": state["sgd_steps"],
+            "timings_s": state["timings"],
+            "best": state["best"],
+            "validation": state["history"],
+            "minutes_to_success": minutes_to_success(state["history"], cfg.free_beep_price_from),
+        }
+        write_text_atomic(self.run_dir / "summary.json", json_text(summary))
+        self.writer.close()
