@@ -45,11 +45,12 @@ from placement import test_world
 
 from elevnav.config import override, to_dict
 from elevnav.evaluation import case_indices, case_scenarios, model_sha256
+from elevnav.evaluation.metrics import RATE
 from elevnav.io import write_text_atomic
 from elevnav.policies import load_policy_or_baseline
 from elevnav.policies.value import ValuePolicy
 from elevnav.rollout import Episode, run_episodes
-from elevnav.stats import RATE, UNBOUNDED, mean_ci95
+from elevnav.stats import UNBOUNDED, mean_ci95
 from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World
 from elevnav.world.scenarios import Scenario

@@ -4,7 +4,8 @@ final`; seeds (0, PHASES["final"], case)). 1000 cases per crowd size, the model'
 decision rule (the file's: one step ahead, shielded, the exact lookahead it was trained
 with, unless it records another, as the metric exit model's search on the observed crowd
 model), in its own world (uniform placement) and, for the exit models, with the crowd by
-the door (`-door`) and with two of 7-10 people waiting on the landing (`-landing`).
+the door (`-door`) and with two people waiting on the landing (`-landing`: 2 of 7-10 in the
+paper world, of 3-6 in the metric one).
 A name whose model's SHA-256 already has a
 final result there is not scored again: the script refuses, so a figure on the final cases
 is never the best of several looks. Writes docs/final/<name>.json and prints the table the
@@ -25,9 +26,10 @@ from elevnav.policies import load_policy_or_baseline
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "docs/final"
-PAPER, METRIC, LANDING = [5, 6, 7, 8], [1, 2, 3, 4], [7, 8, 9, 10]
+PAPER, METRIC, LANDING, METRIC_LANDING = [5, 6, 7, 8], [1, 2, 3, 4], [7, 8, 9, 10], [3, 4, 5, 6]
 DOOR = {"placement": "door"}
 OUTSIDE = {"landing_humans": 2, "crowd": (7, 10)}  # 2 of 7-10 people wait on the landing
+METRIC_OUTSIDE = {"landing_humans": 2, "crowd": (3, 6)}  # 2 of 3-6 (1-4 inside)
 ONE_STEP = "docs/experiments/exit/metric-navformer-beep-seed0.zip"
 # name: (model, crowd sizes, what the test world changes from the model's)
 MODELS: dict[str, tuple[str, list[int], dict]] = {
@@ -50,6 +52,21 @@ MODELS: dict[str, tuple[str, list[int], dict]] = {
         "models/exit-navformer-beep.zip",
         LANDING,
         OUTSIDE | DOOR,
+    ),
+    "metric-exit-navformer-beep-landing": (
+        "models/metric/exit-navformer-beep.zip",
+        METRIC_LANDING,
+        METRIC_OUTSIDE,
+    ),
+    "metric-exit-navformer-landing": (
+        "models/metric/exit-navformer.zip",
+        METRIC_LANDING,
+        METRIC_OUTSIDE,
+    ),
+    "metric-exit-navformer-beep-landing-door": (
+        "models/metric/exit-navformer-beep.zip",
+        METRIC_LANDING,
+        METRIC_OUTSIDE | DOOR,
     ),
 }
 CASES = 1000

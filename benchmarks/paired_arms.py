@@ -19,8 +19,9 @@ import json
 from collections import defaultdict
 from pathlib import Path
 
+from elevnav.evaluation.metrics import RATE
 from elevnav.io import write_text_atomic
-from elevnav.stats import RATE, ci_text, mean_ci95
+from elevnav.stats import ci_text, mean_ci95
 from elevnav.train.sweep import parse_trial_name
 
 

@@ -15,8 +15,9 @@ import argparse
 import json
 from pathlib import Path
 
+from elevnav.evaluation.metrics import metric_ci95
 from elevnav.io import write_text_atomic
-from elevnav.stats import ci_text, mean_ci95, metric_ci95
+from elevnav.stats import ci_text, mean_ci95
 
 
 def arm_rows(files: list[str], models: list[str]) -> dict[tuple[str, str], list[dict]]:

@@ -41,9 +41,9 @@ from pathlib import Path
 
 from elevnav.config import override
 from elevnav.evaluation import evaluate, model_sha256
+from elevnav.evaluation.metrics import metric_ci95
 from elevnav.io import write_text_atomic
 from elevnav.policies import load_policy_or_baseline
-from elevnav.stats import metric_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = {  # model file -> crowd sizes, margin of the `observed+margin` rule (world units)

@@ -22,9 +22,9 @@ import argparse
 import json
 from pathlib import Path
 
+from elevnav.evaluation.metrics import metric_ci95
 from elevnav.io import write_text_atomic
 from elevnav.models import set_decision
-from elevnav.stats import metric_ci95
 
 ROOT = Path(__file__).resolve().parents[1]
 E21 = "docs/experiments/e21"

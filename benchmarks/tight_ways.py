@@ -27,9 +27,9 @@ from decision_rules import RULE, case_sets, models_and_world, run
 
 from elevnav.config import to_dict
 from elevnav.evaluation import model_sha256
+from elevnav.evaluation.metrics import metric_ci95
 from elevnav.io import write_text_atomic
 from elevnav.rollout import Episode
-from elevnav.stats import metric_ci95
 from elevnav.world.reach import way_clearances
 
 ROOT = Path(__file__).resolve().parents[1]

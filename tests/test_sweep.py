@@ -23,8 +23,9 @@ pytest.importorskip("ray")
 from test_train import TINY  # noqa: E402
 
 from elevnav.evaluation import evaluate  # noqa: E402
+from elevnav.evaluation.metrics import METRICS, RATE  # noqa: E402
 from elevnav.models import load_model  # noqa: E402
-from elevnav.stats import BOUNDS, RATE, mean_ci95  # noqa: E402
+from elevnav.stats import mean_ci95  # noqa: E402
 from elevnav.train.sweep import (  # noqa: E402
     make_trials,
     parse_grid,
@@ -54,7 +55,7 @@ def test_grid_parsing():
     mean, (lo, hi) = mean_ci95([0.5, 0.7, 0.6])
     assert mean == pytest.approx(0.6) and hi - mean == pytest.approx(4.303 * 0.1 / 3**0.5)
     assert mean_ci95([0.9, 1.0, 0.95], RATE)[1][1] == 1.0  # a rate stops at 1
-    assert mean_ci95([0.0, 0.0, 0.3], BOUNDS["beeps"])[1][0] == 0.0  # a count stops at 0
+    assert mean_ci95([0.0, 0.0, 0.3], METRICS["beeps"]["bounds"])[1][0] == 0.0  # a count stops at 0
     assert mean_ci95([0.9, 1.0, 0.95])[1][1] > 1.0
 
 

@@ -6,23 +6,17 @@ import math
 
 import numpy as np
 
-__all__ = ["BOUNDS", "RATE", "UNBOUNDED", "ci_text", "mean_ci95", "metric_ci95"]
+__all__ = ["UNBOUNDED", "ci_text", "mean_ci95"]
 
 UNBOUNDED = (-math.inf, math.inf)
-RATE = (0.0, 1.0)
-"""The range of a fraction of episodes."""
-COUNT = (0.0, math.inf)
-BOUNDS = {"success": RATE, "collision": RATE, "timeout": RATE, "time": COUNT, "beeps": COUNT}
-BOUNDS |= {"close_001": RATE, "close_005": RATE, "overrides": COUNT, "overrides_at_limit": RATE}
-"""The range of each metric that has one (a time and a count are never negative): its
-interval stops there."""
+"""No range: an interval that is not cut (a named metric's range: `elevnav.evaluation.metrics`)."""
 
 
 def mean_ci95(
     values: list[float], bounds: tuple[float, float] = UNBOUNDED
 ) -> tuple[float, list[float]]:
     """The mean of `values` (one per training seed, say) and its 95 % interval (Student's t;
-    a single value has a zero-width one), cut to the metric's `bounds` (`RATE` for a rate)."""
+    a single value has a zero-width one), cut to the metric's `bounds` ((0, 1) for a rate)."""
     x = np.asarray(values, dtype=float)
     mean = float(x.mean())
     if len(x) < 2:
@@ -30,11 +24,6 @@ def mean_ci95(
     half = _t975(len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
     lo, hi = mean - half, mean + half
     return mean, [max(bounds[0], lo), min(bounds[1], hi)]
-
-
-def metric_ci95(metric: str, values: list[float]) -> tuple[float, list[float]]:
-    """`mean_ci95` of a named metric's values, cut to its BOUNDS (none for other metrics)."""
-    return mean_ci95(values, BOUNDS.get(metric, UNBOUNDED))
 
 
 def _t975(df: int) -> float:

@@ -11,7 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from elevnav.stats import ci_text, metric_ci95
+from elevnav.evaluation.metrics import metric_ci95
+from elevnav.stats import ci_text
 
 HERE = Path(__file__).resolve().parent
 

@@ -59,18 +59,8 @@ def run_test_cases(
 ) -> list[Episode]:
     """Test cases `first`..`first + episodes - 1` with `humans` humans of `split` (`test` or
     `final`), run by `policy`."""
-    return run_episodes(
-        World(cfg),
-        policy,
-        case_indices(humans, episodes, first),
-        seed,
-        split,
-        (humans, humans),
-        n_max or max(humans, 1),
-        num_envs,
-        record=record,
-        on_episode=on_episode,
-    )
+    indices = case_indices(humans, episodes, first)
+    return _run(policy, cfg, humans, indices, seed, split, num_envs, n_max, record, on_episode)
 
 
 def run_validation_cases(
@@ -86,15 +76,35 @@ def run_validation_cases(
 ) -> list[Episode]:
     """Validation cases `first`, `first + every`, ... below `episodes`, with `humans` humans:
     a training run validates on the first `val_episodes` of them."""
+    indices = range(first, episodes, every)
+    return _run(policy, cfg, humans, indices, seed, "validation", num_envs, n_max)
+
+
+def _run(
+    policy: Policy,
+    cfg: WorldConfig,
+    humans: int,
+    indices: range,
+    seed: int,
+    phase: str,
+    num_envs: int,
+    n_max: int | None,
+    record: bool = False,
+    on_episode=None,
+) -> list[Episode]:
+    """The episodes `indices` of `phase` with `humans` humans each, run by `policy`."""
+    n_max = n_max or max(humans, 1)
     return run_episodes(
         World(cfg),
         policy,
-        range(first, episodes, every),
+        indices,
         seed,
-        "validation",
+        phase,
         (humans, humans),
-        n_max or max(humans, 1),
+        n_max,
         num_envs,
+        record=record,
+        on_episode=on_episode,
     )
 
 

@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from elevnav.config import ConfigError, from_dict, parse_value, to_dict
+from elevnav.evaluation.metrics import metric_ci95
 from elevnav.io import json_text, write_text_atomic
 from elevnav.process import keep_freed_memory
-from elevnav.stats import metric_ci95
 from elevnav.train.config import TrainConfig, load_train_config
 
 __all__ = [

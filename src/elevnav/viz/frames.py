@@ -58,6 +58,16 @@ def margin(cfg: WorldConfig) -> float:
     return cfg.cabin_width / 16
 
 
+def view_bottom(cfg: WorldConfig, robot_y: np.ndarray, people_y: np.ndarray) -> float:
+    """The lowest y a figure shows: a third of the landing, and below every robot and person
+    place drawn (an exit's people may wait outside, its robot ends there)."""
+    return min(
+        -cfg.hall_depth / 1.5,
+        float(np.min(robot_y)) - 1.5 * cfg.robot_radius,
+        float(np.min(people_y, initial=0.0)) - 1.5 * cfg.human_radius,
+    )
+
+
 def draw_scene(
     ax, cfg: WorldConfig, state: WorldState, trail: np.ndarray, beeps: np.ndarray
 ) -> None:
@@ -82,15 +92,8 @@ def draw_scene(
         ax.add_patch(Circle(b, 0.15 * cfg.robot_radius, fc="none", ec="red", lw=1.2))
     ax.axhline(cfg.goal_y, color="tab:green", lw=0.5, alpha=0.5)
     ax.set_xlim(-hx - 0.5 * cfg.robot_radius, hx + 0.5 * cfg.robot_radius)
-    people_y = state.human_pos[0, state.mask[0], 1]  # an exit's may wait outside
-    ax.set_ylim(
-        min(
-            -cfg.hall_depth / 1.5,
-            rp[1] - 1.5 * cfg.robot_radius,
-            float(people_y.min(initial=0.0)) - 1.5 * cfg.human_radius,
-        ),
-        cfg.cabin_depth + 0.6 * margin(cfg),
-    )
+    people_y = state.human_pos[0, state.mask[0], 1]
+    ax.set_ylim(view_bottom(cfg, rp[1:], people_y), cfg.cabin_depth + 0.6 * margin(cfg))
     ax.set_aspect("equal")
     t = state.step[0] * cfg.time_step
     ax.set_title(f"t = {t:.2f} s", fontsize=9)

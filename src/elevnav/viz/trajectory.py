@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from elevnav.rollout import Episode
-from elevnav.viz.frames import _pyplot, draw_cabin, draw_robot, margin
+from elevnav.viz.frames import _pyplot, draw_cabin, draw_robot, margin, view_bottom
 from elevnav.world.config import WorldConfig
 from elevnav.world.lidar import LidarConfig, scan_scenes
 
@@ -68,12 +68,7 @@ def _draw_episode(
 
     pos = np.array(ep.positions)  # (T + 1, 1 + N, 2)
     last = len(pos) - 1
-    ymin = min(
-        -cfg.hall_depth / 1.5,
-        float(pos[:, 0, 1].min()) - 1.5 * cfg.robot_radius,
-        float(pos[:, 1:, 1].min(initial=0.0)) - 1.5 * cfg.human_radius,  # people outside
-    )
-    _cabin(ax, cfg, ymin)
+    _cabin(ax, cfg, view_bottom(cfg, pos[:, 0, 1], pos[:, 1:, 1]))
     humans = np.flatnonzero(ep.mask[0].astype(bool))
     bodies, trails = [], []
     for i in humans:
