@@ -1,6 +1,7 @@
 """How long `Navigator.decide` takes: one robot, the model already loaded, one thread.
 
-For each shipped beep model (the paper world at 8 people, the metric world at 4), a Navigator
+For each shipped beep model, entry and exit (the paper world at 8 people, the metric world at
+4; each deciding by its file's rule: the metric exit model searches three steps deep), a Navigator
 on the `.zip` (fused float32 forward) and on its ONNX export (onnxruntime, in a process where
 importing PyTorch fails, as on a robot computer without it) drives CASES test cases through
 the simulator (`elevnav.robot.sim.robot_inputs` -> decide -> step); every call is timed, from
@@ -26,6 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODELS = {
     "navformer-beep": ("models/navformer-beep.zip", 8),
     "metric/navformer-beep": ("models/metric/navformer-beep.zip", 4),
+    "exit-navformer-beep": ("models/exit-navformer-beep.zip", 8),
+    "metric/exit-navformer-beep": ("models/metric/exit-navformer-beep.zip", 4),
 }
 
 CHILD = """
