@@ -22,6 +22,7 @@ import numpy as np
 from placement import cached
 
 from elevnav.config import replace
+from elevnav.evaluation.paper import PAPER, PAPER_COLUMNS
 from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, load_policy_or_baseline
 from elevnav.world.config import WorldConfig
@@ -47,24 +48,6 @@ POLICIES.update(
 )
 # navformer-beep trained with a beep priced by need (E19; not the paper's reward).
 POLICIES["NavFormer (w/ beep priced by need)"] = "models/navformer-beep-need.zip"
-# The paper's Tables I and II (6, 7, 8 humans): success, timeout, time, collision, reward.
-PAPER = {
-    "ORCA": [
-        (0.58, 0.42, 6.24, 0.00, 2.9195),
-        (0.37, 0.63, 6.78, 0.00, 1.4607),
-        (0.26, 0.74, 6.98, 0.00, 0.7264),
-    ],
-    "SARL": [
-        (0.84, 0.14, 4.78, 0.02, 5.5359),
-        (0.66, 0.30, 4.95, 0.04, 4.6234),
-        (0.69, 0.26, 4.93, 0.05, 4.3443),
-    ],
-    "NavFormer (w/ beep)": [
-        (0.99, 0.00, 4.64, 0.01, 6.7040),
-        (1.00, 0.00, 4.63, 0.00, 6.6787),
-        (0.84, 0.14, 5.30, 0.02, 4.9035),
-    ],
-}
 
 
 def _json(policy: str, placement: str) -> Path:
@@ -135,10 +118,6 @@ def _table(placement: str, columns: list[tuple[str, str, int]], paper: dict[str,
             ]
             lines.append(f"| *paper: {label}* | " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-# The paper's tuples are (success, timeout, time, collision, reward).
-PAPER_COLUMNS = {"success": 0, "timeout": 1, "time": 2, "collision": 3, "reward": 4}
 
 
 def tables(placement: str) -> str:
