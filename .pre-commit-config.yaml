@@ -4,13 +4,13 @@ repos:
     hooks:
       - id: ruff-check
         name: ruff check
-        entry: ruff check src tests benchmarks
+        entry: ruff check src tests benchmarks experiments
         language: system
         pass_filenames: false
         types: [python]
       - id: ruff-format
         name: ruff format --check
-        entry: ruff format --check src tests benchmarks
+        entry: ruff format --check src tests benchmarks experiments
         language: system
         pass_filenames: false
         types: [python]

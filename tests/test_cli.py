@@ -217,6 +217,10 @@ def test_bench_train_prints_and_writes_json(tmp_path):
     assert report and "wrote" in proc.stdout
 
 
+SPEED_SCRIPTS = {"onnx_decision.py"}
+"""Of these, the ones in benchmarks/ (speed); the others are experiments/' (results)."""
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "script, args",
@@ -234,7 +238,8 @@ def test_bench_train_prints_and_writes_json(tmp_path):
     ],
 )
 def test_benchmark_scripts_run(tmp_path, script, args):
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / script
+    root = Path(__file__).resolve().parents[1]
+    path = root / ("benchmarks" if script in SPEED_SCRIPTS else "experiments") / script
     out = tmp_path / "out.json"
     proc = subprocess.run(
         [sys.executable, str(path), *args, "--json", str(out)],
@@ -249,7 +254,7 @@ def test_benchmark_scripts_run(tmp_path, script, args):
 
 @pytest.mark.slow
 def test_placement_script_writes_each_model_once(tmp_path):
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "placement.py"
+    path = Path(__file__).resolve().parents[1] / "experiments" / "placement.py"
     cmd = [
         sys.executable,
         str(path),
@@ -278,7 +283,7 @@ def test_step_aside_training_script_summarises_every_group(tmp_path):
     root = Path(__file__).resolve().parents[1]
     shared = sorted((root / "docs" / "seeds").glob("*.json"))
     stamps = [f.stat().st_mtime_ns for f in shared]
-    cmd = [sys.executable, str(root / "benchmarks" / "step_aside_training.py")]
+    cmd = [sys.executable, str(root / "experiments" / "step_aside_training.py")]
     proc = subprocess.run(
         [*cmd, "--episodes", "2", "--out", str(tmp_path)],
         capture_output=True,
@@ -298,7 +303,7 @@ def test_step_aside_training_script_summarises_every_group(tmp_path):
     }
     assert len(doc["e8_validation"]) == 6
     # 2 cases per size match no shared result: all were evaluated into tmp_path, none written
-    # beside benchmarks/seeds.py's
+    # beside experiments/seeds.py's
     assert len(list(tmp_path.glob("e8-navformer-beep-yield-*-uniform.json"))) == 3
     assert [f.stat().st_mtime_ns for f in shared] == stamps
 
@@ -308,7 +313,7 @@ def test_recipe_test_pairs_an_arm_with_e8(tmp_path):
     root = Path(__file__).resolve().parents[1]
     arm = tmp_path / "same"  # E8's own files as an arm: every difference is 0
     e8 = [root / "docs" / "experiments" / "e8" / f"navformer-beep-seed{k}.zip" for k in (2, 0, 1)]
-    cmd = [sys.executable, str(root / "benchmarks" / "recipe_test.py"), str(arm)]
+    cmd = [sys.executable, str(root / "experiments" / "recipe_test.py"), str(arm)]
     args = ["--episodes", "2", "--reference-results", str(tmp_path / "e8")]
     proc = subprocess.run(
         [*cmd, "--models", ",".join(map(str, e8)), *args],
@@ -345,7 +350,7 @@ def test_recipe_test_pairs_variants_without_the_beep_on_one_placement(tmp_path):
     arm = tmp_path / "navformer"  # E15 (people who step aside) against E5 (the paper's crowd)
     ref = ",".join(str(e5 / f"navformer-seed{k}.zip") for k in (0, 1, 2))
     files = [e15 / "navformer" / f"navformer-seed{k}.zip" for k in (0, 1, 2)]
-    cmd = [sys.executable, str(root / "benchmarks" / "recipe_test.py"), str(arm)]
+    cmd = [sys.executable, str(root / "experiments" / "recipe_test.py"), str(arm)]
     args = ["--episodes", "2", "--placements", "uniform", "--reference", f"e5={ref}"]
     args += ["--reference-results", str(tmp_path / "e5"), "--out", "vs-e5"]
     proc = subprocess.run(
@@ -384,7 +389,7 @@ def test_paired_arms_pairs_by_seed(tmp_path):
         trial("s", f"nb__seed{seed}__k=10", [a, a])
         trial("s", f"nb__seed{seed}__k=100", [b, b - 0.05])
     trial("other", "nb__seed1", [0.96])  # a sweep without a grid: its arm is "base"
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "paired_arms.py"
+    path = Path(__file__).resolve().parents[1] / "experiments" / "paired_arms.py"
     out = tmp_path / "out.json"
     cmd = [sys.executable, str(path), str(tmp_path / "s"), str(tmp_path / "other")]
     proc = subprocess.run(
@@ -442,7 +447,7 @@ def test_paired_rules_pairs_two_recipes_by_seed(tmp_path):
         tmp_path / "b.json",
         [("b0", "plain", 0.95, 0.5), ("b1", "plain", 0.8, 0.4), ("b1", "depth2", 1.0, 0.0)],
     )
-    script = Path(__file__).resolve().parents[1] / "benchmarks" / "paired_rules.py"
+    script = Path(__file__).resolve().parents[1] / "experiments" / "paired_rules.py"
     args = [sys.executable, str(script), "--a", f"A={a}", "--a-models", "a0,a1", "--b", f"B={b}"]
     out = tmp_path / "paired.json"
     proc = subprocess.run(
@@ -467,7 +472,7 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
 
     root = Path(__file__).resolve().parents[1]
     out = tmp_path / "rules.json"
-    script = root / "benchmarks" / "decision_rules.py"
+    script = root / "experiments" / "decision_rules.py"
     args = ["--cases", "6", "--free", "2", "--workers", "1", "--json", str(out)]
     proc = subprocess.run(
         [sys.executable, str(script), *args], capture_output=True, text=True, timeout=900
@@ -538,7 +543,7 @@ def test_door_ceiling_counts_what_any_policy_or_the_search_solves(tmp_path):
     root = Path(__file__).resolve().parents[1]
     model = root / "models" / "navformer-beep.zip"
     out = tmp_path / "ceiling.json"
-    script = root / "benchmarks" / "door_ceiling.py"
+    script = root / "experiments" / "door_ceiling.py"
     args = ["--cases", "80", "--restarts", "2", "--policies", f"orca-beep,{model}"]
     proc = subprocess.run(
         [sys.executable, str(script), *args, "--workers", "1", "--json", str(out)],

@@ -190,7 +190,7 @@ def test_the_final_split_is_its_own_case_stream_and_recorded(tmp_path):
 
 
 def test_the_readme_final_figures_are_the_stored_final_results():
-    """Each shipped model's final-split result file (benchmarks/final.py) and the README's
+    """Each shipped model's final-split result file (experiments/final.py) and the README's
     final table say the same."""
     import json
     from pathlib import Path

@@ -278,7 +278,7 @@ needs_bags = pytest.mark.skipif(
 
 @needs_bags
 def test_real_bags_dev_figures_match_the_recorded_ones():
-    """Bags 1-4 and the empty room's first halves (development), as benchmarks/lidar_legs.py
+    """Bags 1-4 and the empty room's first halves (development), as experiments/lidar_legs.py
     recorded them in docs/lidar-legs.json for the shipped classifier."""
     assert REAL is not None
     recorded = json.loads((ROOT / "docs/lidar-legs.json").read_text())["dev"]

@@ -451,7 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["test", "final"],
         default="test",
         help="the case stream: test (development, where every choice is made) or final "
-        "(untouched; benchmarks/final.py scores each shipped model on it once)",
+        "(untouched; experiments/final.py scores each shipped model on it once)",
     )
     ev.add_argument("--scenarios", metavar="FILE", help="evaluate on these scenarios instead")
     ev.add_argument(

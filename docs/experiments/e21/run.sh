@@ -3,7 +3,7 @@
 # fine-tuned for 4000 RL episodes in randomised crowds with the observed lookahead, three
 # seeds per world, two runs at a time (one thread each). Paper world: seed S starts from its
 # recipe's seed-S model; metric world: every seed from the shipped model (the only one kept).
-# Then: python benchmarks/robust_models.py --ship (picks each world's best seed by validation).
+# Then: python experiments/robust_models.py --ship (picks each world's best seed by validation).
 set -e
 RUNS=${RUNS:-runs/e21}
 paper() {

@@ -1,7 +1,7 @@
 """Which cases an evaluation runs, and running them.
 
 Test cases come from the `test` seed range (development: every choice is made on these) or the
-`final` one (untouched: scored once per shipped model by benchmarks/final.py), both disjoint
+`final` one (untouched: scored once per shipped model by experiments/final.py), both disjoint
 from imitation, training and validation cases; each crowd size n has its own cases: episode i
 with n humans is seeded by (seed, split, n * 1_000_000 + i). A `Job` is a slice of an
 evaluation, the unit a Ray task runs (`elevnav.evaluation.distributed`).
@@ -30,7 +30,7 @@ __all__ = [
 
 SPLITS = ("test", "final")
 """The case streams: `test` (development) and `final` (untouched: scored once per shipped
-model by benchmarks/final.py)."""
+model by experiments/final.py)."""
 
 
 def case_indices(humans: int, episodes: int, first: int = 0) -> range:

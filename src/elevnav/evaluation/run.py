@@ -44,7 +44,7 @@ def evaluate(
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row), on the
     cases of `split`: `test` (development: every choice is made on these) or `final` (a case
-    stream no experiment reads; `benchmarks/final.py` scores each shipped model on it once).
+    stream no experiment reads; `experiments/final.py` scores each shipped model on it once).
     `sense="lidar"` drives a model file through a Navigator that sees the people by the
     simulated lidar, detector and tracker (`elevnav.robot.senses`), one robot at a time,
     with the observed lookahead; `noisy` the same with the people's positions seen with

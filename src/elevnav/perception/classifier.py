@@ -1,6 +1,6 @@
 """Which laser clusters are legs: a random forest on cluster shape features (as leg_tracker).
 
-Fitted by `python benchmarks/lidar_legs.py --fit` (scikit-learn, the `lidar` extra) on real
+Fitted by `python experiments/lidar_legs.py --fit` (scikit-learn, the `lidar` extra) on real
 labelled scans only: leg_tracker's bags 1-4 for legs, the first half of its empty-room bag
 for clutter (`../shared/data/lidar-legs`). Shipped as `legs.npz` beside this module: the
 trees as arrays, walked by a compiled kernel, so a robot runs it with numpy and numba alone.

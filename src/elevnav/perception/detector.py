@@ -13,7 +13,7 @@ What it does, in order, and why:
    `min_points` returns are dropped: noise.
 4. **Leg-shaped clusters**: each cluster's shape features (`cluster_features`: width, fitted
    circle, straightness, spread, ...) are scored by a random forest fitted on real
-   labelled scans (`elevnav.perception.classifier`; `benchmarks/lidar_legs.py --fit`); a
+   labelled scans (`elevnav.perception.classifier`; `experiments/lidar_legs.py --fit`); a
    cluster is a leg if its width is at most `leg_width` and its score at least the
    classifier's threshold. Walls, table legs and door edges are mostly straight or too wide:
    the classifier is what separates a leg from clutter, which a size test alone does not.

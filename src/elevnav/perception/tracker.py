@@ -93,7 +93,7 @@ def tracker_preset(name: str, **overrides: object) -> TrackerConfig:
 def scan_tracker(name: str) -> TrackerConfig:
     """The tracker for the shipped people detector's scored detections: preset `name` with
     the confirmation (`confirm_hits`, `confirm_score`) chosen on real scans for the shipped
-    leg classifier's scores by cross-validation (`benchmarks/lidar_legs.py --fit`, recorded
+    leg classifier's scores by cross-validation (`experiments/lidar_legs.py --fit`, recorded
     in its file)."""
     from elevnav.perception.classifier import load_leg_classifier
 

@@ -98,7 +98,7 @@ class WorldConfig:
     the paper's crowd. With the paper's 5 s a human asked to step toward a side wall creeps
     (ORCA keeps its speed toward the wall below distance / horizon): the one dead ahead of
     the robot needs 5.75 s to leave the corridor. With 0.5 (the default: people step aside
-    like people) it needs 2.0 s, the least at max speed 1 (`python benchmarks/step_aside.py`;
+    like people) it needs 2.0 s, the least at max speed 1 (`python experiments/step_aside.py`;
     E8 in docs/experiments.md). Humans that have not responded keep RVO2's horizons exactly."""
     robot_radius: float = 1.0
     """Robot radius; the goal is reached when the robot's centre passes y = robot_radius."""
@@ -374,7 +374,7 @@ PRESETS: dict[str, WorldConfig] = {
     # shoulder-width humans (radius 0.25 m) walking at up to 0.5 m/s, and a TurtleBot3 Waffle Pi
     # (differential drive, footprint radius about 0.2 m, top speed 0.26 m/s, 1.82 rad/s)
     # starting three radii before the door. 1 to 4 people: 5 fit only uniformly placed, with the
-    # door blocked in 47 % of cases, 6 in 82 %, 7 never (`python benchmarks/metric_world.py`).
+    # door blocked in 47 % of cases, 6 in 82 %, 7 never (`python experiments/metric_world.py`).
     # gamma 0.667 keeps the paper's discount per step: 0.667 ** (0.25 * 0.26) = 0.9 ** 0.25.
     "metric": WorldConfig(
         cabin_width=1.5,
@@ -399,7 +399,7 @@ PRESETS: dict[str, WorldConfig] = {
         discomfort_slope=2.0,
         gamma=0.667,
         # Beeped people still creep here (clear of the corridor after 5.75 s; with 0.2 they
-        # would need 1.0 s: `python benchmarks/step_aside.py --preset metric`): the shipped
+        # would need 1.0 s: `python experiments/step_aside.py --preset metric`): the shipped
         # metric models (E2) were trained so, and 0.2 waits for their retraining.
         yield_time_horizon_obst=None,
     ),

@@ -10,7 +10,7 @@ With --ship, the best seed's best.zip of the two unicycle groups (highest best v
 success in its summary.json) becomes models/metric/navformer-beep.zip and navformer.zip, with
 its summary beside it.
 
-Run: python benchmarks/metric_models.py [--episodes 1000] [--ship]
+Run: python experiments/metric_models.py [--episodes 1000] [--ship]
 The groups come from (docs/experiments.md, "metric"):
   elevnav sweep metric-navformer-beep --seeds 0,1,2 --set world.kinematics=unicycle,holonomic \
       --out sweeps/metric-nb

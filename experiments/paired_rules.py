@@ -5,7 +5,7 @@ of its seeds in seed order (the same crowd size and cases in every file). For ev
 set of cases both arms ran: success and beeps per episode of each arm, mean [95 % over seeds],
 and B minus A paired by seed.
 
-Run: python benchmarks/paired_rules.py --a NAME=FILES --a-models M0,M1,M2
+Run: python experiments/paired_rules.py --a NAME=FILES --a-models M0,M1,M2
      --b NAME=FILES --b-models M0,M1,M2 [--json OUT]
 """
 

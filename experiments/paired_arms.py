@@ -8,7 +8,7 @@ from the reference arm (same seed, same validation cases), so seed-to-seed sprea
 Reads SWEEP/trials/*/summary.json (a sweep folder, or its copy in docs/experiments/), and
 any arm given as run summaries, `--arm NAME=FILE,FILE,...` (each file its seed's, e.g. the
 shipped models' VARIANT.summary.json and models/seeds/VARIANT-seedK.summary.json).
-Run: python benchmarks/paired_arms.py [SWEEP ...] [--arm NAME=FILES ...] --reference ARM
+Run: python experiments/paired_arms.py [SWEEP ...] [--arm NAME=FILES ...] --reference ARM
      [--json OUT]
 """
 

@@ -20,7 +20,7 @@ nothing was), and the forest everywhere; writes docs/lidar-loop.json.
 `--pair-dists 0.45,0.40,0.35` instead compares the detector's `pair_dist` on simulated people
 (docs/lidar-pairing.json): how the shipped value was chosen.
 
-Run: python benchmarks/lidar_loop.py [--cases 300 | --pair-dists D,D,...]
+Run: python experiments/lidar_loop.py [--cases 300 | --pair-dists D,D,...]
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def pairing(dists: list[float]) -> None:
     out: dict = {
         "scenes": SCENES,
         "seed": 0,
-        "command": f"python benchmarks/lidar_loop.py --pair-dists {','.join(map(str, dists))}",
+        "command": f"python experiments/lidar_loop.py --pair-dists {','.join(map(str, dists))}",
     }
     for name, (model, n) in MODELS.items():
         cfg = Navigator.load(ROOT / model).cfg
@@ -107,7 +107,7 @@ def main() -> None:
         "cpu": cpu_model(),
         "cases": args.cases,
         "seed": 0,
-        "command": f"python benchmarks/lidar_loop.py --cases {args.cases}",
+        "command": f"python experiments/lidar_loop.py --cases {args.cases}",
     }
     for name, (model, n) in MODELS.items():
         nav = Navigator.load(ROOT / model)

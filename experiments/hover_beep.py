@@ -8,14 +8,14 @@ chose (the beep bypasses the shield, which checked the move without it). If the 
 success, a beep there would have opened the way and the value network underrates it; if not,
 the beep does not clear the way in time.
 
-Scenes: the first CASES free and blocked ones (benchmarks/free_door_beeps.py) per placement,
+Scenes: the first CASES free and blocked ones (experiments/free_door_beeps.py) per placement,
 8 humans, seed 0, shielded, in the paper preset's world (with any --set overrides; each row
 on its own placement). Writes the rows and that whole world to --json.
 
-Run: python benchmarks/hover_beep.py [--cases 200] [--model models/navformer-beep.zip]
+Run: python experiments/hover_beep.py [--cases 200] [--model models/navformer-beep.zip]
      [--set KEY=VALUE ...] [--json OUT]
 E3's analysis (docs/experiments.md), in the paper's crowd with the model then shipped:
-  python benchmarks/hover_beep.py --model docs/experiments/e8/paper/navformer-beep-seed0.zip \
+  python experiments/hover_beep.py --model docs/experiments/e8/paper/navformer-beep-seed0.zip \
       --set yield_time_horizon_obst=null --json docs/experiments/e3/hover-beep.json
 """
 

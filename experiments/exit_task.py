@@ -5,7 +5,7 @@ and the metric one (1-4; and 3-6 with 2 of them outside), uniform and door place
 development cases per crowd size (test seed SEED). Prints the tables and writes
 docs/exit-baselines.json (with --only, replaces those worlds' rows in it).
 
-Run: python benchmarks/exit_task.py [--cases 1000] [--seed 0] [--only metric:2 ...]
+Run: python experiments/exit_task.py [--cases 1000] [--seed 0] [--only metric:2 ...]
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def main() -> None:
     only = {(w, int(k)) for w, k in (o.split(":") for o in args.only or [])}
     out: dict = {
         "cpu": cpu_model(),
-        "command": f"python benchmarks/exit_task.py --cases {args.cases} --seed {args.seed}"
+        "command": f"python experiments/exit_task.py --cases {args.cases} --seed {args.seed}"
         + "".join(f" --only {o}" for o in args.only or []),
         "cases": args.cases,
         "seed": args.seed,

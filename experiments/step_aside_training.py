@@ -2,7 +2,7 @@
 
 The paper's beeped humans creep: ORCA's 5 s obstacle horizon keeps the one dead ahead of the
 robot near its old place for 5.75 s. With `yield_time_horizon_obst = 0.5` they leave the
-robot's corridor in 2.0 s, the least at their top speed (benchmarks/step_aside.py). E8 trains
+robot's corridor in 2.0 s, the least at their top speed (experiments/step_aside.py). E8 trains
 both beep variants in that world (`yield`; 3 seeds each) and tests them against the same
 recipe's models trained in the paper's world (`creep`; then shipped, now in
 docs/experiments/e8/paper/) and orca-beep, on the same 1000 cases per crowd size (5-8 humans,
@@ -10,20 +10,20 @@ test seed 0, shielded): each model in its own world on both placements (uniform,
 in the other world on the uniform one.
 
 People step aside by default since E8. E8's sarl-beep models are the shipped ones
-(benchmarks/seeds.py's: models/VARIANT.zip and models/seeds/); its navformer-beep models,
+(experiments/seeds.py's: models/VARIANT.zip and models/seeds/); its navformer-beep models,
 shipped until E10's recipe replaced them, lie in docs/experiments/e8/navformer-beep-seedK.zip;
 the paper-world ones in docs/experiments/e8/paper/VARIANT-seedK.zip (each with its summary).
 Both worlds are named explicitly, so the figures do not depend on the default.
 
 Each evaluation goes to docs/step-aside/KEY-K-PLACEMENT.json (a rerun evaluates only what is
-missing; the paper's world on the uniform placement is read from benchmarks/seeds.py's and
+missing; the paper's world on the uniform placement is read from experiments/seeds.py's and
 placement.py's results where they have it); docs/step-aside/summary.json and summary.md give
 the mean [95 % interval over training seeds] of every group, the E8 models minus the
 paper-world ones paired by seed (each in its own world: the change a user of the default
 would see; both in one world: what the training itself changes), and each E8 run's
 validation (500 shared cases, 8 humans, its own world) with its minutes to 0.9 / 0.95 / 0.97.
 
-Run: python benchmarks/step_aside_training.py [--episodes 1000] [--workers 2]
+Run: python experiments/step_aside_training.py [--episodes 1000] [--workers 2]
 The E8 models come from (docs/experiments.md, E8):
   elevnav train VARIANT --set seed=K --set threads=1 --set sgd=fused-fp32 \\
       --set sgd_steps_per_episode=10 --set world.yield_time_horizon_obst=0.5
@@ -69,7 +69,7 @@ def paper_models(variant: str) -> dict[int, str]:
 def e8_models(variant: str) -> dict[int, str]:
     """Training seed -> E8 model file, checked to be E8's recipe: docs/experiments/e8/VARIANT-
     seedK.zip where a later recipe replaced them in models/ (navformer-beep, E10), else
-    benchmarks/seeds.py's (the shipped ones)."""
+    experiments/seeds.py's (the shipped ones)."""
     kept = sorted(E8_MODELS.glob(f"{variant}-seed*.zip"))
     models = {model_seed(m): str(m) for m in kept} or {
         k: str(m) for k, m in seed_models(variant).items()
@@ -91,7 +91,7 @@ def run_group(
     episodes: int,
     workers: int | None,
 ) -> PerSeed:
-    """Each model's results in one test world and placement: benchmarks/seeds.py's or
+    """Each model's results in one test world and placement: experiments/seeds.py's or
     placement.py's where they have them (the paper's world), else OUT/GROUP-VARIANT-WORLD-K-
     PLACEMENT.json (evaluated if it is not there yet)."""
     got = {}

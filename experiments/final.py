@@ -11,7 +11,7 @@ final result there is not scored again: the script refuses, so a figure on the f
 is never the best of several looks. Writes docs/final/<name>.json and prints the table the
 README carries (tests/test_evaluation.py checks the two agree).
 
-Run: python benchmarks/final.py
+Run: python experiments/final.py
 """
 
 from __future__ import annotations

@@ -3,9 +3,9 @@
 The models MODELS (one variant trained in one world, e.g. the shipped navformer-beep's three
 seeds) act as one policy whose V is the mean of theirs (`elevnav.policies.value.ensemble`),
 on the test cases (test seed 0, shielded, the default world) of each placement and crowd
-size. Compare with each member's own results (benchmarks/recipe_test.py, seeds.py).
+size. Compare with each member's own results (experiments/recipe_test.py, seeds.py).
 
-Run: python benchmarks/ensemble.py [--models A.zip,B.zip,C.zip] [--placements door,uniform]
+Run: python experiments/ensemble.py [--models A.zip,B.zip,C.zip] [--placements door,uniform]
      [--humans 8] [--episodes 1000] [--json OUT]
 """
 

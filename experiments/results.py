@@ -1,9 +1,9 @@
 """Write docs/results.md: Tables I and II for the baselines and the shipped models, beside
 the paper's numbers, with the uniform and the door placement.
 
-Run: python benchmarks/results.py            (evaluates what is missing: all of it in about
+Run: python experiments/results.py            (evaluates what is missing: all of it in about
                                               20 minutes here)
-     python benchmarks/results.py --reuse     (re-renders from docs/results/*.json)
+     python experiments/results.py --reuse     (re-renders from docs/results/*.json)
 Every JSON comes from `elevnav evaluate POLICY [--set placement=door] --json OUT` (seed 0,
 1000 test cases per crowd size 5-8); one that holds the same model's (SHA-256) results in
 the same world is kept.
@@ -181,7 +181,7 @@ def main() -> None:
     text = (ROOT / "docs" / "results.template.md").read_text()
     text = text.replace("{{UNIFORM}}", tables("uniform")).replace("{{DOOR}}", tables("door"))
     for key, made_by in (("METRIC", "metric-results.md"), ("SEEDS", "seeds/summary.md")):
-        part = ROOT / "docs" / made_by  # python benchmarks/metric_models.py, seeds.py
+        part = ROOT / "docs" / made_by  # python experiments/metric_models.py, seeds.py
         text = text.replace("{{" + key + "}}", part.read_text() if part.is_file() else "(not run)")
     write_text_atomic(ROOT / "docs" / "results.md", text)
     print(f"wrote {ROOT / 'docs' / 'results.md'} and {plot_success(OUT / 'success.png')}")

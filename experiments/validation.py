@@ -4,7 +4,7 @@ validates on; the shipped models chose their best checkpoint on the first 100). 
 docs/validation.json (each row with the world it ran in and the model file's SHA-256) and
 prints a table.
 
-Run: python benchmarks/validation.py [--episodes 500]    (about 3 minutes here)
+Run: python experiments/validation.py [--episodes 500]    (about 3 minutes here)
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ got. Also how often the robot stood still (a step that moved it less than 1e-6) 
 episodes ended. A timid policy that the memory never shows what hanging back costs should
 overrate V(s0) and stand more.
 
-Run: python benchmarks/value_bias.py [MODEL.zip ...] [--cases 500] [--json OUT]
+Run: python experiments/value_bias.py [MODEL.zip ...] [--cases 500] [--json OUT]
 (no MODEL: the shipped models, models/*.zip and models/full/*.zip)
 """
 

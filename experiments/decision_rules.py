@@ -17,10 +17,10 @@ used where the way is free).
 All keep the safety shield. Each model runs plain and with each rule on four sets of cases with
 HUMANS humans (shielded, test seed 0, the default world): the first CASES test cases with the
 crowd by the door and uniform, and the first FREE free and blocked random scenes of
-benchmarks/free_door_beeps.py. Each rule's success is paired with the plain model's case by
+experiments/free_door_beeps.py. Each rule's success is paired with the plain model's case by
 case: the mean difference with its 95 % interval over the cases.
 
-Run: python benchmarks/decision_rules.py [--models models/navformer-beep.zip,...] [--humans 8]
+Run: python experiments/decision_rules.py [--models models/navformer-beep.zip,...] [--humans 8]
      [--cases 500] [--free 200] [--rules gate,depth2] [--sets door,uniform,free,blocked]
      [--workers 2] [--set reward_beep=-0.3 ...] [--json docs/decision-rules.json]
 The JSON is rewritten as each run of a model on a set finishes (a progress line each), so an

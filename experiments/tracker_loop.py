@@ -6,7 +6,7 @@ tracker every person's true centre and radius instead of the detector's (`lidar_
 "tracked truth"): what tracking alone costs.
 Prints success / collision / timeout.
 
-Run: python benchmarks/tracker_loop.py [--world metric|paper] [--cases 200] [--seed 0] [--truth]
+Run: python experiments/tracker_loop.py [--world metric|paper] [--cases 200] [--seed 0] [--truth]
     [--set confirm_hits=2 ...]
 """
 

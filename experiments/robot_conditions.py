@@ -24,9 +24,9 @@ below 0.01 and 0.05 (cm in the metric world). Margins were chosen on test seed 1
 per size, metric world: 0.01 m kept success, 0.02 and 0.05 lost it); the reported figures use
 seed 0.
 
-Run: python benchmarks/robot_conditions.py [--cases 1000] [--seed 0]
+Run: python experiments/robot_conditions.py [--cases 1000] [--seed 0]
      [--json docs/robot-conditions.json]
-     python benchmarks/robot_conditions.py --seeds   # the paper beep model's 3 training seeds
+     python experiments/robot_conditions.py --seeds   # the paper beep model's 3 training seeds
 The JSON is rewritten as each row finishes; rows already in it (same model file, condition,
 rule, cases and seed) are kept, so an interrupted run resumes.
 """

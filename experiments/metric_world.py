@@ -9,7 +9,7 @@ the first EPISODES test cases, for the unicycle TurtleBot (the preset) and a hol
 the same size and speed. The paper's world is given for comparison. Writes
 docs/metric-world.json and prints a table.
 
-Run: python benchmarks/metric_world.py [--cases 1000] [--episodes 500]
+Run: python experiments/metric_world.py [--cases 1000] [--episodes 500]
 """
 
 from __future__ import annotations

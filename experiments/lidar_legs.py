@@ -26,7 +26,7 @@ and detector + tracker time per scan (one thread) on the development split, besi
 naive leg-sized-cluster detector; --final adds the final split (run once per shipped
 classifier). Writes docs/lidar-legs.json.
 
-Run: python benchmarks/lidar_legs.py [--compare | --fit [--inputs NAME]] [--final]
+Run: python experiments/lidar_legs.py [--compare | --fit [--inputs NAME]] [--final]
 """
 
 from __future__ import annotations
@@ -283,7 +283,7 @@ def compare(args) -> None:
     print(f"chosen: {best}")
     result = {
         "cpu": cpu_model(),
-        "command": "python benchmarks/lidar_legs.py --compare",
+        "command": "python experiments/lidar_legs.py --compare",
         "rule": SET_RULE,
         "sets": out,
         "chosen": best,
@@ -300,7 +300,7 @@ def fit(args) -> None:
 
     about = {
         "data": "leg_tracker bags 1-4 (legs) and the first half of negative_2.bag (clutter)",
-        "command": f"python benchmarks/lidar_legs.py --fit --inputs {args.inputs}",
+        "command": f"python experiments/lidar_legs.py --fit --inputs {args.inputs}",
         "forest": "sklearn RandomForestClassifier(n_estimators=50, min_samples_leaf=5, "
         "class_weight='balanced', random_state=0)",
         "sklearn": sklearn.__version__,
@@ -392,7 +392,7 @@ def main() -> None:
     if args.fit:
         fit(args)
     result = json.loads(OUT.read_text()) if OUT.exists() else {}
-    result.update({"cpu": cpu_model(), "command": "python benchmarks/lidar_legs.py"})
+    result.update({"cpu": cpu_model(), "command": "python experiments/lidar_legs.py"})
     result["dev"] = measure("dev", folder)
     if args.final:
         result["final"] = measure("final", folder)

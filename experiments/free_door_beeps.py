@@ -6,7 +6,7 @@ beeping policy runs the first CASES free scenes and the first CASES blocked ones
 size; the table gives beeps per episode and success on each. A policy that beeps only when it
 must beeps near zero times on the free scenes. Writes docs/free-door-beeps.json.
 
-Run: python benchmarks/free_door_beeps.py [--cases 200] [--no-shield] [--humans 7,8]
+Run: python experiments/free_door_beeps.py [--cases 200] [--no-shield] [--humans 7,8]
      [--policies orca-beep,models/navformer-beep.zip] [--set placement=door ...] [--json OUT]
 """
 

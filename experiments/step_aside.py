@@ -6,7 +6,7 @@ the human radius, 1 in the paper's world). We step the world with the robot stay
 report how far the human has moved sideways and when its body has left the corridor
 |x| < r_i + r (cleared) and when it reached its new goal (within 0.05).
 
-Run: python benchmarks/step_aside.py [--preset metric] [--set KEY=VALUE ...]
+Run: python experiments/step_aside.py [--preset metric] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations

@@ -5,14 +5,14 @@ whose best validation (500 fixed cases shared among the randomised crowds) is hi
 `docs/experiments/e21/seeds/...-seedK.zip`, each with its summary and with its own decision
 rule written into the file (`elevnav.models.set_decision`): the observed lookahead (what a
 robot sees) and the shield's margin (0.01 m in the metric world, 0.05 in the paper's units;
-chosen on test seed 1 for the shipped models, benchmarks/robot_conditions.py). They are not
+chosen on test seed 1 for the shipped models, experiments/robot_conditions.py). They are not
 shipped: on the held-out tests they are no better than the models they started from.
 
 Run: sh docs/experiments/e21/run.sh   (the runs, into runs/e21)
-     python benchmarks/robust_models.py [--runs runs/e21]
-     python benchmarks/robot_conditions.py --seeds --models FILE \
+     python experiments/robust_models.py [--runs runs/e21]
+     python experiments/robot_conditions.py --seeds --models FILE \
          --json docs/experiments/e21/robot-conditions-W.json   # W = metric, paper
-     python benchmarks/robust_models.py --table   # each condition: the model it started from
+     python experiments/robust_models.py --table   # each condition: the model it started from
                                                   # against its fine-tunings, one rule
 """
 

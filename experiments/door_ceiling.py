@@ -11,7 +11,7 @@ unsolved cases are described by whether their door is blocked while nobody moves
 (`elevnav.world.reach.door_blocked`). Each policy's own success must equal its test figure
 (recipe_test.py, seeds.py), which checks that the cases are the same.
 
-Run: python benchmarks/door_ceiling.py [--humans 8] [--cases 1000] [--restarts 32]
+Run: python experiments/door_ceiling.py [--humans 8] [--cases 1000] [--restarts 32]
      [--epsilon 0.25] [--policies orca-beep,FILE,...] [--search FILE,...] [--workers 2]
      [--json docs/door-ceiling.json]
 FILE may be a glob (quoted), e.g. 'docs/experiments/e10/*/navformer-beep-seed*.zip'.

@@ -9,7 +9,7 @@ Each model's results are written to docs/placement/GROUP-K-PLACEMENT.json as it 
 rerun evaluates only what is missing), then the groups to docs/placement/summary.json and
 summary.md.
 
-Run: python benchmarks/placement.py [--episodes 1000] [--workers 2] [--only GROUP]
+Run: python experiments/placement.py [--episodes 1000] [--workers 2] [--only GROUP]
 The groups come from (docs/experiments.md, E3):
   elevnav sweep paper-navformer-beep --seeds 0,1,2 --set world.placement=mixed \
       --set sgd=fused-fp32 --set sgd_steps_per_episode=10 --out sweeps/e3-mixed

@@ -17,9 +17,9 @@ the test world taking whatever its own differs in from the default (`world_chang
 The beep variants' seeds were trained in the default world (people who step aside):
 sarl-beep's in E8, navformer-beep's in E10 (exploring with epsilon 0.1 throughout; E8's are
 in docs/experiments/e8/, the paper-world ones in docs/experiments/e8/paper/, both read by
-benchmarks/step_aside_training.py).
+experiments/step_aside_training.py).
 
-Run: python benchmarks/seeds.py [--episodes 1000] [--workers 2]
+Run: python experiments/seeds.py [--episodes 1000] [--workers 2]
 The seeds come from (docs/experiments.md, E5, E8 and E10):
   elevnav sweep VARIANT --seeds 1,2 --set sgd=fused-fp32 --set sgd_steps_per_episode=10
   (VARIANT: sarl, navformer; the beep variants: `elevnav train VARIANT --set seed=K --set

@@ -3,7 +3,7 @@
 An arm is one variant's models of another recipe in the default world (people who step
 aside), one per seed, each run's summary beside it (FILE.summary.json): by default the arm's
 folder's VARIANT-seedK.zip, or any files (`--models`, e.g. the shipped models/VARIANT.zip
-and models/seeds/). It is tested like the shipped models (benchmarks/seeds.py):
+and models/seeds/). It is tested like the shipped models (experiments/seeds.py):
 the same 1000 cases per crowd size (5-8 humans, test seed 0, shielded) on both placements
 (uniform, door; `--placements uniform` for variants without the beep, for which up to a third of
 the door crowds are blocked), each model in its own world. A group's variant is its models'
@@ -18,7 +18,7 @@ interval over seeds], the arm minus the reference paired by seed, and every run'
 validation (500 shared cases, 8 humans, on the placement it trained on) with its minutes to
 0.9 / 0.95 / 0.97.
 
-Run: python benchmarks/recipe_test.py ARM [--models FILE,...] [--variant navformer-beep]
+Run: python experiments/recipe_test.py ARM [--models FILE,...] [--variant navformer-beep]
      [--reference NAME=FILE,... --reference-results DIR] [--placements uniform,door]
      [--out test] [--episodes 1000] [--workers 2]
 """

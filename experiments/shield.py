@@ -4,7 +4,7 @@ Every shipped model in models/ on the first N test cases per crowd size (seed 0)
 paper's unshielded policy and once shielded (the default). Writes docs/shield.json and prints
 a table.
 
-Run: python benchmarks/shield.py [--episodes 500] [--humans 5 6 7 8]
+Run: python experiments/shield.py [--episodes 500] [--humans 5 6 7 8]
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ rule) and the table gives per clearance band the scenes, beeps per episode and s
 beeps left sit where the way is tight, they are a judgement about squeezing past a person, not
 a habit.
 
-Run: python benchmarks/tight_ways.py [--models models/navformer-beep.zip,...] [--free 200]
+Run: python experiments/tight_ways.py [--models models/navformer-beep.zip,...] [--free 200]
      [--rules plain,depth3-beam4] [--workers 2] [--set reward_beep_free=-0.5 ...] [--json OUT]
 """
 
