@@ -16,7 +16,7 @@ from pathlib import Path
 
 from elevnav.evaluation.metrics import metric_ci95
 from elevnav.evaluation.paper import PAPER, PAPER_COLUMNS, PAPER_HUMANS
-from elevnav.stats import ci_text
+from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
 
 HERE = Path(__file__).resolve().parent
 E25 = HERE.parent / "e25"
@@ -57,6 +57,13 @@ ROWS: list[tuple[str, str, list[Path]]] = [
     ),
 ]
 
+PAIRED = {
+    "+ people step aside": "NavFormer (w/ beep)",
+    "+ epsilon 0.1 throughout": "+ people step aside",
+    "+ the shield": "+ epsilon 0.1 throughout",
+}
+"""A change's row -> the row it is paired with by training seed (each sorted seed 0, 1, 2)."""
+
 
 def by_size(path: Path) -> dict[int, dict]:
     """A result file's rows by crowd size."""
@@ -71,7 +78,15 @@ def cell(runs: list[dict[int, dict]], humans: int) -> str:
     return f"{ci_text(mean, ci, 3, len(runs))} / {sum(collision) / len(collision):.3f}"
 
 
+def paired(runs: list[dict[int, dict]], base: list[dict[int, dict]], humans: int) -> str:
+    """Success of `runs` minus `base` at one crowd size, paired by seed: mean [95 %]."""
+    diffs = [r[humans]["success"] - b[humans]["success"] for r, b in zip(runs, base, strict=True)]
+    mean, ci = mean_ci95(diffs, UNBOUNDED)
+    return f"{mean:+.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}]"
+
+
 def main() -> None:
+    got: dict[str, list[dict[int, dict]]] = {}
     sizes = " | ".join(f"{n}: success / collision" for n in PAPER_HUMANS)
     print(f"| row | what differs | seeds | {sizes} |")
     print("|---|---|---:|" + "---|" * len(PAPER_HUMANS))
@@ -85,9 +100,16 @@ def main() -> None:
         if missing or not files:
             print(f"| {label} | {differs} | - | not evaluated yet: {missing or 'no files'} |")
             continue
-        runs = [by_size(f) for f in files]
+        runs = got[label] = [by_size(f) for f in files]
         cells = " | ".join(cell(runs, n) for n in PAPER_HUMANS)
         print(f"| {label} | {differs} | {len(runs)} | {cells} |")
+    print("\nEach change's success minus the row before it, paired by training seed:\n")
+    print("| change | against | " + " | ".join(str(n) for n in PAPER_HUMANS) + " |")
+    print("|---|---|" + "---|" * len(PAPER_HUMANS))
+    for label, base in PAIRED.items():
+        if label in got and base in got:
+            cells = " | ".join(paired(got[label], got[base], n) for n in PAPER_HUMANS)
+            print(f"| {label} | {base} | {cells} |")
 
 
 if __name__ == "__main__":
