@@ -16,7 +16,8 @@ models were not trained in (simulator `--set`s the robot's model of the world do
 - `noisy-tracked`: the same noisy positions through the PeopleTracker a robot would run
   (`--sense noisy-tracked`);
 - `arc` (unicycle models): the robot drives the arcs of a real differential drive while the
-  model predicts CrowdNav's turn-then-drive step (or, `+arc` rules, predicts the arcs too).
+  model predicts CrowdNav's turn-then-drive step (or, `+arc` rules, predicts the arcs too);
+- `arc-visible`: both, arcs and people who see the robot (the ir-sim setting of issue 32).
 
 Each row: CASES test cases (test seed SEED) per crowd size, shielded, one step ahead, with
 success, collision, timeout, beeps and the share of episodes whose closest approach fell
@@ -63,6 +64,7 @@ CONDITIONS = {
     "noisy": [],
     "noisy-tracked": [],
     "arc": ["unicycle_step=arc"],
+    "arc-visible": ["unicycle_step=arc", "robot_visible=true"],
 }
 SENSE = {"noisy": "noisy", "noisy-tracked": "noisy-tracked"}
 """Conditions of what the robot senses, not of the simulator (`evaluate --sense`)."""
@@ -85,7 +87,7 @@ their files). The metric models' other seeds are not kept in the repository, so 
 are one model's."""
 RULES = ("exact", "observed", "observed+margin", "observed+arc", "observed+arc+margin")
 """`+arc`: the observed lookahead predicts the robot's own arcs (`--model-set
-unicycle_step=arc`; for the `arc` condition only); `+margin`: the shield's margin."""
+unicycle_step=arc`; for the `arc` conditions only); `+margin`: the shield's margin."""
 
 
 def run_row(
@@ -213,7 +215,7 @@ def main() -> None:
                 if "robust" in s
                 else [("nominal", r) for r in RULES[:3]]
             )
-            if not (c == "arc" and "metric" not in m)
+            if not (c.startswith("arc") and "metric" not in m)
         ]
     else:
         jobs = [
@@ -221,8 +223,8 @@ def main() -> None:
             for m in models
             for c in CONDITIONS
             for r in RULES
-            if not (c == "arc" and "metric" not in m)
-            and ("+arc" not in r or c == "arc")
+            if not (c.startswith("arc") and "metric" not in m)
+            and ("+arc" not in r or c.startswith("arc"))
             and not (c in SENSE and r == "exact")
         ]
     for k, (model, condition, rule) in enumerate(jobs, 1):
