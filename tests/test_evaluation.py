@@ -217,3 +217,24 @@ def test_evaluate_names_bad_crowd_sizes():
             evaluate("orca", preset("paper"), humans, 1, 0, progress=False)
     (row,) = evaluate("orca", preset("paper"), [np.int64(5)], 1, 0, progress=False)
     assert row.humans == 5
+
+
+def test_seed_cells_over_result_files(tmp_path: Path) -> None:
+    """The experiments' tables read result files by crowd size; a cell is the seeds' mean
+    success with its interval (cut at 1) and their mean collision; a paired cell subtracts by
+    seed and is not cut."""
+    from elevnav.evaluation.report import paired_cell, results_by_size, seeds_cell
+
+    def run(success: float, collision: float) -> dict[int, dict]:
+        path = tmp_path / f"{len(list(tmp_path.iterdir()))}.json"
+        rows = [{"humans": 8, "success": success, "collision": collision}]
+        path.write_text(json.dumps({"results": rows}))
+        return results_by_size(path)
+
+    a = [run(0.9, 0.02), run(1.0, 0.0), run(0.95, 0.01)]
+    assert seeds_cell(a, 8) == "0.950 [0.826, 1.000] / 0.010"
+    assert seeds_cell(a[:1], 8) == "0.900 / 0.020"
+    b = [run(0.8, 0.0), run(0.9, 0.0), run(0.85, 0.0)]
+    assert paired_cell(a, b, 8) == "+0.100 [+0.100, +0.100]"
+    with pytest.raises(ValueError):
+        paired_cell(a, b[:2], 8)

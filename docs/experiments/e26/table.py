@@ -11,12 +11,10 @@ Run: python docs/experiments/e26/table.py
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from elevnav.evaluation.metrics import metric_ci95
 from elevnav.evaluation.paper import PAPER, PAPER_COLUMNS, PAPER_HUMANS
-from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
+from elevnav.evaluation.report import paired_cell, results_by_size, seeds_cell
 
 HERE = Path(__file__).resolve().parent
 E25 = HERE.parent / "e25"
@@ -65,26 +63,6 @@ PAIRED = {
 """A change's row -> the row it is paired with by training seed (each sorted seed 0, 1, 2)."""
 
 
-def by_size(path: Path) -> dict[int, dict]:
-    """A result file's rows by crowd size."""
-    return {r["humans"]: r for r in json.loads(path.read_text())["results"]}
-
-
-def cell(runs: list[dict[int, dict]], humans: int) -> str:
-    """Success (mean and interval over the runs) / mean collision at one crowd size."""
-    success = [run[humans]["success"] for run in runs]
-    collision = [run[humans]["collision"] for run in runs]
-    mean, ci = metric_ci95("success", success)
-    return f"{ci_text(mean, ci, 3, len(runs))} / {sum(collision) / len(collision):.3f}"
-
-
-def paired(runs: list[dict[int, dict]], base: list[dict[int, dict]], humans: int) -> str:
-    """Success of `runs` minus `base` at one crowd size, paired by seed: mean [95 %]."""
-    diffs = [r[humans]["success"] - b[humans]["success"] for r, b in zip(runs, base, strict=True)]
-    mean, ci = mean_ci95(diffs, UNBOUNDED)
-    return f"{mean:+.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}]"
-
-
 def main() -> None:
     got: dict[str, list[dict[int, dict]]] = {}
     sizes = " | ".join(f"{n}: success / collision" for n in PAPER_HUMANS)
@@ -100,15 +78,15 @@ def main() -> None:
         if missing or not files:
             print(f"| {label} | {differs} | - | not evaluated yet: {missing or 'no files'} |")
             continue
-        runs = got[label] = [by_size(f) for f in files]
-        cells = " | ".join(cell(runs, n) for n in PAPER_HUMANS)
+        runs = got[label] = [results_by_size(f) for f in files]
+        cells = " | ".join(seeds_cell(runs, n) for n in PAPER_HUMANS)
         print(f"| {label} | {differs} | {len(runs)} | {cells} |")
     print("\nEach change's success minus the row before it, paired by training seed:\n")
     print("| change | against | " + " | ".join(str(n) for n in PAPER_HUMANS) + " |")
     print("|---|---|" + "---|" * len(PAPER_HUMANS))
     for label, base in PAIRED.items():
         if label in got and base in got:
-            cells = " | ".join(paired(got[label], got[base], n) for n in PAPER_HUMANS)
+            cells = " | ".join(paired_cell(got[label], got[base], n) for n in PAPER_HUMANS)
             print(f"| {label} | {base} | {cells} |")
 
 

@@ -5,17 +5,28 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
+import json
 import math
 from dataclasses import asdict
 from pathlib import Path
 
 from elevnav.config import to_dict
-from elevnav.evaluation.metrics import CrowdResult
+from elevnav.evaluation.metrics import CrowdResult, metric_ci95
 from elevnav.io import json_text, write_text_atomic
 from elevnav.policies import BASELINES
+from elevnav.stats import UNBOUNDED, ci_text, mean_ci95
 from elevnav.world.config import WorldConfig
 
-__all__ = ["tables_markdown", "results_json", "model_sha256", "results_csv", "write_outputs"]
+__all__ = [
+    "tables_markdown",
+    "results_json",
+    "model_sha256",
+    "results_csv",
+    "write_outputs",
+    "results_by_size",
+    "seeds_cell",
+    "paired_cell",
+]
 
 
 def _cell(value: float, digits: int) -> str:
@@ -112,3 +123,24 @@ def write_outputs(
         write_text_atomic(Path(csv_out), results_csv(name, seed, results))
         written.append(csv_out)
     return written
+
+
+def results_by_size(path: str | Path) -> dict[int, dict]:
+    """A result file's (`evaluate --json`) rows by crowd size."""
+    return {r["humans"]: r for r in json.loads(Path(path).read_text())["results"]}
+
+
+def seeds_cell(runs: list[dict[int, dict]], humans: int) -> str:
+    """Success at one crowd size over runs (one per training seed: the mean and its 95 %
+    interval; one run: its figure), then their mean collision rate."""
+    mean, ci = metric_ci95("success", [run[humans]["success"] for run in runs])
+    collision = sum(run[humans]["collision"] for run in runs) / len(runs)
+    return f"{ci_text(mean, ci, 3, len(runs))} / {collision:.3f}"
+
+
+def paired_cell(runs: list[dict[int, dict]], base: list[dict[int, dict]], humans: int) -> str:
+    """Success of `runs` minus `base` at one crowd size, paired run by run (by training
+    seed): the mean and its 95 % interval."""
+    diffs = [r[humans]["success"] - b[humans]["success"] for r, b in zip(runs, base, strict=True)]
+    mean, ci = mean_ci95(diffs, UNBOUNDED)
+    return f"{mean:+.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}]"
