@@ -236,5 +236,7 @@ def test_seed_cells_over_result_files(tmp_path: Path) -> None:
     assert seeds_cell(a[:1], 8) == "0.900 / 0.020"
     b = [run(0.8, 0.0), run(0.9, 0.0), run(0.85, 0.0)]
     assert paired_cell(a, b, 8) == "+0.100 [+0.100, +0.100]"
+    c = [run(0.9 - 1e-9, 0.0), run(1.0, 0.0), run(0.95, 0.0)]
+    assert paired_cell(c, a, 8) == "+0.000 [+0.000, +0.000]"  # never "-0.000"
     with pytest.raises(ValueError):
         paired_cell(a, b[:2], 8)

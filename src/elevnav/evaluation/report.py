@@ -143,4 +143,5 @@ def paired_cell(runs: list[dict[int, dict]], base: list[dict[int, dict]], humans
     seed): the mean and its 95 % interval."""
     diffs = [r[humans]["success"] - b[humans]["success"] for r, b in zip(runs, base, strict=True)]
     mean, ci = mean_ci95(diffs, UNBOUNDED)
-    return f"{mean:+.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}]"
+    lo, mid, hi = (round(x, 3) + 0.0 for x in (ci[0], mean, ci[1]))  # + 0.0: no "-0.000"
+    return f"{mid:+.3f} [{lo:+.3f}, {hi:+.3f}]"
