@@ -82,16 +82,24 @@ def _through_ros(env, tmp_path, node_args: list[str], sim_args: list[str]):
 
 
 @needs_ros
-def test_closed_loop_through_ros_matches_in_process(ros_env, tmp_path):
+@pytest.mark.parametrize(
+    ("rule", "episodes"),
+    [({}, 50), ({"lookahead": 2, "beam": 4, "shield_margin": 0.01}, 10)],
+    ids=["file's rule", "searched, margin"],
+)
+def test_closed_loop_through_ros_matches_in_process(ros_env, tmp_path, rule, episodes):
+    """The node's commands drive ros-sim's cases as the in-process Navigator with the same
+    rule drives them (the file's, or one given on the node's command line)."""
     door = ["--door", *DOOR]
+    flags = [f"--{k.replace('_', '-')}={v}" for k, v in rule.items()]
     _, got = _through_ros(
         ros_env,
         tmp_path,
-        ["--people", "cloud", *door],
-        ["--humans", "4", "--episodes", "50", *door],
+        ["--people", "cloud", *door, *flags],
+        ["--humans", "4", "--episodes", str(episodes), *door],
     )
-    nav = Navigator.load(METRIC, door=tuple(float(d) for d in DOOR))
-    eps = run_test_cases(NavigatorPolicy(nav), nav.cfg, 4, 50, 0, num_envs=1)
+    nav = Navigator.load(METRIC, door=tuple(float(d) for d in DOOR), **rule)
+    eps = run_test_cases(NavigatorPolicy(nav), nav.cfg, 4, episodes, 0, num_envs=1)
     assert got == _outcomes(eps)
 
 

@@ -343,6 +343,34 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def rule_args(p: argparse.ArgumentParser) -> None:
+    """The decision-rule options a model file records (`--lookahead`, `--beam`,
+    `--shield-margin`), each the file's own where not given."""
+    p.add_argument(
+        "--lookahead",
+        type=number(int, 1, 8),
+        metavar="D",
+        help="steps a value model searches ahead: 1 (the paper's), 2 (34 times the network "
+        "calls; E16 in docs/experiments.md) or more (default: the model file's rule, 1 "
+        "where it has none)",
+    )
+    p.add_argument(
+        "--beam",
+        type=number(int, 1, 10**6),
+        metavar="K",
+        help="with --lookahead > 1, search only the K best actions by the one-step score at "
+        "each level (E17 in docs/experiments.md; default: every action)",
+    )
+    p.add_argument(
+        "--shield-margin",
+        type=number(float, 0),
+        metavar="M",
+        help="the shield keeps a value model's predicted gap to every person and wall at "
+        "least M where any action does (the world's units: metres in the metric world; "
+        "default: the model file's rule, 0 where it has none)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="elevnav", description=__doc__)
@@ -470,29 +498,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a model without the safety shield (the paper's policy: it may take "
         "an action its lookahead sees collide)",
     )
-    ev.add_argument(
-        "--lookahead",
-        type=number(int, 1, 8),
-        metavar="D",
-        help="steps a value model searches ahead: 1 (the paper's), 2 (34 times the network "
-        "calls; E16 in docs/experiments.md) or more (default: the model file's rule, 1 "
-        "where it has none)",
-    )
-    ev.add_argument(
-        "--beam",
-        type=number(int, 1, 10**6),
-        metavar="K",
-        help="with --lookahead > 1, search only the K best actions by the one-step score at "
-        "each level (E17 in docs/experiments.md; default: every action)",
-    )
-    ev.add_argument(
-        "--shield-margin",
-        type=number(float, 0),
-        metavar="M",
-        help="the shield keeps a value model's predicted gap to every person and wall at "
-        "least M where any action does (the world's units: metres in the metric world; "
-        "default: the model file's rule, 0 where it has none)",
-    )
+    rule_args(ev)
     ev.add_argument(
         "--lookahead-model",
         choices=["exact", "observed", "standing"],
@@ -613,11 +619,7 @@ def build_parser() -> argparse.ArgumentParser:
     ro.add_argument(
         "--angular-accel", type=number(float, 0), default=0.0, help="smoother limit (0: off)"
     )
-    ro.add_argument(
-        "--shield-margin",
-        type=number(float, 0),
-        help="the shield's margin (m; default: the model file's rule, 0 where it has none)",
-    )
+    rule_args(ro)
     voice_args(ro)
     ro.add_argument("--mute", action="store_true", help="no tone or phrase on a beep")
     ro.set_defaults(run=_ros)

@@ -86,7 +86,13 @@ def run_node(args: Any, voice: Voice) -> int:
     from sensor_msgs.msg import LaserScan, PointCloud2
     from std_msgs.msg import String
 
-    nav = Navigator.load(args.model, door=tuple(args.door), shield_margin=args.shield_margin)
+    nav = Navigator.load(
+        args.model,
+        door=tuple(args.door),
+        lookahead=args.lookahead,
+        beam=args.beam,
+        shield_margin=args.shield_margin,
+    )
     scale = sensor_scale(nav.cfg)
     core = NodeCore(
         nav,
