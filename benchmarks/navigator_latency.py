@@ -10,7 +10,10 @@ action, the values, the shield). Each runs in its own process with one thread
 (OMP/MKL/NUMBA threads = 1) after CASES // 10 untimed warm-up episodes. Prints p50, p90, p99
 and the largest time and writes docs/bench-navigator.json. Run it on an idle machine.
 
-Run: python benchmarks/navigator_latency.py [--cases 100]
+`--searched` times rules the files do not record instead (SEARCHED: E27's search a robot can
+run) and writes docs/bench-navigator-searched.json.
+
+Run: python benchmarks/navigator_latency.py [--cases 100] [--searched]
 """
 
 from __future__ import annotations
@@ -24,12 +27,21 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = {
-    "navformer-beep": ("models/navformer-beep.zip", 8),
-    "metric/navformer-beep": ("models/metric/navformer-beep.zip", 4),
-    "exit-navformer-beep": ("models/exit-navformer-beep.zip", 8),
-    "metric/exit-navformer-beep": ("models/metric/exit-navformer-beep.zip", 4),
+MODELS: dict[str, tuple[str, int, dict]] = {
+    "navformer-beep": ("models/navformer-beep.zip", 8, {}),
+    "metric/navformer-beep": ("models/metric/navformer-beep.zip", 4, {}),
+    "exit-navformer-beep": ("models/exit-navformer-beep.zip", 8, {}),
+    "metric/exit-navformer-beep": ("models/metric/exit-navformer-beep.zip", 4, {}),
 }
+"""name -> (model file, people, the rule's changes from the file's: `Navigator.load` keywords)."""
+SEARCHED = {
+    "navformer-beep, 2 deep, beam 4, margin 0.05": (
+        "models/navformer-beep.zip",
+        8,
+        {"lookahead": 2, "beam": 4, "shield_margin": 0.05},
+    ),
+}
+"""With --searched: rules the files do not record (E27's search a robot can run)."""
 
 CHILD = """
 import json, sys, time
@@ -41,7 +53,7 @@ from elevnav.robot.sim import robot_inputs
 from elevnav.rollout import episode_rng, episode_scenario
 from elevnav.world.dynamics import RUNNING, World
 
-nav = Navigator.load({model!r}, door=(1.3, -2.1, 0.7))
+nav = Navigator.load({model!r}, door=(1.3, -2.1, 0.7), **{rule!r})
 world = World(nav.cfg)
 times = []
 for k in range({cases} + {cases} // 10):
@@ -62,10 +74,10 @@ print(json.dumps({{"torch_imported": sys.modules.get("torch") is not None, "time
 """
 
 
-def run(model: str, humans: int, cases: int, block_torch: bool) -> dict:
+def run(model: str, humans: int, cases: int, block_torch: bool, rule: dict) -> dict:
     """Time one Navigator in its own single-threaded process."""
     env = os.environ | {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
-    code = CHILD.format(model=model, humans=humans, cases=cases, block_torch=block_torch)
+    code = CHILD.format(model=model, humans=humans, cases=cases, block_torch=block_torch, rule=rule)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     if out.returncode != 0:
         raise RuntimeError(out.stderr)
@@ -88,8 +100,16 @@ def run(model: str, humans: int, cases: int, block_torch: bool) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cases", type=int, default=100)
-    parser.add_argument("--json", default=str(ROOT / "docs" / "bench-navigator.json"))
+    parser.add_argument(
+        "--json",
+        default=None,
+        help="default: docs/bench-navigator.json, "
+        "with --searched docs/bench-navigator-searched.json",
+    )
+    parser.add_argument("--searched", action="store_true", help="time SEARCHED's rules instead")
     args = parser.parse_args()
+    name = "bench-navigator-searched.json" if args.searched else "bench-navigator.json"
+    args.json = args.json or str(ROOT / "docs" / name)
     from elevnav.bench import cpu_model
     from elevnav.deploy.onnx_model import export_onnx
     from elevnav.io import write_text_atomic
@@ -98,12 +118,12 @@ def main() -> None:
     print("| model | people | file | decisions | p50 (ms) | p90 | p99 | max | PyTorch |")
     print("|---|---:|---|---:|---:|---:|---:|---:|---|")
     with tempfile.TemporaryDirectory() as tmp:
-        for name, (model, humans) in MODELS.items():
+        for name, (model, humans, rule) in (SEARCHED if args.searched else MODELS).items():
             onnx = str(Path(tmp) / f"{name.replace('/', '-')}.onnx")
             export_onnx(ROOT / model, onnx)
             for kind, path, block in (("zip", str(ROOT / model), False), ("onnx", onnx, True)):
-                row = {"model": name, "people": humans, "file": kind}
-                row |= run(path, humans, args.cases, block)
+                row = {"model": name, "people": humans, "file": kind, "rule": rule}
+                row |= run(path, humans, args.cases, block, rule)
                 rows.append(row)
                 print(
                     f"| {name} | {humans} | {kind} | {row['decisions']} | {row['p50_ms']:.2f} "
