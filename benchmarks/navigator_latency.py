@@ -40,6 +40,11 @@ SEARCHED = {
         8,
         {"lookahead": 2, "beam": 4, "shield_margin": 0.05},
     ),
+    "metric/navformer-beep, 2 deep, beam 4, margin 0.01": (
+        "models/metric/navformer-beep.zip",
+        4,
+        {"lookahead": 2, "beam": 4, "shield_margin": 0.01},
+    ),
 }
 """With --searched: rules the files do not record (E27's search a robot can run)."""
 
