@@ -11,12 +11,13 @@ final result there is not scored again: the script refuses, so a figure on the f
 is never the best of several looks. Writes docs/final/<name>.json and prints the table the
 README carries (tests/test_evaluation.py checks the two agree).
 
-Run: python experiments/final.py
+Run: python experiments/final.py [NAME ...]   (names: score only these, e.g. in parallel)
 """
 
 from __future__ import annotations
 
 import json
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -35,6 +36,10 @@ ONE_STEP = "docs/experiments/exit/metric-navformer-beep-seed0.zip"
 MODELS: dict[str, tuple[str, list[int], dict]] = {
     "navformer-beep": ("models/navformer-beep.zip", PAPER, {}),
     "metric-navformer-beep": ("models/metric/navformer-beep.zip", METRIC, {}),
+    # The same networks deciding as a robot can (E27): a search 2 deep over the 4 best actions
+    # on the observed crowd model, with the shield's margin (0.05; 0.01 m in the metric world).
+    "navformer-beep-searched": ("models/navformer-beep-searched.zip", PAPER, {}),
+    "metric-navformer-beep-searched": ("models/metric/navformer-beep-searched.zip", METRIC, {}),
     "exit-navformer-beep": ("models/exit-navformer-beep.zip", PAPER, {}),
     "exit-navformer-beep-door": ("models/exit-navformer-beep.zip", PAPER, DOOR),
     # The shipped metric exit model's network one step ahead (its file until E24; the same
@@ -73,7 +78,13 @@ CASES = 1000
 
 
 def main() -> None:
+    only = sys.argv[1:]
+    unknown = sorted(set(only) - set(MODELS))
+    if unknown:
+        raise SystemExit(f"final.py: no shipped model named {unknown[0]!r}; known: {list(MODELS)}")
     for name, (model, humans, changes) in MODELS.items():
+        if only and name not in only:
+            continue
         path = ROOT / model
         out = OUT / f"{name}.json"
         sha = model_sha256(path)
@@ -86,7 +97,7 @@ def main() -> None:
         doc = results_json(label, 0, results, cfg, str(path), decision_rule(policy, True), "final")
         write_text_atomic(out, doc)
         print(f"wrote {out}")
-    for name in MODELS:
+    for name in only or MODELS:
         data = json.loads((OUT / f"{name}.json").read_text())
         cells = ", ".join(
             f"{r['humans']}: {r['success']:.3f} / {r['collision']:.3f}" for r in data["results"]
