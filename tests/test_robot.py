@@ -17,7 +17,7 @@ from elevnav.evaluation import run_test_cases
 from elevnav.policies import load_policy_or_baseline
 from elevnav.policies.crowd_model import observed_state
 from elevnav.robot import Command, DoorPose, Navigator
-from elevnav.robot.navigator import outside_robot
+from elevnav.robot.navigator import outside_robot, prediction_error
 from elevnav.robot.sim import NavigatorPolicy, robot_inputs
 from elevnav.world.config import preset
 from elevnav.world.dynamics import World
@@ -379,3 +379,60 @@ def test_a_model_file_decides_by_its_own_rule_unless_told_otherwise(tmp_path):
     ):
         with pytest.raises(ModelFileError, match=message):
             set_decision(METRIC, tmp_path / "bad.zip", rule)
+
+
+def test_a_prediction_is_scored_by_each_seen_person_nearest_predicted_place():
+    predicted = np.array([[0.0, 0.0], [1.0, 0.0]])
+    assert prediction_error(predicted, np.array([[0.0, 0.5]])) == 0.5
+    assert prediction_error(predicted, np.array([[1.0, 1.0], [0.0, 0.0]])) == 0.5
+    assert prediction_error(predicted, np.zeros((0, 2))) == 0.0
+    assert prediction_error(np.zeros((0, 2)), predicted) == 0.0
+
+
+@pytest.mark.parametrize(
+    "sets, chosen",
+    [((), {0}), (("human_motion=social-force", "robot_visible=true"), {1})],
+)
+def test_the_navigator_predicts_with_the_crowd_model_that_predicted_best(sets, chosen):
+    # The metric model among restless social-force people who see it, or the crowd it was
+    # trained in; its candidate crowd model: those social-force people. Each decision's
+    # choice follows the errors it has summed so far, and once people have moved the right
+    # model has the smaller sum.
+    from elevnav.config import override
+    from elevnav.rollout import episode_rng, episode_scenario
+
+    social = ("human_motion=social-force", "robot_visible=true")
+    nav = Navigator.load(METRIC, crowds=(social,))
+    assert len(nav.crowds) == 2 and nav.crowds[1].cfg.human_motion == "social-force"
+    cfg = override(nav.cfg, list(sets))
+    world = World(cfg)
+    scenario = episode_scenario(0, "test", 4_000_000, cfg, 4)
+    state = world.initial_state([scenario], 4, [episode_rng(0, "test", 4_000_000)])
+    used = []
+    for _ in range(12):
+        cmd = nav.decide(**robot_inputs(state, 0, nav.door, cfg.time_step))
+        if cmd.action < 0:
+            break
+        assert cmd.crowd == int(np.argmin(nav.errors))
+        used.append(cmd.crowd)
+        state, out = world.step(state, np.array([cmd.action]))
+        if out.event[0] != 0:
+            break
+    assert used[0] == 0 and set(used[4:]) == chosen
+    alone = Navigator.load(METRIC)
+    assert len(alone.crowds) == 1
+
+
+def test_evaluate_with_a_candidate_crowd_records_it(tmp_path):
+    from elevnav.cli import main
+
+    out = tmp_path / "r.json"
+    social = "human_motion=social-force,robot_visible=true"
+    args = ["evaluate", str(METRIC), "--humans", "2", "--episodes", "3", "--quiet"]
+    assert main([*args, "--candidate-crowd", social, "--json", str(out)]) == 0
+    decision = json.loads(out.read_text())["decision"]
+    assert decision["candidate_crowds"] == [social]
+    assert decision["lookahead_model"] == "observed"
+    assert main([*args, "--candidate-crowd", social, "--workers", "2"]) == 2
+    assert main(["evaluate", "orca", "--episodes", "2", "--candidate-crowd", social]) == 2
+    assert main([*args, "--candidate-crowd", "human_motion=bogus"]) == 2

@@ -180,7 +180,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         raise ValueError("--beam prunes a deeper search: give --lookahead 2 or more with it")
     search = None if args.lookahead is None else (args.lookahead, args.beam)
     results = evaluate(
-        args.policy if distributed or args.sense != "truth" else policy,
+        args.policy if distributed or args.sense != "truth" or args.candidate_crowd else policy,
         cfg,
         humans,
         episodes,
@@ -197,6 +197,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         model_set=tuple(args.model_set),
         sense=args.sense,
         split=args.split,
+        crowds=tuple(args.candidate_crowd),
     )
     print(tables_markdown({name: results}))
     decision = decision_rule(
@@ -207,6 +208,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.shield_margin,
         args.model_set,
         args.sense,
+        [",".join(c) for c in args.candidate_crowd],
     )
     outputs = write_outputs(
         name, args.seed, results, cfg, args.json, args.csv, args.policy, decision, args.split
@@ -344,8 +346,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def rule_args(p: argparse.ArgumentParser) -> None:
-    """The decision-rule options a model file records (`--lookahead`, `--beam`,
-    `--shield-margin`), each the file's own where not given."""
+    """The decision-rule options (`--lookahead`, `--beam`, `--shield-margin`: what a model
+    file records, each the file's own where not given; `--candidate-crowd`)."""
     p.add_argument(
         "--lookahead",
         type=number(int, 1, 8),
@@ -368,6 +370,17 @@ def rule_args(p: argparse.ArgumentParser) -> None:
         help="the shield keeps a value model's predicted gap to every person and wall at "
         "least M where any action does (the world's units: metres in the metric world; "
         "default: the model file's rule, 0 where it has none)",
+    )
+    p.add_argument(
+        "--candidate-crowd",
+        action="append",
+        default=[],
+        type=lambda text: tuple(text.split(",")),
+        metavar="KEY=VALUE[,KEY=VALUE]",
+        help="a further model of the crowd (changes to the model's world, e.g. "
+        "human_motion=social-force,robot_visible=true) that a Navigator may predict with: "
+        "it predicts with whichever of its own world and these predicted the people's last "
+        "steps best (elevnav.robot.Navigator; evaluate then drives one robot at a time)",
     )
 
 

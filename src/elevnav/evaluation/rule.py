@@ -54,6 +54,7 @@ def decision_rule(
     shield_margin: float | None = None,
     model_set: list[str] | None = None,
     sense: str = "truth",
+    crowds: list[str] | None = None,
 ) -> dict:
     """How `policy` decides in an evaluation run with `shield` and `search`: for a value
     model also its search depth (`lookahead`, 1: the paper's), `beam`, beep gate and what its
@@ -68,7 +69,9 @@ def decision_rule(
         out |= {"shield_margin": margin}
         if model_set:
             out |= {"model_set": list(model_set)}
-    if sense != "truth":
+    if crowds:
+        out |= {"candidate_crowds": list(crowds)}
+    if sense != "truth" or crowds:
         out |= {
             "sense": sense,
             "lookahead_model": "observed"

@@ -41,6 +41,7 @@ def evaluate(
     model_set: tuple[str, ...] = (),
     sense: str = "truth",
     split: str = "test",
+    crowds: tuple[tuple[str, ...], ...] = (),
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row), on the
     cases of `split`: `test` (development: every choice is made on these) or `final` (a case
@@ -49,7 +50,10 @@ def evaluate(
     simulated lidar, detector and tracker (`elevnav.robot.senses`), one robot at a time,
     with the observed lookahead; `noisy` the same with the people's positions seen with
     noise of 0.05 m and velocities from their differences, `noisy-tracked` those positions
-    through the PeopleTracker (`truth`: given the simulator's people).
+    through the PeopleTracker (`truth`: given the simulator's people). `crowds` (each a list
+    of `key=value` changes to the model's world) drive a model file through a Navigator
+    that may predict with those crowd models too (`Navigator`'s `crowds`), one robot at a
+    time.
     `search` = (depth, beam) makes a value policy search deeper (`ValuePolicy.search`);
     `lookahead_model` `observed` (or `standing`) makes it look ahead with only what a robot
     observes (`elevnav.policies.crowd_model`), in the world its model file records (a policy
@@ -90,19 +94,17 @@ def evaluate(
         raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
     if sense not in SENSES:
         raise ValueError(f"sense must be one of {list(SENSES)}, got {sense!r}")
-    if sense != "truth":
+    if sense != "truth" or crowds:
+        via = f"--sense {sense}" if sense != "truth" else "--candidate-crowd"
         if workers is not None or address is not None:
-            raise ValueError(
-                f"--sense {sense} runs one robot at a time here: drop --workers/--address"
-            )
+            raise ValueError(f"{via} runs one robot at a time here: drop --workers/--address")
         if model_set:
             raise ValueError(
-                f"--model-set is not for --sense {sense} (its Navigator predicts "
-                "the model file's world)"
+                f"--model-set is not for {via} (its Navigator predicts the model file's world)"
             )
         if not isinstance(policy, str) or policy in BASELINES:
             raise ValueError(
-                f"--sense {sense} drives a model file (.zip or .onnx) through a "
+                f"{via} drives a model file (.zip or .onnx) through a "
                 "Navigator, not a baseline or a policy object"
             )
         from elevnav.robot.sim import sensed_policy
@@ -115,6 +117,7 @@ def evaluate(
             shield_margin,
             None if lookahead_model == "exact" else lookahead_model,
             sense,
+            crowds,
         )
         num_envs, decide, option = 1, Rule(), False  # the Navigator took the rule
     if option and (

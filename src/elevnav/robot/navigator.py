@@ -16,8 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from elevnav.config import replace
-from elevnav.policies.crowd_model import CROWD_MODELS
+from elevnav.config import override, replace
+from elevnav.policies.crowd_model import CROWD_MODELS, observed_state
 from elevnav.policies.loading import load_policy_or_baseline
 from elevnav.policies.value import ValuePolicy
 from elevnav.robot.frames import DoorPose, _finite_vector, rotate
@@ -25,7 +25,14 @@ from elevnav.world.config import WorldConfig
 from elevnav.world.dynamics import World, WorldState
 from elevnav.world.geometry import N_MOVES
 
-__all__ = ["Command", "Navigator", "PEOPLE_COLUMNS", "STATUSES", "outside_robot"]
+__all__ = [
+    "Command",
+    "Navigator",
+    "PEOPLE_COLUMNS",
+    "STATUSES",
+    "outside_robot",
+    "prediction_error",
+]
 
 PEOPLE_COLUMNS = ("x", "y", "vx", "vy", "radius")
 """The columns of `Navigator.decide`'s `people`, in the map frame."""
@@ -57,6 +64,9 @@ class Command(NamedTuple):
     shielded: bool
     status: str
     ignored: int
+    crowd: int = 0
+    """Which of the Navigator's crowd models (`Navigator.crowds`) this decision predicted
+    with: 0, the model's own world, unless others are given."""
 
 
 class Navigator:
@@ -64,7 +74,13 @@ class Navigator:
 
     It knows only what `decide` is given (its pose and velocity in `map`, the people as
     circles with velocities) and its own clock since `reset`; the lookahead, the shield and
-    any search run on the crowd model `crowd_model` built from those inputs."""
+    any search run on the crowd model `crowd_model` built from those inputs.
+
+    With `crowds` (further worlds: how else people might move, e.g. by the social force, or
+    seeing the robot) it predicts with whichever of its own world and those has predicted the
+    people's steps best so far this entry (`prediction_error` of each decision's predicted
+    step against the next one's people, summed with a decay of `forget` per decision; ties
+    and the first decision: its own world)."""
 
     def __init__(
         self,
@@ -72,6 +88,8 @@ class Navigator:
         world: WorldConfig,
         door: DoorPose | tuple[float, float, float] = (0.0, 0.0, math.pi / 2),
         name: str = "",
+        crowds: tuple[WorldConfig, ...] = (),
+        forget: float = 0.9,
     ):
         if not isinstance(policy, ValuePolicy):
             raise ValueError(
@@ -81,6 +99,10 @@ class Navigator:
             raise ValueError("a Navigator cannot look ahead with the exact crowd: no robot has it")
         self.policy, self.cfg, self.name = policy, world, name
         self.world = World(world)
+        if not 0.0 <= forget < 1.0:
+            raise ValueError(f"forget must be in [0, 1), got {forget}")
+        self.crowds = (self.world, *(World(c) for c in crowds))
+        self.forget = forget
         policy.predict(policy.crowd_model, None)  # it acts in its own world
         self.door = DoorPose.of(door)
         self.reset()
@@ -98,6 +120,7 @@ class Navigator:
         beam: int | None = None,
         shield_margin: float | None = None,
         unicycle_step: str | None = None,
+        crowds: tuple[tuple[str, ...], ...] = (),
     ) -> Navigator:
         """A Navigator on model file `model` (.zip or .onnx) for the door at `door` (x, y,
         yaw into the cabin, in map). The cabin's (width, depth) and the door's width are the
@@ -106,7 +129,10 @@ class Navigator:
         `shield_margin` (m) from people and walls where it can; `unicycle_step="arc"` predicts
         the robot's own moves as a differential drive's arcs (the model's world's otherwise).
         `crowd_model` and `shield_margin` are the model file's decision rule unless given
-        (`observed` where the file's lookahead is the simulator's, which no robot has)."""
+        (`observed` where the file's lookahead is the simulator's, which no robot has).
+        Each of `crowds` (`key=value` changes to the model's world, e.g.
+        `("human_motion=social-force", "robot_visible=true")`) is a further crowd model it
+        may predict with (see the class)."""
         path = str(model)
         if not path.endswith((".zip", ".onnx")):
             raise ValueError(f"a Navigator loads a model file (.zip or .onnx), got {path!r}")
@@ -132,7 +158,8 @@ class Navigator:
         policy.predict(crowd_model)
         if shield_margin is not None:
             policy.shield_margin = shield_margin
-        return cls(policy, world, door, name)
+        others = tuple(override(world, list(changes)) for changes in crowds)
+        return cls(policy, world, door, name, others)
 
     def reset(self, door: DoorPose | tuple[float, float, float] | None = None) -> None:
         """Start a new entry (optionally at another door): the clock restarts at the next
@@ -143,6 +170,9 @@ class Navigator:
         self._last: float | None = None
         self.beeps: list[float] = []
         """When (stamps) this entry beeped."""
+        self.errors = np.zeros(len(self.crowds))
+        """Each crowd model's decayed sum of prediction errors this entry."""
+        self._predicted: list[np.ndarray] | None = None
 
     def step_of(self, stamp: float) -> int:
         """The model's step count at `stamp` (time since the first decide after reset)."""
@@ -176,8 +206,12 @@ class Navigator:
             return self._stop("inside" if self.cfg.task == "entry" else "outside", ignored)
         if state.step[0] >= self.cfg.max_steps:
             return self._stop("gave_up", ignored)
+        which = self._crowd(state)
+        self.policy.predict(self.policy.crowd_model, self.crowds[which])
         choice = self.policy.choose(self.world, state)
         action = int(choice.action[0])
+        if len(self.crowds) > 1:
+            self._predicted = [self._predict(w, state, action) for w in self.crowds]
         v_cabin, _ = self.world.motion(state.robot_heading, choice.action)
         map_v = self.door.vectors_to_map(v_cabin[0])
         if self.cfg.kinematics == "unicycle":
@@ -202,7 +236,24 @@ class Navigator:
             shielded=bool(choice.overridden[0]),
             status="entering" if self.cfg.task == "entry" else "exiting",
             ignored=ignored,
+            crowd=which,
         )
+
+    def _crowd(self, state: WorldState) -> int:
+        """The crowd model to predict with now, after scoring the last decision's predictions
+        against `state`'s people."""
+        if self._predicted is not None:
+            seen = state.human_pos[0][state.mask[0]]
+            errors = [prediction_error(p, seen) for p in self._predicted]
+            self.errors = self.forget * self.errors + np.array(errors)
+        return int(np.argmin(self.errors))
+
+    def _predict(self, world: World, state: WorldState, action: int) -> np.ndarray:
+        """(K, 2) where `world`'s lookahead puts `state`'s people after `action`."""
+        cfg = world.cfg
+        seen = observed_state(state, self.policy.crowd_model, cfg.time_step, cfg.compliance)
+        after, _ = world.step(seen, np.array([action]))
+        return after.human_pos[0][after.mask[0]]
 
     def scene(
         self, pose: np.ndarray, velocity: np.ndarray, people: np.ndarray, step: int
@@ -249,6 +300,16 @@ class Navigator:
 
     def _stop(self, status: str, ignored: int) -> Command:
         return Command(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, -1, 0.0, False, status, ignored)
+
+
+def prediction_error(predicted: np.ndarray, seen: np.ndarray) -> float:
+    """How far people seen at `seen` (N, 2) are from where a crowd model predicted them
+    (K, 2), without knowing who is who: the mean over the seen of the distance to the nearest
+    prediction (0 where either is empty)."""
+    if len(predicted) == 0 or len(seen) == 0:
+        return 0.0
+    d = np.hypot(*(seen[:, None, :] - predicted[None, :, :]).transpose(2, 0, 1))
+    return float(d.min(axis=1).mean())
 
 
 def outside_robot(

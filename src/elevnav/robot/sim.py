@@ -81,10 +81,12 @@ def sensed_policy(
     shield_margin: float | None = None,
     crowd_model: str | None = None,
     sense: str = "lidar",
+    crowds: tuple[tuple[str, ...], ...] = (),
 ) -> NavigatorPolicy:
     """A NavigatorPolicy on model file `model` that senses the people of `cfg`'s scenes
     (`elevnav.robot.senses`): through the lidar, detector and tracker of `cfg`'s units
-    (`lidar`) or with noise on their positions (`noisy`)."""
+    (`lidar`), with noise on their positions (`noisy`, `noisy-tracked`) or as they are
+    (`truth`); `crowds` are the Navigator's further crowd models."""
     depth, beam = search or (None, None)
     nav = Navigator.load(
         model,
@@ -93,7 +95,10 @@ def sensed_policy(
         lookahead=depth,
         beam=beam,
         shield_margin=shield_margin,
+        crowds=crowds,
     )
+    if sense == "truth":
+        return NavigatorPolicy(nav)
     if sense == "lidar":
         return NavigatorPolicy(nav, LidarSenses(cfg, nav.door))
     tracker = PeopleTracker(tracker_preset(sensor_scale(cfg))) if sense == "noisy-tracked" else None
