@@ -21,6 +21,7 @@ case $condition in
   social-force) flags=(--set human_motion=social-force --set robot_visible=true) ;;
   door-turn) flags=(--set door_turn=0.5) ;;
   noisy) flags=(--sense noisy) ;;
+  noisy-tracked) flags=(--sense noisy-tracked) ;;
   *) echo "unknown condition $condition" >&2; exit 2 ;;
 esac
 elevnav evaluate "$m" --humans $n --episodes 1000 --seed 0 "${flags[@]}" --quiet \
