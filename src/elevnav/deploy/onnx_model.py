@@ -72,6 +72,10 @@ def _session(path_or_bytes: str | Path | bytes, threads: int) -> Any:
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
     options.inter_op_num_threads = 1
+    # Basic graph rewrites only: the extended ones (SkipLayerNormalization, fused MatMuls)
+    # make these small networks slower on a CPU (benchmarks/onnx_decision.py: 0.93 against
+    # 1.11 ms a decision at 8 humans; README, decision time).
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_BASIC
     source = path_or_bytes if isinstance(path_or_bytes, bytes) else str(path_or_bytes)
     return ort.InferenceSession(source, options, providers=["CPUExecutionProvider"])
 

@@ -149,15 +149,19 @@ def _values(
     mask: np.ndarray,
     heads: int,
 ) -> np.ndarray:
-    """V (B,) of SARL (heads = 0) or NavFormer in float32."""
+    """V (B,) of SARL (heads = 0) or NavFormer in float32, MKL on the calling thread alone:
+    a decision's products are too small to share, and a second MKL thread only spins (two
+    evaluations at once on two cores took 3x as long; README, decision time)."""
+    before = _mkl_threads_local(1)
     rob, hum, scene, first, _ = _gather(
         robot, humans, mask, np.zeros((robot.shape[0], 1)), np.arange(robot.shape[0])
     )
     if heads == 0:
-        return _sarl_forward(ws, ws_bf, bs, rob, hum, scene, first, False).head[3][:, 0]
-    return _navformer_forward(ws, ws_bf, bs, norms, rob, hum, scene, first, heads, False).head[3][
-        :, 0
-    ]
+        head = _sarl_forward(ws, ws_bf, bs, rob, hum, scene, first, False).head
+    else:
+        head = _navformer_forward(ws, ws_bf, bs, norms, rob, hum, scene, first, heads, False).head
+    _mkl_threads_local(before)
+    return head[3][:, 0]
 
 
 # ----------------------------------------------------------------------------------------------
