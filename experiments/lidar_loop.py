@@ -29,8 +29,6 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 from elevnav.bench import cpu_model
 from elevnav.evaluation import run_test_cases, summarize
 from elevnav.io import write_text_atomic
@@ -40,6 +38,7 @@ from elevnav.perception.tracker import PeopleTracker, scan_tracker
 from elevnav.robot import Navigator
 from elevnav.robot.senses import LidarSenses, NoisySenses
 from elevnav.robot.sim import NavigatorPolicy
+from elevnav.stats import wilson
 from elevnav.world.config import units_per_metre
 from elevnav.world.lidar import sensor_scale
 
@@ -48,13 +47,6 @@ MODELS = {
     "metric/navformer-beep": ("models/metric/navformer-beep.zip", 4),
     "navformer-beep": ("models/navformer-beep.zip", 8),
 }
-
-
-def wilson(p: float, n: int, z: float = 1.96) -> list[float]:
-    """The 95 % Wilson interval of a rate p over n cases."""
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return [float(centre - half), float(centre + half)]
 
 
 SCENES = 200

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -25,6 +24,7 @@ from elevnav.config import replace
 from elevnav.evaluation.paper import PAPER, PAPER_COLUMNS
 from elevnav.io import write_text_atomic
 from elevnav.policies import BASELINES, load_policy_or_baseline
+from elevnav.stats import wilson
 from elevnav.world.config import WorldConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -135,13 +135,6 @@ def tables(placement: str) -> str:
             _table(placement, beeps, {}),
         ]
     )
-
-
-def wilson(p: float, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The 95 % Wilson interval of a rate p observed over n cases."""
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return centre - half, centre + half
 
 
 def plot_success(path: Path) -> Path:

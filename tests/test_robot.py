@@ -234,6 +234,23 @@ def test_the_shield_margin_keeps_the_predicted_gap_where_any_action_does(make_st
     assert look.gap[0, kept.act(world, state).action[0]] >= margin
 
 
+def test_a_held_margin_keeps_the_widest_gap_where_no_action_keeps_the_margin():
+    from test_policies import _PreferLeftOfDoor
+
+    from elevnav.policies import ValuePolicy
+
+    gap = np.array([[0.2, 0.05, -0.1], [0.03, 0.02, -0.5], [-0.3, -0.1, -0.2]])
+    soft = ValuePolicy(_PreferLeftOfDoor(), 3, 0.9, shield_margin=0.1)
+    held = ValuePolicy(_PreferLeftOfDoor(), 3, 0.9, shield_margin=0.1, shield_hold=True)
+    assert soft._allowed(gap).tolist() == [[1, 0, 0], [1, 1, 0], [1, 1, 1]]
+    assert held._allowed(gap).tolist() == [[1, 0, 0], [1, 0, 0], [0, 1, 0]]
+    # the beep gate comes second: it narrows the held choice, or leaves it where it shuts
+    # every one out
+    gap = np.array([[0.2, 0.15, 0.0], [0.2, -0.1, -0.2]])
+    gate = np.array([[0, 1, 1], [0, 1, 1]], bool)
+    assert held._allowed(gap, gate).tolist() == [[0, 1, 0], [1, 0, 0]]
+
+
 def test_evaluate_records_what_the_lookahead_knew(tmp_path):
     import json
 
@@ -249,6 +266,11 @@ def test_evaluate_records_what_the_lookahead_knew(tmp_path):
     )
     decision = json.loads(out.read_text())["decision"]
     assert (decision["lookahead_model"], decision["shield_margin"]) == ("observed", 0.01)
+    assert decision["shield_hold"] is False
+    assert main([*args, "--shield-margin", "0.05", "--shield-hold", "--json", str(out)]) == 0
+    decision = json.loads(out.read_text())["decision"]
+    assert (decision["shield_margin"], decision["shield_hold"]) == (0.05, True)
+    assert Navigator.load(METRIC, shield_hold=True).policy.shield_hold is True
     assert main(["evaluate", "orca", "--episodes", "2", "--lookahead-model", "observed"]) == 2
 
 
@@ -363,6 +385,7 @@ def test_a_model_file_decides_by_its_own_rule_unless_told_otherwise(tmp_path):
         "beep_gate": None,
         "lookahead_model": "observed",
         "shield_margin": 0.0,
+        "shield_hold": False,
     }
     assert (Navigator.load(deep).policy.depth, Navigator.load(deep, lookahead=1).policy.depth) == (
         2,
@@ -372,6 +395,7 @@ def test_a_model_file_decides_by_its_own_rule_unless_told_otherwise(tmp_path):
         ({"lookahead_model": "psychic"}, "lookahead_model = 'psychic'"),
         ({"shield_margin": "0.1"}, "shield_margin = '0.1'"),
         ({"shield_margin": float("nan")}, "shield_margin = nan"),
+        ({"shield_hold": 1}, "shield_hold = 1 is not true or false"),
         ({"depth": 2}, "unknown key 'depth'"),
         ({"lookahead": 0}, "lookahead = 0 is not an integer 1..64"),
         ({"lookahead": 2.0}, "lookahead = 2.0 is not"),

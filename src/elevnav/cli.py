@@ -198,6 +198,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         sense=args.sense,
         split=args.split,
         crowds=tuple(args.candidate_crowd),
+        shield_hold=args.shield_hold,
     )
     print(tables_markdown({name: results}))
     decision = decision_rule(
@@ -209,6 +210,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         args.model_set,
         args.sense,
         [",".join(c) for c in args.candidate_crowd],
+        args.shield_hold,
     )
     outputs = write_outputs(
         name, args.seed, results, cfg, args.json, args.csv, args.policy, decision, args.split
@@ -346,8 +348,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def rule_args(p: argparse.ArgumentParser) -> None:
-    """The decision-rule options (`--lookahead`, `--beam`, `--shield-margin`: what a model
-    file records, each the file's own where not given; `--candidate-crowd`)."""
+    """The decision-rule options (`--lookahead`, `--beam`, `--shield-margin`, `--shield-hold`:
+    what a model file records, each the file's own where not given; `--candidate-crowd`)."""
     p.add_argument(
         "--lookahead",
         type=number(int, 1, 8),
@@ -370,6 +372,13 @@ def rule_args(p: argparse.ArgumentParser) -> None:
         help="the shield keeps a value model's predicted gap to every person and wall at "
         "least M where any action does (the world's units: metres in the metric world; "
         "default: the model file's rule, 0 where it has none)",
+    )
+    p.add_argument(
+        "--shield-hold",
+        action="store_const",
+        const=True,
+        help="where no action keeps the shield's margin, keep the widest gap any action keeps "
+        "(default: the model file's rule; without it, any action predicted not to collide)",
     )
     p.add_argument(
         "--candidate-crowd",

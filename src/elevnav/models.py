@@ -206,9 +206,17 @@ def load_policy(path: str | Path, shield: bool = True) -> tuple[ValuePolicy, Wor
     return policy, world
 
 
-DECISION = {"lookahead_model": "exact", "shield_margin": 0.0, "lookahead": 1, "beam": None}
+DECISION = {
+    "lookahead_model": "exact",
+    "shield_margin": 0.0,
+    "shield_hold": False,
+    "lookahead": 1,
+    "beam": None,
+}
 """A model's own decision rule (`decision` in its metadata) and what a file without one means:
-the paper's (the simulator's lookahead one step ahead, every action, no margin). `lookahead`
+the paper's (the simulator's lookahead one step ahead, every action, no margin). With
+`shield_hold` the shield, where no action keeps the margin, keeps the widest gap any does
+(`ValuePolicy`). `lookahead`
 > 1 searches that many steps deep over the `beam` best actions per level (`ValuePolicy.search`;
 None: every action). The beep gate is its training's."""
 
@@ -235,6 +243,10 @@ def decision_of(meta: dict, where: str) -> dict[str, Any]:
             f"{where}: metadata decision.shield_margin = {margin!r} is not a number >= 0"
         )
     out["shield_margin"] = float(margin)
+    if not isinstance(out["shield_hold"], bool):
+        raise ModelFileError(
+            f"{where}: metadata decision.shield_hold = {out['shield_hold']!r} is not true or false"
+        )
     for key, least in (("lookahead", 1), ("beam", 1)):
         v = out[key]
         if (v is not None or key == "lookahead") and (
@@ -268,6 +280,7 @@ def apply_decision(policy: ValuePolicy, world: WorldConfig, rule: dict[str, Any]
     except ValueError as err:
         raise ModelFileError(f"metadata decision: {err}") from None
     policy.shield_margin = rule["shield_margin"]
+    policy.shield_hold = rule["shield_hold"]
     model = World(world) if rule["lookahead_model"] != "exact" else None
     policy.predict(rule["lookahead_model"], model)
 

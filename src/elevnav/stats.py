@@ -1,4 +1,5 @@
-"""Intervals for results over seeds: what every learned figure reports (mean and 95 %)."""
+"""Intervals: over seeds, what every learned figure reports (mean and 95 %), and over the
+test cases of one run (Wilson's)."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import math
 
 import numpy as np
 
-__all__ = ["UNBOUNDED", "ci_text", "mean_ci95"]
+__all__ = ["UNBOUNDED", "ci_text", "mean_ci95", "wilson"]
 
 UNBOUNDED = (-math.inf, math.inf)
 """No range: an interval that is not cut (a named metric's range: `elevnav.evaluation.metrics`)."""
@@ -24,6 +25,13 @@ def mean_ci95(
     half = _t975(len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
     lo, hi = mean - half, mean + half
     return mean, [max(bounds[0], lo), min(bounds[1], hi)]
+
+
+def wilson(p: float, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The 95 % Wilson interval of a rate `p` observed over `n` cases."""
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return centre - half, centre + half
 
 
 def _t975(df: int) -> float:

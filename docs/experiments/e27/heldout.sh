@@ -22,6 +22,7 @@ case $condition in
   door-turn) flags=(--set door_turn=0.5) ;;
   noisy) flags=(--sense noisy) ;;
   noisy-tracked) flags=(--sense noisy-tracked) ;;
+  lidar) flags=(--sense lidar) ;;
   *) echo "unknown condition $condition" >&2; exit 2 ;;
 esac
 elevnav evaluate "$m" --humans $n --episodes 1000 --seed 0 "${flags[@]}" --quiet "$@" \

@@ -11,10 +11,10 @@ Run: python docs/experiments/e29/table.py
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from elevnav.evaluation.report import results_by_size
+from elevnav.stats import wilson
 
 HERE = Path(__file__).resolve().parent
 E27 = HERE.parent / "e27"
@@ -33,13 +33,6 @@ CONDITIONS = (
     "noisy",
     "noisy-tracked",
 )
-
-
-def wilson(p: float, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The 95 % Wilson interval of a share `p` of `n` cases."""
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return centre - half, centre + half
 
 
 def cell(path: Path, humans: int) -> str:

@@ -17,13 +17,14 @@ __all__ = ["Rule", "apply_rule", "decision_rule"]
 class Rule(NamedTuple):
     """How a value model decides in an evaluation where it is told otherwise than its file's
     own rule (None: the file's): a deeper search (depth, beam), what its lookahead knows of
-    the crowd, the shield's margin, and changes (`key=value`) to the world an observed
-    lookahead predicts."""
+    the crowd, the shield's margin and whether it holds it, and changes (`key=value`) to the
+    world an observed lookahead predicts."""
 
     search: tuple[int, int | None] | None = None
     lookahead_model: str | None = None
     shield_margin: float | None = None
     model_set: tuple[str, ...] = ()
+    shield_hold: bool | None = None
 
 
 def apply_rule(policy: Policy, rule: Rule, cfg: WorldConfig) -> None:
@@ -44,6 +45,8 @@ def apply_rule(policy: Policy, rule: Rule, cfg: WorldConfig) -> None:
         policy.predict(model, World(own) if model != "exact" else None)
     if rule.shield_margin is not None:
         policy.shield_margin = rule.shield_margin
+    if rule.shield_hold is not None:
+        policy.shield_hold = rule.shield_hold
 
 
 def decision_rule(
@@ -55,6 +58,7 @@ def decision_rule(
     model_set: list[str] | None = None,
     sense: str = "truth",
     crowds: list[str] | None = None,
+    shield_hold: bool | None = None,
 ) -> dict:
     """How `policy` decides in an evaluation run with `shield` and `search`: for a value
     model also its search depth (`lookahead`, 1: the paper's), `beam`, beep gate and what its
@@ -67,6 +71,7 @@ def decision_rule(
         out |= {"lookahead_model": lookahead_model or policy.crowd_model}
         margin = policy.shield_margin if shield_margin is None else shield_margin
         out |= {"shield_margin": margin}
+        out |= {"shield_hold": policy.shield_hold if shield_hold is None else shield_hold}
         if model_set:
             out |= {"model_set": list(model_set)}
     if crowds:

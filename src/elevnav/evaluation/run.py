@@ -42,6 +42,7 @@ def evaluate(
     sense: str = "truth",
     split: str = "test",
     crowds: tuple[tuple[str, ...], ...] = (),
+    shield_hold: bool | None = None,
 ) -> list[CrowdResult]:
     """Metrics of `policy` per crowd size in `humans` (or over `scenarios`, one row), on the
     cases of `split`: `test` (development: every choice is made on these) or `final` (a case
@@ -88,8 +89,9 @@ def evaluate(
         (search is not None and "a deeper search (--lookahead/--beam)")
         or (lookahead_model not in (None, "exact") and "--lookahead-model")
         or (shield_margin not in (None, 0.0) and "--shield-margin")
+        or (shield_hold and "--shield-hold")
     )
-    decide = Rule(search, lookahead_model, shield_margin, tuple(model_set))
+    decide = Rule(search, lookahead_model, shield_margin, tuple(model_set), shield_hold)
     if split not in SPLITS:
         raise ValueError(f"split must be one of {list(SPLITS)}, got {split!r}")
     if sense not in SENSES:
@@ -118,6 +120,7 @@ def evaluate(
             None if lookahead_model == "exact" else lookahead_model,
             sense,
             crowds,
+            shield_hold,
         )
         num_envs, decide, option = 1, Rule(), False  # the Navigator took the rule
     if option and (

@@ -44,7 +44,9 @@ class ValuePolicy:
     collision (with a human or a wall) while one without exists, exploring or not; where
     every action collides it picks among all, as without the shield. With `shield_margin`
     > 0 it first keeps to the actions whose predicted gap to every person and wall stays at
-    least that (in the world's units: metres in the metric world), where any does.
+    least that (in the world's units: metres in the metric world), where any does; with
+    `shield_hold` too, where none does, to the actions that keep the widest gap any does
+    (without it, to those predicted not to collide).
     `shield=False` is the paper's unshielded policy. `depth` > 1 searches deeper (not in the
     paper): each action is stepped through the world and scored by its reward plus the
     discount times the best score of depth - 1 after it; with `beam` = k only the k best
@@ -85,6 +87,7 @@ class ValuePolicy:
         crowd_model: str = "exact",
         model_world: World | None = None,
         shield_margin: float = 0.0,
+        shield_hold: bool = False,
     ):
         if (net is None) == (value is None):
             raise ValueError("a ValuePolicy takes a network or a value function, one of them")
@@ -95,6 +98,7 @@ class ValuePolicy:
         self.epsilon = epsilon
         self.shield = shield
         self.shield_margin = shield_margin
+        self.shield_hold = shield_hold
         self.beep_gate = beep_gate
         self.predict(crowd_model, model_world)
         self.trained_world: WorldConfig | None = None
@@ -182,16 +186,20 @@ class ValuePolicy:
     def _allowed(self, gap: np.ndarray, gate: np.ndarray | None = None) -> np.ndarray:
         """The actions `gate` (B, A) lets through (every one where None), of them under the
         shield those whose predicted gap (`Lookahead.gap`) keeps the shield's margin, else
-        those predicted not to collide (gap >= 0); where none is, the safe ones the gate shut
-        out (the shield comes first), and where no action is safe, every one it lets through."""
+        those predicted not to collide (gap >= 0), else every one; with `shield_hold`, those
+        keeping the margin, else the widest gap any action keeps. Where none of these is
+        open, the safe ones the gate shut out (the shield comes first)."""
         everything = np.ones(gap.shape, dtype=np.bool_)
         open_ = everything if gate is None else gate
         if not self.shield:
             return open_
-        choice = everything
-        for margin in sorted({0.0, self.shield_margin}):  # the strictest level any action keeps
-            safe = gap >= margin
-            choice = np.where(safe.any(axis=1, keepdims=True), safe, choice)
+        if self.shield_hold:
+            choice = gap >= np.minimum(self.shield_margin, gap.max(axis=1, keepdims=True))
+        else:
+            choice = everything
+            for margin in sorted({0.0, self.shield_margin}):  # the strictest level any keeps
+                safe = gap >= margin
+                choice = np.where(safe.any(axis=1, keepdims=True), safe, choice)
         return np.where((choice & open_).any(axis=1, keepdims=True), choice & open_, choice)
 
     def gate(self, world: World, state: WorldState) -> np.ndarray | None:
@@ -317,6 +325,7 @@ def ensemble(policies: list[ValuePolicy]) -> ValuePolicy:
         beam=first.beam,
         beep_gate=first.beep_gate,
         shield_margin=first.shield_margin,
+        shield_hold=first.shield_hold,
         crowd_model=first.crowd_model,
         model_world=first.model_world,
     )

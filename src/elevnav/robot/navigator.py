@@ -119,6 +119,7 @@ class Navigator:
         lookahead: int | None = None,
         beam: int | None = None,
         shield_margin: float | None = None,
+        shield_hold: bool | None = None,
         unicycle_step: str | None = None,
         crowds: tuple[tuple[str, ...], ...] = (),
     ) -> Navigator:
@@ -126,9 +127,10 @@ class Navigator:
         yaw into the cabin, in map). The cabin's (width, depth) and the door's width are the
         model's world's unless given; `lookahead` and `beam` search deeper
         (`ValuePolicy.search`); `crowd_model` is `observed` or `standing`; the shield keeps
-        `shield_margin` (m) from people and walls where it can; `unicycle_step="arc"` predicts
+        `shield_margin` (m) from people and walls where it can (with `shield_hold`, where it
+        cannot, the widest gap it can); `unicycle_step="arc"` predicts
         the robot's own moves as a differential drive's arcs (the model's world's otherwise).
-        `crowd_model` and `shield_margin` are the model file's decision rule unless given
+        `crowd_model`, `shield_margin` and `shield_hold` are the model file's rule unless given
         (`observed` where the file's lookahead is the simulator's, which no robot has).
         Each of `crowds` (`key=value` changes to the model's world, e.g.
         `("human_motion=social-force", "robot_visible=true")`) is a further crowd model it
@@ -158,6 +160,8 @@ class Navigator:
         policy.predict(crowd_model)
         if shield_margin is not None:
             policy.shield_margin = shield_margin
+        if shield_hold is not None:
+            policy.shield_hold = shield_hold
         others = tuple(override(world, list(changes)) for changes in crowds)
         return cls(policy, world, door, name, others)
 

@@ -82,6 +82,7 @@ def sensed_policy(
     crowd_model: str | None = None,
     sense: str = "lidar",
     crowds: tuple[tuple[str, ...], ...] = (),
+    shield_hold: bool | None = None,
 ) -> NavigatorPolicy:
     """A NavigatorPolicy on model file `model` that senses the people of `cfg`'s scenes
     (`elevnav.robot.senses`): through the lidar, detector and tracker of `cfg`'s units
@@ -95,6 +96,7 @@ def sensed_policy(
         lookahead=depth,
         beam=beam,
         shield_margin=shield_margin,
+        shield_hold=shield_hold,
         crowds=crowds,
     )
     if sense == "truth":

@@ -92,6 +92,7 @@ def run_node(args: Any, voice: Voice) -> int:
         lookahead=args.lookahead,
         beam=args.beam,
         shield_margin=args.shield_margin,
+        shield_hold=args.shield_hold,
         crowds=tuple(args.candidate_crowd),
     )
     scale = sensor_scale(nav.cfg)

@@ -1,0 +1,68 @@
+"""E30's table: the shipped -searched files with the shield holding its margin (`run.sh`)
+against their own rule (the margin dropped where no action keeps it), in the nominal crowd
+and as seen through noise and the lidar.
+
+One model per world (metric at 4 people, paper world at 8), the development cases (test seed
+0, 1000); each cell: success [95 % Wilson interval over cases] / collision / timeout; a run
+not yet made is left out. Margins are in the world's units (the paper world's are 4 to the
+metre).
+
+Run: python docs/experiments/e30/table.py
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from elevnav.evaluation.report import results_by_size
+from elevnav.stats import wilson
+
+HERE = Path(__file__).resolve().parent
+E27 = HERE.parent / "e27"
+WORLDS = {
+    "metric": (4, "0.01", ("0.05", "0.10", "0.15")),
+    "paper": (8, "0.05", ("0.2", "0.4", "0.6")),
+}
+"""world -> (people, the file's own margin, the wider ones tried)."""
+CONDITIONS = ("nominal", "noisy-tracked", "lidar")
+OWN_RULE = {
+    ("metric", "nominal"): E27 / "metric-search-margin.json",
+    ("metric", "noisy-tracked"): E27 / "heldout-metric-noisy-tracked.json",
+    ("paper", "nominal"): E27 / "search-margin-seed1.json",
+}
+"""Runs of a file's own rule that E27 made (the others are run.sh's `soft` runs)."""
+
+
+def cell(path: Path, humans: int) -> str:
+    """success [interval] / collision / timeout of `path`'s row for `humans` ('-': not run)."""
+    if not path.exists():
+        return "-"
+    row = results_by_size(path)[humans]
+    low, high = wilson(row["success"], row["episodes"])
+    return (
+        f"{row['success']:.3f} [{low:.3f}, {high:.3f}] / {row['collision']:.3f} / "
+        f"{row['timeout']:.3f}"
+    )
+
+
+def main() -> None:
+    for world, (humans, own, wider) in WORLDS.items():
+        print(f"\n{world} world, {humans} people, margin:\n")
+        print(
+            f"| condition | {own}, the file's rule | {own}, held | "
+            + " | ".join(f"{m}, held" for m in wider)
+            + " |"
+        )
+        print("|---" * (3 + len(wider)) + "|")
+        for condition in CONDITIONS:
+            soft = OWN_RULE.get((world, condition), HERE / f"{world}-{condition}-{own}-soft.json")
+            held = [HERE / f"{world}-{condition}-{m}-hold.json" for m in (own, *wider)]
+            cells = [cell(soft, humans), *(cell(p, humans) for p in held)]
+            print(f"| {condition} | " + " | ".join(cells) + " |")
+        extra = HERE / f"{world}-noisy-tracked-{wider[-1]}-soft.json"
+        if extra.exists():
+            print(f"\n(noisy-tracked, {wider[-1]}, the file's shield: {cell(extra, humans)})")
+
+
+if __name__ == "__main__":
+    main()
