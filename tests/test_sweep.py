@@ -25,7 +25,7 @@ from test_train import TINY  # noqa: E402
 from elevnav.evaluation import evaluate  # noqa: E402
 from elevnav.evaluation.metrics import METRICS, RATE  # noqa: E402
 from elevnav.models import load_model  # noqa: E402
-from elevnav.stats import mean_ci95  # noqa: E402
+from elevnav.stats import mean_ci95, wilson  # noqa: E402
 from elevnav.train.sweep import (  # noqa: E402
     make_trials,
     parse_grid,
@@ -57,6 +57,9 @@ def test_grid_parsing():
     assert mean_ci95([0.9, 1.0, 0.95], RATE)[1][1] == 1.0  # a rate stops at 1
     assert mean_ci95([0.0, 0.0, 0.3], METRICS["beeps"]["bounds"])[1][0] == 0.0  # a count stops at 0
     assert mean_ci95([0.9, 1.0, 0.95])[1][1] > 1.0
+    # Wilson's interval over cases: symmetric about one half, never below 0
+    assert wilson(0.5, 100) == pytest.approx((0.40383, 0.59617), abs=1e-5)
+    assert wilson(0.0, 10)[0] == pytest.approx(0.0, abs=1e-12) and wilson(0.0, 10)[1] > 0.25
 
 
 @pytest.fixture(scope="module")

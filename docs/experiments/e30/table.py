@@ -2,8 +2,9 @@
 against their own rule (the margin dropped where no action keeps it), in the nominal crowd
 and as seen through noise and the lidar.
 
-One model per world (metric at 4 people, paper world at 8), the development cases (test seed
-0, 1000); each cell: success [95 % Wilson interval over cases] / collision / timeout; a run
+Then issue 32's held-out crowds at a 5 cm margin held, with and without E29's social-force
+candidate crowd. One model per world (metric at 4 people, paper world at 8), the development
+cases (test seed 0, 1000); each cell: success [95 % Wilson interval over cases] / collision / timeout; a run
 not yet made is left out. Margins are in the world's units (the paper world's are 4 to the
 metre).
 
@@ -45,6 +46,42 @@ def cell(path: Path, humans: int) -> str:
     )
 
 
+HELDOUT = (
+    "nominal",
+    "visible",
+    "compliance-0.5",
+    "delay-1s",
+    "social-force",
+    "door-turn",
+    "noisy-tracked",
+)
+"""Issue 32's held-out crowds (E27's heldout.sh) in the second table."""
+
+
+def heldout(world: str, humans: int, margin: str) -> None:
+    """The held-out crowds: the file's rule (E27), with E29's candidate crowd, with the margin
+    held, and both; only conditions whose held run with the candidate was made."""
+    print(f"\n{world} world, {humans} people, held-out crowds, margin {margin}:\n")
+    print(
+        f"| condition | the file's rule | + candidate (E29) | {margin} held | {margin} held + candidate |"
+    )
+    print("|---|---|---|---|---|")
+    for condition in HELDOUT:
+        both = HERE / f"{world}-{condition}-{margin}-hold-candidate.json"
+        if not both.exists():
+            continue
+        own = OWN_RULE.get((world, condition), E27 / f"heldout-{world}-{condition}.json")
+        if condition == "noisy-tracked" and not own.exists():
+            own = HERE / f"{world}-{condition}-{WORLDS[world][1]}-soft.json"
+        cells = [
+            cell(own, humans),
+            cell(HERE.parent / "e29" / f"{world}-{condition}.json", humans),
+            cell(HERE / f"{world}-{condition}-{margin}-hold.json", humans),
+            cell(both, humans),
+        ]
+        print(f"| {condition} | " + " | ".join(cells) + " |")
+
+
 def main() -> None:
     for world, (humans, own, wider) in WORLDS.items():
         print(f"\n{world} world, {humans} people, margin:\n")
@@ -62,6 +99,8 @@ def main() -> None:
         extra = HERE / f"{world}-noisy-tracked-{wider[-1]}-soft.json"
         if extra.exists():
             print(f"\n(noisy-tracked, {wider[-1]}, the file's shield: {cell(extra, humans)})")
+    for world, margin in (("metric", "0.05"), ("paper", "0.2")):
+        heldout(world, WORLDS[world][0], margin)
 
 
 if __name__ == "__main__":
