@@ -173,6 +173,8 @@ def test_the_navigator_refuses_what_it_cannot_run():
         Navigator.load(METRIC, crowd_model="exact")
     with pytest.raises(ValueError, match="shield_margin"):
         Navigator.load(METRIC, shield_margin=-0.1)
+    with pytest.raises(ValueError, match="shield_hold must be True or False, got 'yes'"):
+        Navigator.load(METRIC, shield_hold="yes")  # type: ignore[arg-type]
     assert Navigator.load(METRIC, cabin=(2.0, 2.5), door_width=1.0).cfg.cabin_width == 2.0
 
 

@@ -131,6 +131,17 @@ class ValuePolicy:
             raise ValueError(f"shield_margin must be finite and >= 0, got {margin}")
         self._shield_margin = float(margin)
 
+    @property
+    def shield_hold(self) -> bool:
+        """Whether the shield holds its margin where no action keeps it (the widest gap)."""
+        return self._shield_hold
+
+    @shield_hold.setter
+    def shield_hold(self, hold: bool) -> None:
+        if not isinstance(hold, bool | np.bool_):
+            raise ValueError(f"shield_hold must be True or False, got {hold!r}")
+        self._shield_hold = bool(hold)
+
     def search(self, depth: int, beam: int | None = None) -> None:
         """Decide by a search `depth` steps deep over the `beam` best actions per level (every
         action where None); depth 1 is the paper's one-step lookahead."""
