@@ -35,11 +35,15 @@ CONDITIONS = (
 )
 
 
-def cell(path: Path, humans: int) -> str:
-    """success [interval] / collision / beeps of `path`'s row for `humans`."""
+def cell(path: Path, humans: int, last: str = "beeps") -> str:
+    """success [interval] / collision / `last` (beeps per episode or timeout) of `path`'s row
+    for `humans` ('-': not run)."""
+    if not path.exists():
+        return "-"
     row = results_by_size(path)[humans]
     low, high = wilson(row["success"], row["episodes"])
-    return f"{row['success']:.3f} [{low:.3f}, {high:.3f}] / {row['collision']:.3f} / {row['beeps']:.2f}"
+    tail = f"{row[last]:.2f}" if last == "beeps" else f"{row[last]:.3f}"
+    return f"{row['success']:.3f} [{low:.3f}, {high:.3f}] / {row['collision']:.3f} / {tail}"
 
 
 def main() -> None:

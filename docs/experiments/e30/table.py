@@ -4,21 +4,24 @@ and as seen through noise and the lidar.
 
 Then issue 32's held-out crowds at a 5 cm margin held, with and without E29's social-force
 candidate crowd. One model per world (metric at 4 people, paper world at 8), the development
-cases (test seed 0, 1000); each cell: success [95 % Wilson interval over cases] / collision / timeout; a run
-not yet made is left out. Margins are in the world's units (the paper world's are 4 to the
-metre).
+cases (test seed 0, 1000); each cell: success [95 % Wilson interval over cases] / collision /
+timeout; a run not yet made is left out. Margins are in the world's units (the paper
+world's are 4 to the metre).
 
 Run: python docs/experiments/e30/table.py
 """
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
-from elevnav.evaluation.report import results_by_size
-from elevnav.stats import wilson
-
 HERE = Path(__file__).resolve().parent
+_spec = importlib.util.spec_from_file_location("e29_table", HERE.parent / "e29" / "table.py")
+assert _spec is not None and _spec.loader is not None
+E29 = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(E29)
+"""E29's table script: its cells and its list of issue 32's held-out crowds."""
 E27 = HERE.parent / "e27"
 WORLDS = {
     "metric": (4, "0.01", ("0.05", "0.10", "0.15")),
@@ -36,26 +39,7 @@ OWN_RULE = {
 
 def cell(path: Path, humans: int) -> str:
     """success [interval] / collision / timeout of `path`'s row for `humans` ('-': not run)."""
-    if not path.exists():
-        return "-"
-    row = results_by_size(path)[humans]
-    low, high = wilson(row["success"], row["episodes"])
-    return (
-        f"{row['success']:.3f} [{low:.3f}, {high:.3f}] / {row['collision']:.3f} / "
-        f"{row['timeout']:.3f}"
-    )
-
-
-HELDOUT = (
-    "nominal",
-    "visible",
-    "compliance-0.5",
-    "delay-1s",
-    "social-force",
-    "door-turn",
-    "noisy-tracked",
-)
-"""Issue 32's held-out crowds (E27's heldout.sh) in the second table."""
+    return E29.cell(path, humans, "timeout")
 
 
 def heldout(world: str, humans: int, margin: str) -> None:
@@ -63,10 +47,11 @@ def heldout(world: str, humans: int, margin: str) -> None:
     held, and both; only conditions whose held run with the candidate was made."""
     print(f"\n{world} world, {humans} people, held-out crowds, margin {margin}:\n")
     print(
-        f"| condition | the file's rule | + candidate (E29) | {margin} held | {margin} held + candidate |"
+        f"| condition | the file's rule | + candidate (E29) | {margin} held "
+        f"| {margin} held + candidate |"
     )
     print("|---|---|---|---|---|")
-    for condition in HELDOUT:
+    for condition in E29.CONDITIONS:  # those run here with the candidate
         both = HERE / f"{world}-{condition}-{margin}-hold-candidate.json"
         if not both.exists():
             continue

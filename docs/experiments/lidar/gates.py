@@ -131,7 +131,8 @@ def main() -> None:
     for d in (0.1, 0.2, 0.3, 0.5):
         gates[f"moved >= {d} m"] = lambda o, m, c=d: m >= c
     print(
-        "| gate (development scans, in-sample) | confirmed tracks per empty-room scan | tracked recall |"
+        "| gate (development scans, in-sample) | confirmed tracks per empty-room scan "
+        "| tracked recall |"
     )
     print("|---|---:|---:|")
     for name, gate in gates.items():
@@ -152,7 +153,8 @@ def main() -> None:
     laser = scoring.phantoms(detector, scoring.empty_rooms(folder, "first"), tracker)["tracks"]
     recall = scoring.tracked_recall(detector, scoring.labelled(folder, (1, 2, 3, 4)), tracker)
     print(
-        f"| none, tracked in the laser's frame (the README's measure) | {laser:.3f} | {recall['all']:.3f} |"
+        f"| none, tracked in the laser's frame (the README's measure) | {laser:.3f} "
+        f"| {recall['all']:.3f} |"
     )
 
 
