@@ -407,6 +407,50 @@ def test_a_model_file_decides_by_its_own_rule_unless_told_otherwise(tmp_path):
             set_decision(METRIC, tmp_path / "bad.zip", rule)
 
 
+def test_a_model_files_rule_changes_the_world_its_lookahead_predicts(tmp_path):
+    """`model_set` in a file's rule (E31's collision price) is the evaluation's `--model-set`:
+    the same episodes, recorded in the result, carried by the Navigator and the ONNX export,
+    and composed with an evaluation's own."""
+    from elevnav.deploy.onnx_model import export_onnx
+    from elevnav.evaluation import decision_rule, evaluate
+    from elevnav.evaluation.rule import Rule, apply_rule
+    from elevnav.models import ModelFileError, load_policy, set_decision
+
+    price = ["reward_collision=-2.5"]
+    priced = tmp_path / "priced.zip"
+    set_decision(METRIC, priced, {"lookahead_model": "observed", "model_set": price})
+    policy, world = load_policy(priced)
+    assert policy.model_set == tuple(price) and world.reward_collision == -0.25
+    assert policy.model_world is not None and policy.model_world.cfg.reward_collision == -2.5
+    assert decision_rule(policy, True)["model_set"] == price
+    assert "model_set" not in decision_rule(policy, True, lookahead_model="exact")
+    told = evaluate(
+        str(METRIC), world, [3], 20, 0, progress=False, lookahead_model="observed", model_set=price
+    )
+    assert evaluate(str(priced), world, [3], 20, 0, progress=False) == told
+    policy, _ = load_policy(priced)
+    apply_rule(policy, Rule(model_set=("reward_timeout=-3",)), world)
+    assert policy.model_set == (*price, "reward_timeout=-3")
+    assert (policy.model_world.cfg.reward_collision, policy.model_world.cfg.reward_timeout) == (
+        -2.5,
+        -3,
+    )
+    onnx = tmp_path / "priced.onnx"
+    export_onnx(priced, onnx)
+    for path in (priced, onnx):
+        nav = Navigator.load(path, crowds=(("robot_visible=true",),))
+        assert nav.world.cfg.reward_collision == -0.25  # it acts in the file's world
+        assert [w.cfg.reward_collision for w in nav.crowds] == [-2.5, -2.5]
+    for rule, message in (
+        ({"lookahead_model": "observed", "model_set": "reward_collision=-2.5"}, "not a list"),
+        ({"lookahead_model": "observed", "model_set": ["reward_collision"]}, "not a list"),
+        ({"model_set": price}, "lookahead_model is exact"),
+        ({"lookahead_model": "observed", "model_set": ["speed_of_light=1"]}, "speed_of_light"),
+    ):
+        with pytest.raises(ModelFileError, match=message):
+            set_decision(METRIC, tmp_path / "bad.zip", rule)
+
+
 def test_a_prediction_is_scored_by_each_seen_person_nearest_predicted_place():
     predicted = np.array([[0.0, 0.0], [1.0, 0.0]])
     assert prediction_error(predicted, np.array([[0.0, 0.5]])) == 0.5

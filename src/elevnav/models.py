@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from elevnav import __version__
-from elevnav.config import to_dict
+from elevnav.config import ConfigError, override, to_dict
 from elevnav.errors import NonFiniteError
 from elevnav.io import write_bytes_atomic
 from elevnav.policies.value import ValuePolicy
@@ -212,13 +212,16 @@ DECISION = {
     "shield_hold": False,
     "lookahead": 1,
     "beam": None,
+    "model_set": [],
 }
 """A model's own decision rule (`decision` in its metadata) and what a file without one means:
 the paper's (the simulator's lookahead one step ahead, every action, no margin). With
 `shield_hold` the shield, where no action keeps the margin, keeps the widest gap any does
 (`ValuePolicy`). `lookahead`
 > 1 searches that many steps deep over the `beam` best actions per level (`ValuePolicy.search`;
-None: every action). The beep gate is its training's."""
+None: every action). `model_set` (`key=value` strings) changes the world an observed lookahead
+predicts from the file's world (E31: `reward_collision=-2.5`, a collision dearer than a
+timeout). The beep gate is its training's."""
 
 
 def decision_of(meta: dict, where: str) -> dict[str, Any]:
@@ -254,6 +257,17 @@ def decision_of(meta: dict, where: str) -> dict[str, Any]:
         ):
             what = "an integer 1..64" + (" or null (every action)" if key == "beam" else "")
             raise ModelFileError(f"{where}: metadata decision.{key} = {v!r} is not {what}")
+    changes = out["model_set"]
+    if not isinstance(changes, list) or not all(isinstance(c, str) and "=" in c for c in changes):
+        raise ModelFileError(
+            f"{where}: metadata decision.model_set = {changes!r} is not a list of key=value"
+        )
+    if changes and out["lookahead_model"] == "exact":
+        raise ModelFileError(
+            f"{where}: metadata decision.model_set changes the world an observed lookahead "
+            "predicts, but lookahead_model is exact (it steps the simulator's)"
+        )
+    out["model_set"] = list(changes)
     return out
 
 
@@ -263,6 +277,10 @@ def set_decision(source: str | Path, target: str | Path, rule: dict[str, Any]) -
     net, meta = load_model(source)
     checked = decision_of({"decision": rule}, "decision")
     world = saved_world(meta["world"], f"{Path(source).name} world")
+    try:
+        override(world, checked["model_set"])
+    except ConfigError as err:
+        raise ModelFileError(f"decision.model_set: {err}") from None
     own = {"format", "version", "network", "network_kwargs", "n_actions", "world", "versions"}
     extra = {k: v for k, v in meta.items() if k not in own and k != "weights_sha256"}
     kwargs = meta.get("network_kwargs", {})
@@ -281,8 +299,16 @@ def apply_decision(policy: ValuePolicy, world: WorldConfig, rule: dict[str, Any]
         raise ModelFileError(f"metadata decision: {err}") from None
     policy.shield_margin = rule["shield_margin"]
     policy.shield_hold = rule["shield_hold"]
-    model = World(world) if rule["lookahead_model"] != "exact" else None
+    changes = tuple(rule["model_set"])
+    if rule["lookahead_model"] == "exact":
+        model = None
+    else:
+        try:
+            model = World(override(world, list(changes)))
+        except ConfigError as err:
+            raise ModelFileError(f"metadata decision.model_set: {err}") from None
     policy.predict(rule["lookahead_model"], model)
+    policy.model_set = changes
 
 
 def trained_gate(meta: dict) -> bool:

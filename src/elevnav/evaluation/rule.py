@@ -29,7 +29,8 @@ class Rule(NamedTuple):
 
 def apply_rule(policy: Policy, rule: Rule, cfg: WorldConfig) -> None:
     """Make a value policy decide by `rule`; an observed lookahead predicts its model file's
-    world (or `cfg`, the test world, for a policy without one) with `rule.model_set`."""
+    world (or `cfg`, the test world, for a policy without one) with the file's `model_set`
+    and then `rule.model_set`."""
     if not isinstance(policy, ValuePolicy):
         return
     if rule.search is not None:
@@ -41,8 +42,10 @@ def apply_rule(policy: Policy, rule: Rule, cfg: WorldConfig) -> None:
             "--lookahead-model observed (the exact one steps the simulator's)"
         )
     if rule.lookahead_model is not None or rule.model_set:
-        own = override(policy.trained_world or cfg, list(rule.model_set))
+        changes = (*policy.model_set, *rule.model_set) if model != "exact" else ()
+        own = override(policy.trained_world or cfg, list(changes))
         policy.predict(model, World(own) if model != "exact" else None)
+        policy.model_set = changes
     if rule.shield_margin is not None:
         policy.shield_margin = rule.shield_margin
     if rule.shield_hold is not None:
@@ -72,8 +75,10 @@ def decision_rule(
         margin = policy.shield_margin if shield_margin is None else shield_margin
         out |= {"shield_margin": margin}
         out |= {"shield_hold": policy.shield_hold if shield_hold is None else shield_hold}
-        if model_set:
-            out |= {"model_set": list(model_set)}
+        model = lookahead_model or policy.crowd_model
+        changes = (*policy.model_set, *(model_set or ())) if model != "exact" else ()
+        if changes:
+            out |= {"model_set": list(changes)}
     if crowds:
         out |= {"candidate_crowds": list(crowds)}
     if sense != "truth" or crowds:

@@ -103,6 +103,9 @@ class ValuePolicy:
         self.predict(crowd_model, model_world)
         self.trained_world: WorldConfig | None = None
         """The world its model file records (set by the loaders; None for a bare network)."""
+        self.model_set: tuple[str, ...] = ()
+        """The changes (`key=value`) to that world which an observed lookahead predicts (its
+        file's decision rule's `model_set`, and an evaluation's `--model-set`)."""
         self._traced: dict[tuple[int, ...], torch.jit.ScriptModule] = {}
         if value is None and net is not None and fused:
             from elevnav.nets.fused import FusedValue

@@ -101,7 +101,9 @@ class Navigator:
         self.world = World(world)
         if not 0.0 <= forget < 1.0:
             raise ValueError(f"forget must be in [0, 1), got {forget}")
-        self.crowds = (self.world, *(World(c) for c in crowds))
+        changes = list(policy.model_set)  # the file's rule's changes to the world it predicts
+        own = World(override(world, changes)) if changes else self.world
+        self.crowds = (own, *(World(override(c, changes)) for c in crowds))
         self.forget = forget
         policy.predict(policy.crowd_model, None)  # it acts in its own world
         self.door = DoorPose.of(door)
