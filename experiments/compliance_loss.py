@@ -11,7 +11,11 @@ moves the others and they mean to stay where they stand, but ORCA still moves th
 people walking past (reciprocal avoidance), so a shut case is not proof that no robot gets
 in: the script runs the file on the same cases (its own rule, in process: the same per-case
 outcomes as `elevnav evaluate`'s Navigator path), every step recorded, and prints how far
-those people moved and the file's success in shut and in open cases.
+those people moved, the file's success in shut and in open cases, and in the open cases it
+fails how often it beeped and where it ended (the gap to the nearest person who ignores the
+beep, how far past the door line (y, metres into the cabin), and whether a way in was open
+from where it stood past everyone where they stood: at the time limit, at some step, and in
+what share of its steps).
 
 Run: python experiments/compliance_loss.py [--world metric|paper] [--cases 1000] [--seed 0]
      [--json docs/experiments/e32/compliance-loss-WORLD.json]
@@ -34,7 +38,7 @@ from elevnav.rollout import episode_rng, episode_scenario
 from elevnav.stats import wilson
 from elevnav.world.config import units_per_metre
 from elevnav.world.dynamics import World
-from elevnav.world.reach import way_blocked
+from elevnav.world.reach import way_blocked, ways_blocked
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = {
@@ -82,6 +86,28 @@ def main() -> None:
         ]
     )
     open_ = ~shut
+    beeps = np.array([ep.beeps for ep in episodes])
+    failed = open_ & ~success
+    radii = cfg.robot_radius + cfg.human_radius
+    end_gap = np.array(
+        [
+            (np.linalg.norm(ep.positions[-1][1:][ig] - ep.positions[-1][0], axis=1) - radii).min(
+                initial=np.inf
+            )
+            / metre
+            for ep, ig in zip(episodes, ignore)
+        ]
+    )
+    end_y = np.array([ep.positions[-1][0][1] / metre for ep in episodes])
+
+    def way_open(ep) -> np.ndarray:
+        """(T,) whether at each recorded step a way in was open from where the robot stood,
+        past everyone where they stood."""
+        pos = np.array(ep.positions)
+        return ~ways_blocked(cfg, pos[:, 1:], np.ones(pos.shape[:2], bool)[:, 1:], pos[:, 0])
+
+    opens = [way_open(ep) for ep, f in zip(episodes, failed) if f]
+
     out = {
         "model": model,
         "humans": humans,
@@ -97,6 +123,20 @@ def main() -> None:
         "success_in_open": float(success[open_].mean()) if open_.any() else None,
         "ignorer_moved_max_m": float(moved.max()),
         "ignorer_moved_p99_m": float(np.quantile(moved, 0.99)),
+        "beeps_open_success": float(beeps[open_ & success].mean()),
+        "beeps_open_failed": float(beeps[failed].mean()) if failed.any() else None,
+        "open_failed_end_gap_to_ignorer_median_m": float(np.median(end_gap[failed]))
+        if failed.any()
+        else None,
+        "open_failed_ignorer_within_10cm": float(np.mean(end_gap[failed] <= 0.1))
+        if failed.any()
+        else None,
+        "open_failed_way_open_at_end": float(np.mean([w[-1] for w in opens])) if opens else None,
+        "open_failed_way_open_at_some_step": float(np.mean([w.any() for w in opens]))
+        if opens
+        else None,
+        "open_failed_way_open_steps": float(np.mean([w.mean() for w in opens])) if opens else None,
+        "open_failed_end_y_median_m": float(np.median(end_y[failed])) if failed.any() else None,
     }
     print(json.dumps(out, indent=2))
     path = Path(
