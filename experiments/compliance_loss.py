@@ -86,27 +86,30 @@ def main() -> None:
         ]
     )
     open_ = ~shut
-    beeps = np.array([ep.beeps for ep in episodes])
     failed = open_ & ~success
+    beeps = np.array([ep.beeps for ep in episodes])
     radii = cfg.robot_radius + cfg.human_radius
+    ends = [np.asarray(ep.positions[-1]) for ep in episodes]
     end_gap = np.array(
         [
-            (np.linalg.norm(ep.positions[-1][1:][ig] - ep.positions[-1][0], axis=1) - radii).min(
-                initial=np.inf
-            )
-            / metre
-            for ep, ig in zip(episodes, ignore)
+            (np.linalg.norm(end[1:][ig] - end[0], axis=1) - radii).min(initial=np.inf) / metre
+            for end, ig in zip(ends, ignore)
         ]
     )
-    end_y = np.array([ep.positions[-1][0][1] / metre for ep in episodes])
+    end_y = np.array([end[0][1] / metre for end in ends])
 
     def way_open(ep) -> np.ndarray:
         """(T,) whether at each recorded step a way in was open from where the robot stood,
         past everyone where they stood."""
         pos = np.array(ep.positions)
-        return ~ways_blocked(cfg, pos[:, 1:], np.ones(pos.shape[:2], bool)[:, 1:], pos[:, 0])
+        everyone = np.ones((len(pos), pos.shape[1] - 1), bool)
+        return ~ways_blocked(cfg, pos[:, 1:], everyone, pos[:, 0])
 
     opens = [way_open(ep) for ep, f in zip(episodes, failed) if f]
+
+    def mean(values) -> float | None:
+        """The mean of `values`, None for none."""
+        return float(np.mean(values)) if len(values) else None
 
     out = {
         "model": model,
@@ -119,23 +122,19 @@ def main() -> None:
         "open": float(open_.mean()),
         "open_wilson95": wilson(float(open_.mean()), args.cases),
         "success": float(success.mean()),
-        "success_in_shut": float(success[shut].mean()) if shut.any() else None,
-        "success_in_open": float(success[open_].mean()) if open_.any() else None,
+        "success_in_shut": mean(success[shut]),
+        "success_in_open": mean(success[open_]),
         "ignorer_moved_max_m": float(moved.max()),
         "ignorer_moved_p99_m": float(np.quantile(moved, 0.99)),
-        "beeps_open_success": float(beeps[open_ & success].mean()),
-        "beeps_open_failed": float(beeps[failed].mean()) if failed.any() else None,
+        "beeps_open_success": mean(beeps[open_ & success]),
+        "beeps_open_failed": mean(beeps[failed]),
         "open_failed_end_gap_to_ignorer_median_m": float(np.median(end_gap[failed]))
         if failed.any()
         else None,
-        "open_failed_ignorer_within_10cm": float(np.mean(end_gap[failed] <= 0.1))
-        if failed.any()
-        else None,
-        "open_failed_way_open_at_end": float(np.mean([w[-1] for w in opens])) if opens else None,
-        "open_failed_way_open_at_some_step": float(np.mean([w.any() for w in opens]))
-        if opens
-        else None,
-        "open_failed_way_open_steps": float(np.mean([w.mean() for w in opens])) if opens else None,
+        "open_failed_ignorer_within_10cm": mean(end_gap[failed] <= 0.1),
+        "open_failed_way_open_at_end": mean([w[-1] for w in opens]),
+        "open_failed_way_open_at_some_step": mean([w.any() for w in opens]),
+        "open_failed_way_open_steps": mean([w.mean() for w in opens]),
         "open_failed_end_y_median_m": float(np.median(end_y[failed])) if failed.any() else None,
     }
     print(json.dumps(out, indent=2))

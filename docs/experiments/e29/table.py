@@ -54,9 +54,8 @@ def main() -> None:
             mine = HERE / f"{world}-{condition}.json"
             base = nominal if condition == "nominal" else E27 / f"heldout-{world}-{condition}.json"
             if mine.exists() and base.exists():
-                print(
-                    f"| {world}, {humans} | {condition} | {cell(base, humans)} | {cell(mine, humans)} |"
-                )
+                cells = (cell(base, humans), cell(mine, humans))
+                print(f"| {world}, {humans} | {condition} | {cells[0]} | {cells[1]} |")
 
 
 if __name__ == "__main__":
