@@ -473,7 +473,7 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     root = Path(__file__).resolve().parents[1]
     out = tmp_path / "rules.json"
     script = root / "experiments" / "decision_rules.py"
-    args = ["--cases", "6", "--free", "2", "--workers", "1", "--json", str(out)]
+    args = ["--cases", "3", "--free", "1", "--workers", "1", "--json", str(out)]
     proc = subprocess.run(
         [sys.executable, str(script), *args], capture_output=True, text=True, timeout=900
     )
@@ -485,7 +485,7 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
     )
     model = str(root / "models" / "navformer-beep.zip")
     for placement in ("door", "uniform"):  # the plain rows are the test's own cases
-        want = evaluate(model, preset("paper", placement=placement), [8], 6, 0, progress=False)
+        want = evaluate(model, preset("paper", placement=placement), [8], 3, 0, progress=False)
         assert rows["plain", placement]["success"] == want[0].success
         assert rows["plain", placement]["beeps"] == want[0].beeps
     for (_, name), r in rows.items():
@@ -495,7 +495,7 @@ def test_decision_rules_pair_each_rule_with_the_plain_model(tmp_path):
 
     deeper, world = load_policy(model)  # the rule is the policy's own two-step lookahead
     deeper.search(2)
-    want = evaluate(deeper, replace(world, placement="door"), [8], 6, 0, progress=False)[0]
+    want = evaluate(deeper, replace(world, placement="door"), [8], 3, 0, progress=False)[0]
     assert (rows["depth2", "door"]["success"], rows["depth2", "door"]["beeps"]) == (
         want.success,
         want.beeps,

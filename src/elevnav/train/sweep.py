@@ -401,6 +401,12 @@ def run_sweep(
 
     if cpus_per_trial < 1:
         raise ConfigError(f"--cpus-per-trial must be >= 1, got {cpus_per_trial}")
+    cores = os.cpu_count() or 1
+    if address is None and cpus_per_trial > cores:  # no Ray to start to know that
+        raise ConfigError(
+            f"--cpus-per-trial {cpus_per_trial} is more than any machine of the cluster has "
+            f"(this one, {cores} cores): no trial could ever start"
+        )
     out = Path(out)
     base, trials = make_trials(config, seeds, sets, out, cpus_per_trial)
     ray = require_ray()
