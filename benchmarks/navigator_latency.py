@@ -40,13 +40,19 @@ SEARCHED = {
         8,
         {"lookahead": 2, "beam": 4, "shield_margin": 0.05},
     ),
+    "navformer-beep, 3 deep, beam 4, margin 0.05": (
+        "models/navformer-beep.zip",
+        8,
+        {"lookahead": 3, "beam": 4, "shield_margin": 0.05},
+    ),
     "metric/navformer-beep, 2 deep, beam 4, margin 0.01": (
         "models/metric/navformer-beep.zip",
         4,
         {"lookahead": 2, "beam": 4, "shield_margin": 0.01},
     ),
 }
-"""With --searched: rules the files do not record (E27's search a robot can run)."""
+"""With --searched: rules the files do not record (E27's search a robot can run; E33's one step
+deeper)."""
 
 CHILD = """
 import json, sys, time
