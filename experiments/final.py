@@ -40,6 +40,9 @@ MODELS: dict[str, tuple[str, list[int], dict]] = {
     # on the observed crowd model, with the shield's margin (0.05; 0.01 m in the metric world).
     "navformer-beep-searched": ("models/navformer-beep-searched.zip", PAPER, {}),
     "metric-navformer-beep-searched": ("models/metric/navformer-beep-searched.zip", METRIC, {}),
+    # The paper-world rule one step deeper (E33: 3 deep over the 4 best actions).
+    "navformer-beep-deep": ("models/navformer-beep-deep.zip", PAPER, {}),
+    "navformer-beep-deep-door": ("models/navformer-beep-deep.zip", [8], DOOR),
     "exit-navformer-beep": ("models/exit-navformer-beep.zip", PAPER, {}),
     "exit-navformer-beep-door": ("models/exit-navformer-beep.zip", PAPER, DOOR),
     # The shipped metric exit model's network one step ahead (its file until E24; the same

@@ -143,6 +143,7 @@ SHIPPED_RECIPES = {
     "models/navformer-beep.zip": "navformer-beep",
     "models/navformer-beep-need.zip": "navformer-beep-need",
     "models/navformer-beep-searched.zip": "navformer-beep",
+    "models/navformer-beep-deep.zip": "navformer-beep",
     "models/metric/navformer-beep-searched.zip": "metric-navformer-beep",
     "models/metric/navformer.zip": "metric-navformer",
     "models/metric/navformer-beep.zip": "metric-navformer-beep",
