@@ -428,6 +428,12 @@ def test_a_model_files_rule_changes_the_world_its_lookahead_predicts(tmp_path):
         str(METRIC), world, [3], 20, 0, progress=False, lookahead_model="observed", model_set=price
     )
     assert evaluate(str(priced), world, [3], 20, 0, progress=False) == told
+    out = tmp_path / "told.json"  # the CLI records the evaluation's change once
+    cli = [sys.executable, "-m", "elevnav", "evaluate", str(METRIC), "--humans", "3"]
+    cli += ["--episodes", "2", "--lookahead-model", "observed", "--model-set", *price]
+    proc = subprocess.run([*cli, "--quiet", "--json", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads(out.read_text())["decision"]["model_set"] == price
     policy, _ = load_policy(priced)
     apply_rule(policy, Rule(model_set=("reward_timeout=-3",)), world)
     assert policy.model_set == (*price, "reward_timeout=-3")

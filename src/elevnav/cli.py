@@ -179,6 +179,19 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.beam is not None and (args.lookahead or 1) == 1:
         raise ValueError("--beam prunes a deeper search: give --lookahead 2 or more with it")
     search = None if args.lookahead is None else (args.lookahead, args.beam)
+    # Recorded before `evaluate`, which applies the rule to this very policy (a model_set
+    # counted twice otherwise: the file's with the flags', then the flags' again).
+    decision = decision_rule(
+        policy,
+        not args.no_shield,
+        search,
+        args.lookahead_model,
+        args.shield_margin,
+        args.model_set,
+        args.sense,
+        [",".join(c) for c in args.candidate_crowd],
+        args.shield_hold,
+    )
     results = evaluate(
         args.policy if distributed or args.sense != "truth" or args.candidate_crowd else policy,
         cfg,
@@ -201,17 +214,6 @@ def _evaluate(args: argparse.Namespace) -> int:
         shield_hold=args.shield_hold,
     )
     print(tables_markdown({name: results}))
-    decision = decision_rule(
-        policy,
-        not args.no_shield,
-        search,
-        args.lookahead_model,
-        args.shield_margin,
-        args.model_set,
-        args.sense,
-        [",".join(c) for c in args.candidate_crowd],
-        args.shield_hold,
-    )
     outputs = write_outputs(
         name, args.seed, results, cfg, args.json, args.csv, args.policy, decision, args.split
     )
