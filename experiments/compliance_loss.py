@@ -111,6 +111,10 @@ def main() -> None:
         """The mean of `values`, None for none."""
         return float(np.mean(values)) if len(values) else None
 
+    def median(values) -> float | None:
+        """The median of `values`, None for none."""
+        return float(np.median(values)) if len(values) else None
+
     out = {
         "model": model,
         "humans": humans,
@@ -128,14 +132,12 @@ def main() -> None:
         "ignorer_moved_p99_m": float(np.quantile(moved, 0.99)),
         "beeps_open_success": mean(beeps[open_ & success]),
         "beeps_open_failed": mean(beeps[failed]),
-        "open_failed_end_gap_to_ignorer_median_m": float(np.median(end_gap[failed]))
-        if failed.any()
-        else None,
+        "open_failed_end_gap_to_ignorer_median_m": median(end_gap[failed]),
         "open_failed_ignorer_within_10cm": mean(end_gap[failed] <= 0.1),
         "open_failed_way_open_at_end": mean([w[-1] for w in opens]),
         "open_failed_way_open_at_some_step": mean([w.any() for w in opens]),
         "open_failed_way_open_steps": mean([w.mean() for w in opens]),
-        "open_failed_end_y_median_m": float(np.median(end_y[failed])) if failed.any() else None,
+        "open_failed_end_y_median_m": median(end_y[failed]),
     }
     print(json.dumps(out, indent=2))
     path = Path(
